@@ -1,0 +1,9 @@
+# Benchmarks print figures; they are never part of the test suite. Each bench/*.cpp is one program.
+file(GLOB GRIPFARM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(source ${GRIPFARM_BENCH_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE gripfarm_sim gripfarm_ga gripfarm_warnings)
+  target_compile_definitions(${name} PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
+endforeach()

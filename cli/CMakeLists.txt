@@ -1,0 +1,10 @@
+# The single `gripfarm` executable: eval, worker, coordinator, run.
+file(GLOB GRIPFARM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(gripfarm ${GRIPFARM_CLI_SOURCES})
+target_link_libraries(gripfarm PRIVATE gripfarm_sim CLI11::CLI11 gripfarm_warnings)
+if(TARGET gripfarm_worker)
+  target_link_libraries(gripfarm PRIVATE gripfarm_worker)
+endif()
+if(TARGET gripfarm_coordinator)
+  target_link_libraries(gripfarm PRIVATE gripfarm_coordinator)
+endif()

@@ -1,0 +1,11 @@
+#pragma once
+// Subcommand registration for the `gripfarm` executable. Each sets `exit_code` when it runs.
+
+#include <CLI/CLI.hpp>
+
+namespace gripfarm::cli {
+
+/// `gripfarm eval`: one evaluation printed as JSON.
+void register_eval_command(CLI::App& app, int& exit_code);
+
+}  // namespace gripfarm::cli

@@ -1,0 +1,152 @@
+#include "common/eval_result.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+namespace gripfarm {
+
+namespace {
+
+constexpr std::array<std::pair<Reason, const char*>, 10> kReasonCodes{{
+    {Reason::kNone, ""},
+    {Reason::kTipCrossing, "tip_crossing"},
+    {Reason::kUpperEdgeHit, "upper_edge_hit"},
+    {Reason::kBeamCrossing, "beam_crossing"},
+    {Reason::kTipsCrossing, "tips_crossing"},
+    {Reason::kNotLowEnough, "not_low_enough"},
+    {Reason::kNoContact, "no_contact"},
+    {Reason::kTimeout, "timeout"},
+    {Reason::kCrashed, "crashed"},
+    {Reason::kUnstable, "unstable"},
+}};
+
+nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }
+
+const nlohmann::json& field(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw std::invalid_argument(std::string("result.") + key + ": missing");
+  return *it;
+}
+
+double finite(const nlohmann::json& j, const char* key) {
+  const nlohmann::json& v = field(j, key);
+  if (!v.is_number() || !std::isfinite(v.get<double>())) {
+    throw std::invalid_argument(std::string("result.") + key + ": must be a finite number");
+  }
+  return v.get<double>();
+}
+
+Point2 read_point(const nlohmann::json& v, const std::string& where) {
+  if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) {
+    throw std::invalid_argument(where + ": must be [x, y]");
+  }
+  return {v[0].get<double>(), v[1].get<double>()};
+}
+
+}  // namespace
+
+std::string reason_code(Reason reason) {
+  for (const auto& [r, code] : kReasonCodes) {
+    if (r == reason) return code;
+  }
+  return "unknown";
+}
+
+std::optional<Reason> reason_from_code(const std::string& code) {
+  for (const auto& [r, c] : kReasonCodes) {
+    if (code == c && r != Reason::kNone) return r;
+  }
+  return std::nullopt;
+}
+
+EvalResult penalty_result(Reason reason, double fitness, double lift_threshold) {
+  EvalResult r;
+  r.penalised = true;
+  r.reason = reason;
+  r.fitness = fitness;
+  r.lift = fitness <= lift_threshold;
+  return r;
+}
+
+nlohmann::json to_json(const EvalResult& r) {
+  nlohmann::json contacts = nlohmann::json::array();
+  for (const auto& c : r.contacts) {
+    contacts.push_back({{"side", c.side},
+                        {"index", c.index},
+                        {"position_mm", point(c.position_mm)},
+                        {"depth_mm", c.depth_mm},
+                        {"normal_force_n", c.normal_force_n},
+                        {"normal", point(c.normal)},
+                        {"tangent", point(c.tangent)},
+                        {"support_n", c.support_n}});
+  }
+  return {
+      {"status", r.penalised ? "penalty" : "ok"},
+      {"reason", r.penalised ? nlohmann::json(reason_code(r.reason)) : nlohmann::json(nullptr)},
+      {"fitness", r.fitness},
+      {"f_weight_n", r.f_weight_n},
+      {"f_support_n", r.f_support_n},
+      {"lift", r.lift},
+      {"simulated", r.simulated},
+      {"contacts", contacts},
+      {"tips_mm", {{"left", point(r.tip_left_mm)}, {"right", point(r.tip_right_mm)}}},
+      {"beam_ends_mm", {{"left", point(r.beam_end_left_mm)}, {"right", point(r.beam_end_right_mm)}}},
+      {"steps", r.steps},
+      {"sim_time_s", r.sim_time_s},
+      {"wall_time_s", r.wall_time_s},
+  };
+}
+
+EvalResult eval_result_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw std::invalid_argument("result: must be an object");
+  EvalResult r;
+  const nlohmann::json& status = field(j, "status");
+  if (status != "ok" && status != "penalty") {
+    throw std::invalid_argument("result.status: must be \"ok\" or \"penalty\"");
+  }
+  r.penalised = status == "penalty";
+  const nlohmann::json& reason = field(j, "reason");
+  if (r.penalised) {
+    if (!reason.is_string()) throw std::invalid_argument("result.reason: a penalty needs a reason code");
+    const auto parsed = reason_from_code(reason.get<std::string>());
+    if (!parsed) throw std::invalid_argument("result.reason: unknown code " + reason.dump());
+    r.reason = *parsed;
+  } else {
+    if (!reason.is_null()) throw std::invalid_argument("result.reason: must be null when status is ok");
+    r.reason = Reason::kNone;
+  }
+  r.fitness = finite(j, "fitness");
+  r.f_weight_n = j.contains("f_weight_n") ? finite(j, "f_weight_n") : 0.0;
+  r.f_support_n = j.contains("f_support_n") ? finite(j, "f_support_n") : 0.0;
+  r.lift = j.value("lift", false);
+  r.simulated = j.value("simulated", false);
+  if (j.contains("contacts")) {
+    for (const auto& c : field(j, "contacts")) {
+      ContactReport cr;
+      cr.side = c.at("side").get<std::string>();
+      cr.index = c.at("index").get<int>();
+      cr.position_mm = read_point(c.at("position_mm"), "result.contacts.position_mm");
+      cr.depth_mm = c.at("depth_mm").get<double>();
+      cr.normal_force_n = c.at("normal_force_n").get<double>();
+      cr.normal = read_point(c.at("normal"), "result.contacts.normal");
+      cr.tangent = read_point(c.at("tangent"), "result.contacts.tangent");
+      cr.support_n = c.at("support_n").get<double>();
+      r.contacts.push_back(cr);
+    }
+  }
+  if (j.contains("tips_mm")) {
+    r.tip_left_mm = read_point(j["tips_mm"].at("left"), "result.tips_mm.left");
+    r.tip_right_mm = read_point(j["tips_mm"].at("right"), "result.tips_mm.right");
+  }
+  if (j.contains("beam_ends_mm")) {
+    r.beam_end_left_mm = read_point(j["beam_ends_mm"].at("left"), "result.beam_ends_mm.left");
+    r.beam_end_right_mm = read_point(j["beam_ends_mm"].at("right"), "result.beam_ends_mm.right");
+  }
+  r.steps = j.value("steps", 0LL);
+  r.sim_time_s = j.value("sim_time_s", 0.0);
+  r.wall_time_s = j.value("wall_time_s", 0.0);
+  return r;
+}
+
+}  // namespace gripfarm

@@ -1,0 +1,48 @@
+#pragma once
+// Optimiser settings (scenario keys ga.*), modelled on MATLAB's gaoptimset where a counterpart exists.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace gripfarm {
+
+class ConfigReader;
+
+struct GaOptions {
+  /// "ga" (generational, MATLAB-like), "ivakpour" (thesis' real-coded GA), "random" (baseline),
+  /// "steady_state" (asynchronous: breeds one child whenever a result returns).
+  std::string algorithm{"ga"};
+  int population_size{14};
+  int elite_count{1};
+  double crossover_fraction{0.8};
+  int generations{200};
+  /// Stop as soon as the best fitness is <= this (MATLAB FitnessLimit; -inf disables).
+  double fitness_limit{0.7};
+  /// Stop when the best improved by less than function_tolerance (relative) over this many generations.
+  int stall_generations{50};
+  double function_tolerance{1e-6};
+  /// "stochastic_uniform" | "tournament" | "roulette"
+  std::string selection{"stochastic_uniform"};
+  int tournament_size{4};
+  /// "scattered" | "intermediate" | "blend"
+  std::string crossover{"scattered"};
+  /// "adaptive_feasible" | "gaussian"
+  std::string mutation{"adaptive_feasible"};
+  /// Gaussian mutation: initial sigma as a fraction of each gene's range, and its shrink per
+  /// generation (MATLAB Scale and Shrink).
+  double mutation_scale{1.0};
+  double mutation_shrink{1.0};
+  /// Initial population range; empty means the bounds.
+  std::vector<double> init_lower;
+  std::vector<double> init_upper;
+  /// Evaluation budget for random search and steady-state (0: population_size * generations).
+  long long max_evaluations{0};
+  /// Individuals per job message when evaluations are quick (farm batching).
+  int batch_size{1};
+};
+
+/// Reads ga.* strictly (unknown keys rejected); `dimension` checks init ranges.
+GaOptions read_ga_options(ConfigReader& ga, std::size_t dimension);
+
+}  // namespace gripfarm

@@ -1,0 +1,151 @@
+#include "common/object_shape.hpp"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace gripfarm {
+
+namespace {
+
+SurfacePoint circle_query(const Vec2& centre, double radius, const Vec2& p) {
+  const Vec2 d = p - centre;
+  const double len = d.norm();
+  return {len - radius, len > 0 ? Vec2(d / len) : Vec2(0, 1)};
+}
+
+/// Polygon signed distance: nearest edge for the magnitude, even-odd crossings for the sign.
+SurfacePoint polygon_query(const std::vector<Vec2>& pts, const Vec2& p) {
+  double best = std::numeric_limits<double>::infinity();
+  Vec2 closest = pts[0];
+  bool inside = false;
+  const std::size_t n = pts.size();
+  for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
+    const Vec2& a = pts[j];
+    const Vec2& b = pts[i];
+    const Vec2 ab = b - a;
+    const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    const Vec2 c = a + t * ab;
+    const double d2 = (p - c).squaredNorm();
+    if (d2 < best) {
+      best = d2;
+      closest = c;
+    }
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      inside = !inside;
+    }
+  }
+  const double dist = std::sqrt(best);
+  Vec2 normal = p - closest;
+  if (dist > 1e-15) {
+    normal /= dist;
+    if (inside) normal = -normal;
+  } else {
+    // On the contour: use the outward normal of the nearest edge.
+    for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
+      const Vec2 ab = pts[i] - pts[j];
+      const double t = (p - pts[j]).dot(ab) / ab.squaredNorm();
+      if (t >= 0 && t <= 1 && (pts[j] + t * ab - p).norm() < 1e-12) {
+        double area2 = 0;
+        for (std::size_t k = 0, m = n - 1; k < n; m = k++) {
+          area2 += pts[m].x() * pts[k].y() - pts[k].x() * pts[m].y();
+        }
+        const Vec2 right(ab.y(), -ab.x());  // outward for a counter-clockwise contour
+        normal = (area2 > 0 ? right : Vec2(-right)).normalized();
+        break;
+      }
+    }
+  }
+  return {inside ? -dist : dist, normal};
+}
+
+SurfacePoint rounded_box_query(const Vec2& centre, const Vec2& half, double r, const Vec2& p) {
+  const Vec2 local = p - centre;
+  const Vec2 sign(local.x() < 0 ? -1.0 : 1.0, local.y() < 0 ? -1.0 : 1.0);
+  const Vec2 q = local.cwiseAbs() - (half - Vec2(r, r));
+  if (q.x() > 0 && q.y() > 0) {  // near a rounded corner
+    const double len = q.norm();
+    return {len - r, Vec2(q.cwiseProduct(sign) / len)};
+  }
+  if (q.x() > q.y()) return {q.x() - r, Vec2(sign.x(), 0)};
+  return {q.y() - r, Vec2(0, sign.y())};
+}
+
+bool contour_mirror_symmetric(const std::vector<Vec2>& pts, double tolerance) {
+  for (const Vec2& p : pts) {
+    const Vec2 mirrored(-p.x(), p.y());
+    bool found = false;
+    for (const Vec2& q : pts) found = found || (q - mirrored).norm() < tolerance;
+    if (!found) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+ObjectShape ObjectShape::from_spec(const ObjectSpec& spec, double scale) {
+  ObjectShape s;
+  switch (spec.type) {
+    case ObjectType::kCylinder:
+    case ObjectType::kSphere: {
+      const double r = spec.radius_mm * scale;
+      s.shape_ = Circle{Vec2(0, r), r};
+      s.top_y_ = 2 * r;
+      s.half_width_ = r;
+      break;
+    }
+    case ObjectType::kPrism: {
+      const double h = spec.height_mm * scale;
+      const double half_base = h * std::tan(spec.half_angle_deg * std::numbers::pi / 180.0);
+      s.shape_ = Polygon{{Vec2(-half_base, 0), Vec2(half_base, 0), Vec2(0, h)}};
+      s.top_y_ = h;
+      s.half_width_ = half_base;
+      break;
+    }
+    case ObjectType::kBox: {
+      const Vec2 half(spec.width_mm * scale / 2, spec.height_mm * scale / 2);
+      s.shape_ = RoundedBox{Vec2(0, half.y()), half, spec.edge_radius_mm * scale};
+      s.top_y_ = 2 * half.y();
+      s.half_width_ = half.x();
+      break;
+    }
+    case ObjectType::kPolygon: {
+      std::vector<Vec2> pts;
+      double top = -std::numeric_limits<double>::infinity(), extent = 0;
+      for (const auto& p : spec.points_mm) {
+        pts.emplace_back(p[0] * scale, p[1] * scale);
+        top = std::max(top, p[1] * scale);
+        extent = std::max(extent, std::abs(p[0] * scale));
+      }
+      s.symmetric_ = contour_mirror_symmetric(pts, 1e-9 * std::max(extent, top));
+      s.shape_ = Polygon{std::move(pts)};
+      s.top_y_ = top;
+      s.half_width_ = extent;
+      break;
+    }
+  }
+  return s;
+}
+
+SurfacePoint ObjectShape::query(const Vec2& p) const {
+  if (const auto* c = std::get_if<Circle>(&shape_)) return circle_query(c->centre, c->radius, p);
+  if (const auto* b = std::get_if<RoundedBox>(&shape_)) {
+    return rounded_box_query(b->centre, b->half_extent, b->corner_radius, p);
+  }
+  return polygon_query(std::get<Polygon>(shape_).points, p);
+}
+
+double ObjectShape::vertical_clearance(const Vec2& p, double radius, double limit) const {
+  // Sphere tracing along -y: a signed distance never overestimates the free path.
+  const double tolerance = 1e-6 * std::max(top_y_, half_width_);
+  double travelled = 0;
+  while (travelled < limit) {
+    const double gap = signed_distance(Vec2(p.x(), p.y() - travelled)) - radius;
+    if (gap <= tolerance) return travelled;
+    travelled += gap;
+  }
+  return limit;
+}
+
+}  // namespace gripfarm

@@ -1,0 +1,59 @@
+#pragma once
+// The object as a 2D contour standing on the ground (y = 0): inside test, signed distance and
+// outward normal. Built from an ObjectSpec in any length unit (`scale` converts from mm).
+
+#include <variant>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/scenario.hpp"
+
+namespace gripfarm {
+
+using Vec2 = Eigen::Vector2d;
+
+struct SurfacePoint {
+  double distance{0};  ///< signed: negative inside the object
+  Vec2 normal{0, 1};   ///< outward unit normal of the contour nearest the query point
+};
+
+class ObjectShape {
+ public:
+  /// `scale`: length units per mm (1 for mm, 1e-3 for metres).
+  static ObjectShape from_spec(const ObjectSpec& spec, double scale);
+
+  SurfacePoint query(const Vec2& p) const;
+  double signed_distance(const Vec2& p) const { return query(p).distance; }
+
+  double top_y() const { return top_y_; }
+  /// Largest |x| of the contour.
+  double half_width() const { return half_width_; }
+  /// True when the contour is its own mirror image about x = 0.
+  bool mirror_symmetric() const { return symmetric_; }
+
+  /// How far a disc of `radius` at `p` can move straight down before touching the object;
+  /// returns `limit` if it never touches within it.
+  double vertical_clearance(const Vec2& p, double radius, double limit) const;
+
+ private:
+  struct Circle {
+    Vec2 centre;
+    double radius;
+  };
+  struct RoundedBox {
+    Vec2 centre;
+    Vec2 half_extent;
+    double corner_radius;
+  };
+  struct Polygon {
+    std::vector<Vec2> points;
+  };
+
+  std::variant<Circle, RoundedBox, Polygon> shape_;
+  double top_y_{0};
+  double half_width_{0};
+  bool symmetric_{true};
+};
+
+}  // namespace gripfarm

@@ -1,0 +1,147 @@
+#pragma once
+// A scenario: everything one optimisation or evaluation needs — object, environment, material,
+// contact model, penalties, bounds, optimiser options and timeout. Loaded strictly from JSON
+// (docs/scenario.md lists every key with unit and default). Thesis units (mm, deg, g) live here;
+// the simulation converts to SI.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/ga_options.hpp"
+#include "common/genes.hpp"
+
+namespace gripfarm {
+
+enum class ObjectType { kCylinder, kSphere, kPrism, kBox, kPolygon };
+std::string to_string(ObjectType type);
+
+struct ObjectSpec {
+  ObjectType type{ObjectType::kCylinder};
+  double mass_g{10};
+  double mu{0.72};
+  double radius_mm{23.6};       ///< cylinder, sphere
+  double height_mm{31};         ///< prism, box
+  double half_angle_deg{45};    ///< prism: half the apex angle
+  double width_mm{28};          ///< box
+  double edge_radius_mm{3};     ///< box
+  std::vector<std::array<double, 2>> points_mm;  ///< polygon: closed contour, any orientation
+};
+
+struct EnvironmentSpec {
+  double pos_ground_mm{90};   ///< start height of the attachment point E above the ground
+  double descent_mm{30};      ///< C: how far E is driven down
+  double speed_mm_s{8};       ///< v
+  double gravity_m_s2{9.81};
+};
+
+struct MaterialSpec {
+  double youngs_modulus_pa{8.9e6};
+  double density_kg_m3{980};
+  double thickness_mm{7};
+  double damping{0.01};  ///< torsional joint damping, N·m·s/rad
+};
+
+struct ElementCounts {
+  int upper{5};     ///< top beam (odd: the middle element carries E)
+  int vertical{5};  ///< each vertical beam
+  int tip{3};       ///< each tip
+};
+
+struct ContactSpec {
+  double stiffness_n_m{1e5};
+  double damping_n_s_m{0};
+  int points_per_tip{8};
+};
+
+struct SimulationSpec {
+  double time_step_s{0.005};
+  /// Hold time at the lowest position before the final state is read.
+  double settle_s{1.0};
+  /// The free descent is skipped down to this clearance above the first contact.
+  double approach_clearance_mm{3.0};
+  /// Simulate one half and mirror it when design and object are mirror-symmetric.
+  bool use_symmetry{true};
+};
+
+/// Fitness given to designs that cannot be built or cannot work, each with its reason code.
+struct PenaltySpec {
+  double tip_crossing{370};    ///< pre-check: the tips would cross before any contact
+  double upper_edge_hit{100};  ///< beams reach into the object (pre- and post-check)
+  double beam_crossing{380};   ///< post-check: a vertical beam crossed the centre line
+  double tips_crossing{380};   ///< post-check: right tip end left of the left tip end
+  double not_low_enough{70};   ///< post-check: beam ends not low enough to hold the object
+  double no_contact{350};      ///< post-check: no supporting force at all
+  double timeout{40};          ///< the thesis' timer: simulation exceeded timeout_s
+  double crashed{40};          ///< the simulation process died twice
+  double unstable{400};        ///< the simulation produced non-finite values
+  /// not_low_enough fires when a beam end stays above object top minus this depth (mm).
+  double low_enough_depth_mm{0};
+};
+
+struct Bounds {
+  std::vector<double> lower;
+  std::vector<double> upper;
+};
+
+/// Deliberate faults for testing the farm (all off by default); decided per genes so they are
+/// reproducible.
+struct FaultSpec {
+  double hang_probability{0};   ///< evaluation never returns (tests timeout handling)
+  double crash_probability{0};  ///< evaluation aborts the process (tests crash handling)
+};
+
+/// Analytic objectives for exercising optimisers and the farm without the simulator.
+struct SyntheticSpec {
+  std::string function{"sphere"};  ///< sphere | rastrigin | rosenbrock
+  double mean_sleep_s{0.01};
+  std::string distribution{"constant"};  ///< constant | exponential | pareto (heavy-tailed)
+  double pareto_shape{1.5};
+};
+
+struct Scenario {
+  std::string name{"unnamed"};
+  std::string objective{"gripper"};  ///< gripper | sphere | rastrigin | rosenbrock | synthetic
+  int dimension{8};
+  ObjectSpec object;
+  EnvironmentSpec environment;
+  MaterialSpec material;
+  ElementCounts elements;
+  ContactSpec contact;
+  SimulationSpec simulation;
+  PenaltySpec penalties;
+  double lift_threshold{16};
+  double timeout_s{10};
+  Bounds bounds;
+  GaOptions ga;
+  std::uint64_t seed{1};
+  std::optional<Genes> example_genes;
+  FaultSpec fault;
+  SyntheticSpec synthetic;
+
+  /// The validated document (overrides applied), as written to a run's snapshot.
+  nlohmann::json source;
+
+  bool is_gripper() const { return objective == "gripper"; }
+};
+
+/// Parses a scenario document; `overrides` are "dotted.key=value" strings (value as JSON, else
+/// as a string) applied before validation. Throws ConfigError naming the key and the problem.
+Scenario parse_scenario(const nlohmann::json& document,
+                        const std::vector<std::string>& overrides = {});
+/// Reads and parses a file; errors are prefixed with the file name.
+Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// Thesis-style default gene bounds derived from the object and environment (MODEL.md §6).
+Bounds default_gene_bounds(const ObjectSpec& object, const EnvironmentSpec& env,
+                           const ElementCounts& counts);
+
+/// Stable 64-bit FNV-1a hash of the canonical scenario document, as hex.
+std::string scenario_hash(const Scenario& scenario);
+
+}  // namespace gripfarm

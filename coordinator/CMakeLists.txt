@@ -1,0 +1,11 @@
+# gripfarm_ga: the optimisers (coordinator/optimizers/*.cpp), testable without ZeroMQ or ODE.
+# gripfarm_coordinator: dispatch, journal and run control (coordinator/*.cpp), links ZeroMQ.
+file(GLOB GRIPFARM_GA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/optimizers/*.cpp)
+add_library(gripfarm_ga STATIC ${GRIPFARM_GA_SOURCES})
+target_link_libraries(gripfarm_ga PUBLIC gripfarm_common PRIVATE gripfarm_warnings)
+
+file(GLOB GRIPFARM_COORDINATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(GRIPFARM_COORDINATOR_SOURCES)
+  add_library(gripfarm_coordinator STATIC ${GRIPFARM_COORDINATOR_SOURCES})
+  target_link_libraries(gripfarm_coordinator PUBLIC gripfarm_ga cppzmq PRIVATE gripfarm_warnings)
+endif()
