@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 10> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 11> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -16,6 +16,7 @@ constexpr std::array<std::pair<Reason, const char*>, 10> kReasonCodes{{
     {Reason::kTipsCrossing, "tips_crossing"},
     {Reason::kNotLowEnough, "not_low_enough"},
     {Reason::kNoContact, "no_contact"},
+    {Reason::kHitsGround, "hits_ground"},
     {Reason::kTimeout, "timeout"},
     {Reason::kCrashed, "crashed"},
     {Reason::kUnstable, "unstable"},
@@ -92,6 +93,8 @@ nlohmann::json to_json(const EvalResult& r) {
       {"contacts", contacts},
       {"tips_mm", {{"left", point(r.tip_left_mm)}, {"right", point(r.tip_right_mm)}}},
       {"beam_ends_mm", {{"left", point(r.beam_end_left_mm)}, {"right", point(r.beam_end_right_mm)}}},
+      {"drive_force_n", point(r.drive_force_n)},
+      {"ground_force_n", r.ground_force_n},
       {"steps", r.steps},
       {"sim_time_s", r.sim_time_s},
       {"wall_time_s", r.wall_time_s},
@@ -143,6 +146,8 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
     r.beam_end_left_mm = read_point(j["beam_ends_mm"].at("left"), "result.beam_ends_mm.left");
     r.beam_end_right_mm = read_point(j["beam_ends_mm"].at("right"), "result.beam_ends_mm.right");
   }
+  if (j.contains("drive_force_n")) r.drive_force_n = read_point(j["drive_force_n"], "result.drive_force_n");
+  r.ground_force_n = j.value("ground_force_n", 0.0);
   r.steps = j.value("steps", 0LL);
   r.sim_time_s = j.value("sim_time_s", 0.0);
   r.wall_time_s = j.value("wall_time_s", 0.0);

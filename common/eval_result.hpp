@@ -20,6 +20,7 @@ enum class Reason {
   kTipsCrossing,  ///< the tip ends crossed each other
   kNotLowEnough,  ///< beam ends not low enough to hold the object
   kNoContact,     ///< no supporting force (the thesis' Inf)
+  kHitsGround,    ///< the tips press into the table the object stands on
   kTimeout,       ///< exceeded the wall-clock limit and was killed
   kCrashed,       ///< the evaluating process died
   kUnstable,      ///< the simulation produced non-finite values
@@ -55,6 +56,8 @@ struct EvalResult {
   std::vector<ContactReport> contacts;
   Point2 tip_left_mm{}, tip_right_mm{};            ///< tip ends
   Point2 beam_end_left_mm{}, beam_end_right_mm{};  ///< bottom ends of the vertical beams
+  Point2 drive_force_n{};  ///< force the robot exerts on the gripper at E, final state
+  double ground_force_n{0};  ///< upward force of the table on the tips, final state
   long long steps{0};
   double sim_time_s{0};
   double wall_time_s{0};

@@ -153,6 +153,7 @@ PenaltySpec default_penalties(ObjectType type) {
     p.tips_crossing = 70;
     p.not_low_enough = 70;
     p.no_contact = 50;
+    p.hits_ground = 70;
     p.low_enough_depth_mm = 6;
   }
   return p;
@@ -165,6 +166,8 @@ PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
   p.tips_crossing = r.number("tips_crossing", p.tips_crossing, 0.0);
   p.not_low_enough = r.number("not_low_enough", p.not_low_enough, 0.0);
   p.no_contact = r.number("no_contact", p.no_contact, 0.0);
+  p.hits_ground = r.number("hits_ground", p.hits_ground, 0.0);
+  p.ground_force_limit_n = r.number("ground_force_limit_n", p.ground_force_limit_n, 0.0);
   p.timeout = r.number("timeout", p.timeout, 0.0);
   p.crashed = r.number("crashed", p.crashed, 0.0);
   p.unstable = r.number("unstable", p.unstable, 0.0);
@@ -302,6 +305,8 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     auto sim = r.child("simulation");
     s.simulation.time_step_s = sim.number("time_step_s", s.simulation.time_step_s, 0.0, 0.1, true);
     s.simulation.settle_s = sim.number("settle_s", s.simulation.settle_s, 0.0, 3600.0);
+    s.simulation.settle_step_factor = sim.number("settle_step_factor", s.simulation.settle_step_factor, 1.0, 1000.0);
+    s.simulation.rest_speed_mm_s = sim.number("rest_speed_mm_s", s.simulation.rest_speed_mm_s, 0.0, std::nullopt, true);
     s.simulation.approach_clearance_mm = sim.number("approach_clearance_mm", s.simulation.approach_clearance_mm, 0.0);
     s.simulation.use_symmetry = sim.boolean("use_symmetry", s.simulation.use_symmetry);
     sim.reject_unknown();

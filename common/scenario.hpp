@@ -61,8 +61,12 @@ struct ContactSpec {
 
 struct SimulationSpec {
   double time_step_s{0.005};
-  /// Hold time at the lowest position before the final state is read.
-  double settle_s{1.0};
+  /// Longest hold at the lowest position; the hold ends earlier once the gripper is at rest.
+  double settle_s{10.0};
+  /// The hold is stepped at time_step_s times this factor (implicit springs allow it).
+  double settle_step_factor{2.0};
+  /// At rest: no element centre moves faster than this.
+  double rest_speed_mm_s{0.01};
   /// The free descent is skipped down to this clearance above the first contact.
   double approach_clearance_mm{3.0};
   /// Simulate one half and mirror it when design and object are mirror-symmetric.
@@ -77,11 +81,13 @@ struct PenaltySpec {
   double tips_crossing{380};   ///< post-check: right tip end left of the left tip end
   double not_low_enough{70};   ///< post-check: beam ends not low enough to hold the object
   double no_contact{350};      ///< post-check: no supporting force at all
+  double hits_ground{360};     ///< post-check: tips press into the table harder than ground_force_limit_n
   double timeout{40};          ///< the thesis' timer: simulation exceeded timeout_s
   double crashed{40};          ///< the simulation process died twice
   double unstable{400};        ///< the simulation produced non-finite values
   /// not_low_enough fires when a beam end stays above object top minus this depth (mm).
   double low_enough_depth_mm{0};
+  double ground_force_limit_n{0.01};
 };
 
 struct Bounds {

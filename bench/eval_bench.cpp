@@ -1,0 +1,81 @@
+// Median wall time of one gripper evaluation per bundled scenario, over random genes drawn
+// uniformly inside each scenario's bounds. Also prints the share of designs that were simulated
+// (not rejected by the pre-check) and the best design seen.
+//
+//   build/bench/eval_bench [samples=200] [scenario.json ...]
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common/scenario.hpp"
+#include "worker/simulate.hpp"
+
+using gripfarm::Genes;
+using gripfarm::kGeneCount;
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int samples = 200;
+  std::vector<std::string> files;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.ends_with(".json")) {
+      files.push_back(arg);
+    } else {
+      samples = std::stoi(arg);
+    }
+  }
+  if (files.empty()) {
+    for (const char* name : {"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"}) {
+      files.push_back(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json");
+    }
+  }
+  std::printf("%-10s %8s %12s %12s %12s %10s %10s  %s\n", "scenario", "samples", "median_ms", "sim_med_ms",
+              "p90_ms", "simulated", "ok", "best (fitness: genes)");
+  for (const std::string& file : files) {
+    const gripfarm::Scenario s = gripfarm::load_scenario(file);
+    std::mt19937_64 rng(12345);
+    std::vector<double> all_ms, simulated_ms;
+    int ok = 0;
+    double best = 1e300;
+    Genes best_genes;
+    for (int k = 0; k < samples; ++k) {
+      std::array<double, kGeneCount> v{};
+      for (std::size_t i = 0; i < kGeneCount; ++i) {
+        v[i] = std::uniform_real_distribution<double>(s.bounds.lower[i], s.bounds.upper[i])(rng);
+      }
+      const Genes g = Genes::from_array(v);
+      const auto t0 = std::chrono::steady_clock::now();
+      const gripfarm::EvalResult r = gripfarm::simulate_gripper(s, g);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      all_ms.push_back(ms);
+      if (r.simulated) simulated_ms.push_back(ms);
+      if (!r.penalised) ++ok;
+      if (r.fitness < best) {
+        best = r.fitness;
+        best_genes = g;
+      }
+    }
+    std::sort(all_ms.begin(), all_ms.end());
+    const auto bv = best_genes.to_array();
+    std::printf("%-10s %8d %12.2f %12.2f %12.2f %10zu %10d  %.3f:", s.name.c_str(), samples, median(all_ms),
+                median(simulated_ms), all_ms[all_ms.size() * 9 / 10], simulated_ms.size(), ok, best);
+    for (double x : bv) std::printf(" %.2f", x);
+    std::printf("\n");
+  }
+  return 0;
+}

@@ -1,0 +1,215 @@
+// The gripper simulation against physical expectations: force balance, mirror symmetry, mass and
+// friction scaling, determinism, time-step convergence, and every penalty path.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/scenario.hpp"
+#include "worker/simulate.hpp"
+
+namespace gripfarm {
+namespace {
+
+Scenario bundled(const std::string& name, const std::vector<std::string>& overrides = {}) {
+  return load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json", overrides);
+}
+
+EvalResult simulate_example(const std::string& name, const std::vector<std::string>& overrides = {}) {
+  const Scenario s = bundled(name, overrides);
+  return simulate_gripper(s, *s.example_genes);
+}
+
+double gripper_weight_n(const Scenario& s, const Genes& g) {
+  const auto& n = s.elements;
+  const double volume_mm3 = s.material.thickness_mm * (n.upper * g.l1_mm * g.w1_mm + 2 * n.vertical * g.l2_mm * g.w2_mm +
+                                                       2 * n.tip * g.l3_mm * g.w3_mm);
+  return s.material.density_kg_m3 * volume_mm3 * 1e-9 * s.environment.gravity_m_s2;
+}
+
+const std::vector<std::string> kScenarios{"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"};
+
+TEST(Simulate, EveryBundledExampleDesignTouchesItsObjectAndScores) {
+  for (const std::string& name : kScenarios) {
+    const EvalResult r = simulate_example(name);
+    EXPECT_FALSE(r.penalised) << name << ": " << reason_code(r.reason);
+    EXPECT_TRUE(r.simulated) << name;
+    EXPECT_FALSE(r.contacts.empty()) << name;
+    EXPECT_GT(r.f_support_n, 0) << name;
+    EXPECT_DOUBLE_EQ(r.fitness, r.f_weight_n / r.f_support_n) << name;
+  }
+}
+
+TEST(Simulate, ContactForcesBalanceTheDriveAndTheGrippersWeightAtTheFinalState) {
+  for (const std::string& name : {"cylinder", "box", "prism45", "polygon"}) {
+    const Scenario s = bundled(name);
+    const EvalResult r = simulate_gripper(s, *s.example_genes);
+    ASSERT_FALSE(r.contacts.empty()) << name;
+    // Forces on the gripper: drive + object contacts + table + gravity = 0.
+    double fx = r.drive_force_n[0], fy = r.drive_force_n[1] + r.ground_force_n - gripper_weight_n(s, *s.example_genes);
+    double scale = gripper_weight_n(s, *s.example_genes);
+    for (const ContactReport& c : r.contacts) {
+      fx -= c.normal_force_n * c.normal[0];  // c.normal is the push on the object
+      fy -= c.normal_force_n * c.normal[1];
+      scale = std::max(scale, c.normal_force_n);
+    }
+    EXPECT_NEAR(fx, 0, 0.01 * scale) << name;
+    EXPECT_NEAR(fy, 0, 0.01 * scale) << name;
+  }
+}
+
+TEST(Simulate, MirrorSymmetricDesignGivesMirrorSymmetricContactsWhenBothHalvesAreSimulated) {
+  // A symmetric hexagon, simulated as two independent halves (no symmetry shortcut).
+  const std::vector<std::string> hexagon{
+      "object={\"type\":\"polygon\",\"mass_g\":8,\"mu\":0.7,"
+      "\"points_mm\":[[-12,0],[12,0],[16,16],[10,34],[-10,34],[-16,16]]}",
+      "simulation.use_symmetry=false"};
+  const Scenario s = bundled("polygon", hexagon);
+  const EvalResult r = simulate_gripper(s, *s.example_genes);
+  ASSERT_FALSE(r.contacts.empty());
+  std::vector<const ContactReport*> left, right;
+  for (const auto& c : r.contacts) (c.side == "left" ? left : right).push_back(&c);
+  ASSERT_EQ(left.size(), right.size());
+  for (std::size_t i = 0; i < left.size(); ++i) {
+    EXPECT_EQ(left[i]->index, right[i]->index);
+    EXPECT_NEAR(left[i]->normal_force_n, right[i]->normal_force_n, 1e-6 * right[i]->normal_force_n);
+    EXPECT_NEAR(left[i]->position_mm[0], -right[i]->position_mm[0], 1e-6);
+    EXPECT_NEAR(left[i]->position_mm[1], right[i]->position_mm[1], 1e-6);
+  }
+  EXPECT_NEAR(r.tip_left_mm[0], -r.tip_right_mm[0], 1e-6);
+  EXPECT_NEAR(r.drive_force_n[0], 0, 1e-6 * std::abs(r.drive_force_n[1]));
+}
+
+TEST(Simulate, SymmetryShortcutAgreesWithTheFullModel) {
+  const EvalResult half = simulate_example("cylinder");
+  const EvalResult full = simulate_example("cylinder", {"simulation.use_symmetry=false"});
+  EXPECT_NEAR(full.fitness, half.fitness, 1e-6 * half.fitness);
+  EXPECT_EQ(full.contacts.size(), half.contacts.size());
+}
+
+TEST(Simulate, SupportDoesNotDependOnTheObjectsMassSoFitnessScalesWithIt) {
+  const EvalResult light = simulate_example("cylinder", {"object.mass_g=10"});
+  const EvalResult heavy = simulate_example("cylinder", {"object.mass_g=25"});
+  EXPECT_EQ(light.f_support_n, heavy.f_support_n);
+  EXPECT_NEAR(heavy.fitness / light.fitness, 2.5, 1e-12);
+}
+
+TEST(Simulate, MoreFrictionNeverRaisesFitness) {
+  for (const std::string& name : {"cylinder", "box", "prism30"}) {
+    double previous = std::numeric_limits<double>::infinity();
+    for (const char* mu : {"0", "0.2", "0.5", "0.72", "1.0"}) {
+      const EvalResult r = simulate_example(name, {std::string("object.mu=") + mu});
+      if (r.penalised) continue;
+      EXPECT_LE(r.fitness, previous) << name << " mu " << mu;
+      previous = r.fitness;
+    }
+  }
+}
+
+TEST(Simulate, SameInputGivesBitIdenticalOutput) {
+  for (const std::string& name : {"cylinder", "polygon"}) {
+    EvalResult a = simulate_example(name);
+    EvalResult b = simulate_example(name);
+    a.wall_time_s = b.wall_time_s = 0;
+    EXPECT_EQ(to_json(a).dump(), to_json(b).dump()) << name;
+  }
+}
+
+TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
+  for (const std::string& name : kScenarios) {
+    const Scenario s = bundled(name);
+    const EvalResult coarse = simulate_gripper(s, *s.example_genes);
+    const Scenario fine_s = bundled(name, {"simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
+    const EvalResult fine = simulate_gripper(fine_s, *s.example_genes);
+    ASSERT_FALSE(coarse.penalised) << name;
+    ASSERT_FALSE(fine.penalised) << name;
+    EXPECT_NEAR(fine.fitness / coarse.fitness, 1.0, 0.02) << name;
+  }
+}
+
+TEST(Simulate, SkippingTheFreeDescentDoesNotChangeTheResult) {
+  for (const std::string& name : {"box", "prism15", "prism45"}) {
+    const EvalResult skipped = simulate_example(name);
+    const EvalResult full = simulate_example(name, {"simulation.approach_clearance_mm=1000"});
+    EXPECT_GT(full.steps, skipped.steps) << name;
+    EXPECT_NEAR(full.fitness / skipped.fitness, 1.0, 0.02) << name;
+  }
+}
+
+// Penalty paths, each reached with crafted genes.
+
+EvalResult simulate_genes(const std::string& scenario, const std::string& genes,
+                          const std::vector<std::string>& overrides = {}) {
+  return simulate_gripper(bundled(scenario, overrides), Genes::parse_csv(genes));
+}
+
+TEST(Penalties, TipCrossingIsDecidedWithoutSimulating) {
+  // c - a = 3*6 - 0 >= 5*2/2: the straight tips reach past the centre line.
+  const EvalResult r = simulate_genes("cylinder", "2,3,10,3,6,3,0,0");
+  EXPECT_EQ(r.reason, Reason::kTipCrossing);
+  EXPECT_EQ(r.fitness, 370);
+  EXPECT_FALSE(r.simulated);
+  EXPECT_EQ(r.steps, 0);
+}
+
+TEST(Penalties, UpperEdgeHitOnABoxIsDecidedWithoutSimulating) {
+  // n_upper*l1/2 + a = 10 <= 14 (half the box width): the beams come down on the lid.
+  const EvalResult r = simulate_genes("box", "4,3,10,3,3,3,0,80");
+  EXPECT_EQ(r.reason, Reason::kUpperEdgeHit);
+  EXPECT_EQ(r.fitness, 100);
+  EXPECT_FALSE(r.simulated);
+}
+
+TEST(Penalties, BeamsReachingIntoTheCylinderAreAnUpperEdgeHit) {
+  const EvalResult r = simulate_genes("cylinder", "7,3,10,3,5,3,0,30");
+  EXPECT_EQ(r.reason, Reason::kUpperEdgeHit);
+  EXPECT_TRUE(r.simulated);
+  EXPECT_EQ(r.fitness, 100);
+}
+
+TEST(Penalties, InwardBeamsCrossingTheCentreLineAreABeamCrossing) {
+  // alpha = -20: the beams lean inwards past x = 0; the tips point outwards so the pre-check
+  // passes. A small sphere keeps the beams clear of the object.
+  const EvalResult r = simulate_genes("sphere", "4,3,10,3,5,3,-20,100", {"object.radius_mm=3"});
+  EXPECT_EQ(r.reason, Reason::kBeamCrossing);
+  EXPECT_EQ(r.fitness, 380);
+  EXPECT_LT(r.beam_end_right_mm[0], 0);
+}
+
+TEST(Penalties, TipsThatSagPastEachOtherAreATipsCrossing) {
+  // Outward-splayed beams swing inwards under gravity; the inward tips end 0.6 mm short of the
+  // centre line at rest, so the pre-check passes and the sag makes them cross.
+  const EvalResult r = simulate_genes("sphere", "4,3,8,3,9.8,3,30,30",
+                                      {"object.radius_mm=2", "material.youngs_modulus_pa=1e6"});
+  EXPECT_EQ(r.reason, Reason::kTipsCrossing);
+  EXPECT_EQ(r.fitness, 380);
+  EXPECT_LT(r.tip_right_mm[0], r.tip_left_mm[0]);
+}
+
+TEST(Penalties, ShortBeamsThatStayAboveTheObjectAreNotLowEnough) {
+  const EvalResult r = simulate_genes("cylinder", "9,3,2,3,3,3,5,30");
+  EXPECT_EQ(r.reason, Reason::kNotLowEnough);
+  EXPECT_EQ(r.fitness, 70);
+}
+
+TEST(Penalties, TipsMissingTheObjectAreNoContact) {
+  const EvalResult r = simulate_genes("cylinder", "9.4,3,8,3,3,3,20,20");
+  EXPECT_EQ(r.reason, Reason::kNoContact);
+  EXPECT_EQ(r.fitness, 350);
+  EXPECT_EQ(r.f_support_n, 0);
+}
+
+TEST(Penalties, TipsDrivenIntoTheTableAreHitsGround) {
+  // Long straight-down beams: the robot pushes the tips into the table.
+  const EvalResult r = simulate_genes("cylinder", "9,3,12,3,5,3,5,35", {"environment.pos_ground_mm=85"});
+  EXPECT_EQ(r.reason, Reason::kHitsGround);
+  EXPECT_GT(r.ground_force_n, 0.01);
+}
+
+TEST(Penalties, PenaltyValuesComeFromTheScenario) {
+  const EvalResult r = simulate_genes("cylinder", "2,3,10,3,6,3,0,0", {"penalties.tip_crossing=123"});
+  EXPECT_EQ(r.fitness, 123);
+}
+
+}  // namespace
+}  // namespace gripfarm

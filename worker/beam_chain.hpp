@@ -1,0 +1,75 @@
+#pragma once
+// A planar chain of rigid beam elements in an ODE world, joined by revolute joints about z with
+// implicit torsional spring-dampers (a hinge stop at lo = hi = 0 whose ERP/CFM encode k and b).
+// The first joint ties element 0 to a root body (or to the static world when the root is 0).
+
+#include <vector>
+
+#include <ode/ode.h>
+
+#include "common/object_shape.hpp"
+
+namespace gripfarm {
+
+struct ChainElement {
+  Vec2 start;  ///< m; the joint to the previous element (or root) sits here
+  Vec2 end;    ///< m
+  double width_m{0};
+};
+
+/// Bending stiffness E·I of a rectangular section w × h (I = h·w³/12), N·m².
+double bending_stiffness(double youngs_modulus_pa, double width_m, double thickness_m);
+
+/// A joint standing for half of each neighbouring element: compliance l_a/(2·EI_a) + l_b/(2·EI_b).
+/// Pass ei = infinity for a rigid (clamped) side. Returns N·m/rad.
+double joint_stiffness(double length_a_m, double ei_a, double length_b_m, double ei_b);
+
+/// ERP and CFM that make an ODE constraint row act as a spring k with damper b at step h.
+struct SoftConstraint {
+  double erp{0};
+  double cfm{0};
+};
+SoftConstraint spring_damper(double stiffness, double damping, double time_step_s);
+
+class BeamChain {
+ public:
+  /// `stiffness[i]` (N·m/rad) belongs to the joint at element i's start. Elements are cuboids of
+  /// length |end − start|, width, `thickness_m` (along z) and `density`.
+  BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElement>& elements,
+            const std::vector<double>& stiffness, double damping, double thickness_m,
+            double density_kg_m3);
+
+  // ODE holds a pointer to root_feedback_, so the chain stays where it was built.
+  BeamChain(const BeamChain&) = delete;
+  BeamChain& operator=(const BeamChain&) = delete;
+
+  /// Re-derives every joint's ERP/CFM for the step size (they depend on it).
+  void set_time_step(double time_step_s);
+
+  std::size_t size() const { return bodies_.size(); }
+  dBodyID body(std::size_t i) const { return bodies_[i]; }
+  double length(std::size_t i) const { return lengths_[i]; }
+  double width(std::size_t i) const { return widths_[i]; }
+  double total_mass() const { return total_mass_; }
+
+  /// World position of the point at signed distance s from element i's centre along its axis.
+  Vec2 point(std::size_t i, double s) const;
+  Vec2 start(std::size_t i) const { return point(i, -lengths_[i] / 2); }
+  Vec2 end(std::size_t i) const { return point(i, lengths_[i] / 2); }
+  Vec2 centre(std::size_t i) const;
+  /// Element i's axis angle from world +x, rad.
+  double angle(std::size_t i) const;
+
+  /// Force (N) the root exerted on element 0 during the last step.
+  Vec2 root_force() const;
+
+ private:
+  std::vector<dBodyID> bodies_;
+  std::vector<dJointID> joints_;
+  std::vector<double> lengths_, widths_, stiffness_;
+  double damping_{0};
+  double total_mass_{0};
+  dJointFeedback root_feedback_{};
+};
+
+}  // namespace gripfarm
