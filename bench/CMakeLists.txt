@@ -7,3 +7,11 @@ foreach(source ${GRIPFARM_BENCH_SOURCES})
   target_compile_definitions(${name} PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
 endforeach()
+
+# --- optimizer_bench: pagmo2's sga beside our optimisers when libpagmo-dev is installed -------
+find_package(Pagmo QUIET)
+if(Pagmo_FOUND AND TARGET optimizer_bench)
+  target_link_libraries(optimizer_bench PRIVATE Pagmo::pagmo)
+  target_compile_definitions(optimizer_bench PRIVATE GRIPFARM_HAVE_PAGMO)
+endif()
+# --- end optimizer_bench -----------------------------------------------------------------------

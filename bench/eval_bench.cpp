@@ -2,9 +2,13 @@
 // uniformly inside each scenario's bounds. Also prints the share of designs that were simulated
 // (not rejected by the pre-check) and the best design seen.
 //
-//   build/bench/eval_bench [samples=200] [scenario.json ...]
+//   build/bench/eval_bench [samples=200] [--convergence] [scenario.json ...]
+//
+// --convergence also simulates each design at half the time step and prints how many designs
+// change status or fitness by more than 2 %: the figure behind the default step.
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -30,10 +34,13 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   int samples = 200;
+  bool convergence = false;
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (arg.ends_with(".json")) {
+    if (arg == "--convergence") {
+      convergence = true;
+    } else if (arg.ends_with(".json")) {
       files.push_back(arg);
     } else {
       samples = std::stoi(arg);
@@ -48,6 +55,10 @@ int main(int argc, char** argv) {
               "p90_ms", "simulated", "ok", "best (fitness: genes)");
   for (const std::string& file : files) {
     const gripfarm::Scenario s = gripfarm::load_scenario(file);
+    const gripfarm::Scenario half_step = gripfarm::load_scenario(
+        file, {"simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
+    int compared = 0, status_changed = 0, over_2_percent = 0;
+    double worst_change = 0;
     std::mt19937_64 rng(12345);
     std::vector<double> all_ms, simulated_ms;
     int ok = 0;
@@ -63,6 +74,17 @@ int main(int argc, char** argv) {
       const gripfarm::EvalResult r = gripfarm::simulate_gripper(s, g);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       all_ms.push_back(ms);
+      if (convergence && r.simulated) {
+        const gripfarm::EvalResult fine = gripfarm::simulate_gripper(half_step, g);
+        ++compared;
+        if (fine.penalised != r.penalised || fine.reason != r.reason) {
+          ++status_changed;
+        } else if (!r.penalised) {
+          const double change = std::abs(fine.fitness / r.fitness - 1);
+          worst_change = std::max(worst_change, change);
+          if (change > 0.02) ++over_2_percent;
+        }
+      }
       if (r.simulated) simulated_ms.push_back(ms);
       if (!r.penalised) ++ok;
       if (r.fitness < best) {
@@ -76,6 +98,10 @@ int main(int argc, char** argv) {
                 median(simulated_ms), all_ms[all_ms.size() * 9 / 10], simulated_ms.size(), ok, best);
     for (double x : bv) std::printf(" %.2f", x);
     std::printf("\n");
+    if (convergence) {
+      std::printf("%-10s half step: %d compared, %d changed status, %d ok designs moved > 2%%, worst %.2f%%\n",
+                  s.name.c_str(), compared, status_changed, over_2_percent, 100 * worst_change);
+    }
   }
   return 0;
 }

@@ -27,7 +27,8 @@ GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   GaOptions o;
   o.algorithm = r.choice("algorithm", o.algorithm, {"ga", "ivakpour", "random", "steady_state"});
   o.population_size = static_cast<int>(r.integer("population_size", o.population_size, 2, 1000000));
-  o.elite_count = static_cast<int>(r.integer("elite_count", o.elite_count, 0, 1000000));
+  const long long five_percent = (o.population_size + 19) / 20;
+  o.elite_count = static_cast<int>(r.integer("elite_count", five_percent, 0, 1000000));
   if (o.elite_count >= o.population_size) {
     r.fail("elite_count", "must be < ga.population_size (" + std::to_string(o.population_size) + ")");
   }

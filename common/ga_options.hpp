@@ -14,8 +14,10 @@ struct GaOptions {
   /// "steady_state" (asynchronous: breeds one child whenever a result returns).
   std::string algorithm{"ga"};
   int population_size{14};
+  /// Scenario default: 5 % of population_size, rounded up (MATLAB's default).
   int elite_count{1};
-  double crossover_fraction{0.8};
+  /// MATLAB's default is 0.8; 0.6 (inside the thesis' 0.4-0.7) is markedly better on Rastrigin.
+  double crossover_fraction{0.6};
   int generations{200};
   /// Stop as soon as the best fitness is <= this (MATLAB FitnessLimit; -inf disables).
   double fitness_limit{0.7};

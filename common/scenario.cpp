@@ -242,7 +242,7 @@ Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env, cons
       break;
     }
   }
-  for (double& x : lo) x = std::max(x, 0.1);  // keep lengths physical for any object size
+  for (std::size_t i = 0; i < 6; ++i) lo[i] = std::max(lo[i], 0.1);  // lengths stay physical for any object
   return Bounds{lo, hi};
 }
 
@@ -300,6 +300,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     s.contact.stiffness_n_m = con.number("stiffness_n_m", stiff_object ? 1e5 : 1e4, 0.0, std::nullopt, true);
     s.contact.damping_n_s_m = con.number("damping_n_s_m", 0.0, 0.0);
     s.contact.points_per_tip = static_cast<int>(con.integer("points_per_tip", 8, 1, 1000));
+    s.contact.margin_mm = con.number("margin_mm", s.contact.margin_mm, 0.0, 1.0);
     con.reject_unknown();
 
     auto sim = r.child("simulation");

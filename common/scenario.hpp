@@ -57,14 +57,16 @@ struct ContactSpec {
   double stiffness_n_m{1e5};
   double damping_n_s_m{0};
   int points_per_tip{8};
+  /// A contact row is made this far before touching (it pushes only once the point is inside).
+  double margin_mm{0.01};
 };
 
 struct SimulationSpec {
-  double time_step_s{0.005};
+  double time_step_s{0.01};
   /// Longest hold at the lowest position; the hold ends earlier once the gripper is at rest.
   double settle_s{10.0};
   /// The hold is stepped at time_step_s times this factor (implicit springs allow it).
-  double settle_step_factor{2.0};
+  double settle_step_factor{5.0};
   /// At rest: no element centre moves faster than this.
   double rest_speed_mm_s{0.01};
   /// The free descent is skipped down to this clearance above the first contact.

@@ -83,6 +83,7 @@ class HalfModel {
     contacts_.reserve(2 * samples_.size());
     contact_k_ = s.contact.stiffness_n_m;
     contact_b_ = s.contact.damping_n_s_m;
+    margin_m_ = s.contact.margin_mm * kMetresPerMm;
   }
 
   void set_time_step(double h) {
@@ -117,8 +118,10 @@ class HalfModel {
     return v;
   }
 
+  /// Contacts start `margin` before touching, so a point resting at a tiny equilibrium depth keeps
+  /// its contact row between steps instead of switching it on and off every step.
   void add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q) {
-      if (q.distance >= tip_radius_m_) return;
+      if (q.distance >= tip_radius_m_ + margin_m_) return;
       const TipSample& ts = samples_[sample];
       dContact c{};
       c.surface.mode = dContactSoftERP | dContactSoftCFM;
@@ -152,6 +155,7 @@ class HalfModel {
     for (const ActiveContact& ac : contacts_) {
       const Vec2 force(ac.feedback.f1[0], ac.feedback.f1[1]);  // on the gripper
       const double fn = std::max(0.0, force.dot(ac.normal));
+      if (fn == 0 && ac.depth <= 0) continue;  // within the margin, not touching
       if (ac.ground) {
         out.ground_force_n += fn;
         continue;
@@ -216,6 +220,7 @@ class HalfModel {
     dJointFeedback feedback;
   };
   std::vector<ActiveContact> contacts_;
+  double margin_m_{0};
   double tip_radius_m_{0}, contact_k_{0}, contact_b_{0}, weight_n_{0}, h_{0};
   SoftConstraint contact_soft_;
 };

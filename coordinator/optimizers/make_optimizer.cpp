@@ -1,8 +1,21 @@
-#include "coordinator/optimizer.hpp"
 #include <stdexcept>
-// TEMPORARY placeholder until the optimisers land.
+
+#include "coordinator/optimizer.hpp"
+#include "coordinator/optimizers/check_options.hpp"
+#include "coordinator/optimizers/ivakpour_ga.hpp"
+#include "coordinator/optimizers/matlab_ga.hpp"
+#include "coordinator/optimizers/random_search.hpp"
+#include "coordinator/optimizers/steady_state_ga.hpp"
+
 namespace gripfarm {
-std::unique_ptr<Optimizer> make_optimizer(const GaOptions& o, const Bounds&, std::uint64_t) {
-  throw std::invalid_argument("ga.algorithm = " + o.algorithm + ": not implemented yet");
+
+std::unique_ptr<Optimizer> make_optimizer(const GaOptions& options, const Bounds& bounds,
+                                          std::uint64_t seed) {
+  check_ga_options(options);
+  if (options.algorithm == "ga") return std::make_unique<MatlabGa>(options, bounds, seed);
+  if (options.algorithm == "ivakpour") return std::make_unique<IvakpourGa>(options, bounds, seed);
+  if (options.algorithm == "random") return std::make_unique<RandomSearch>(options, bounds, seed);
+  return std::make_unique<SteadyStateGa>(options, bounds, seed);  // checked: steady_state
 }
+
 }  // namespace gripfarm

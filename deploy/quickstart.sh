@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The README's first command: installs the dependencies (apt-get), builds GripFarm, and runs the
+# main job on the bundled cylinder scenario. Extra arguments are passed to that job.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash deploy/build.sh
+if ./build/cli/gripfarm run --help >/dev/null 2>&1; then
+  run_dir=runs/cylinder-$(date +%Y%m%d-%H%M%S)
+  echo "gripfarm: optimising scenarios/cylinder.json with $(nproc) local workers into $run_dir" >&2
+  exec ./build/cli/gripfarm run --scenario scenarios/cylinder.json --workers "$(nproc)" --run-dir "$run_dir" "$@"
+fi
+exec ./build/cli/gripfarm eval --scenario scenarios/cylinder.json "$@"
