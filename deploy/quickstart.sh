@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/build.sh
-if ./build/cli/gripfarm run --help >/dev/null 2>&1; then
+if ./build/cli/gripfarm --help 2>&1 | grep -qE '^ +run( |$)'; then
   run_dir=runs/cylinder-$(date +%Y%m%d-%H%M%S)
   echo "gripfarm: optimising scenarios/cylinder.json with $(nproc) local workers into $run_dir" >&2
   exec ./build/cli/gripfarm run --scenario scenarios/cylinder.json --workers "$(nproc)" --run-dir "$run_dir" "$@"
