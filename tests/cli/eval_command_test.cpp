@@ -8,6 +8,7 @@
 #include <iterator>
 #include <string>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,10 @@ struct Outcome {
 };
 
 Outcome run(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/gripfarm_eval_stderr.txt";
+  // Tests run in parallel processes: one stderr file per process and call.
+  static int calls = 0;
+  const std::string err_path = ::testing::TempDir() + "/gripfarm_eval_stderr_" + std::to_string(getpid()) + "_" +
+                               std::to_string(++calls) + ".txt";
   const std::string command = std::string(GRIPFARM_BINARY) + " " + args + " 2>" + err_path;
   Outcome o;
   FILE* pipe = popen(command.c_str(), "r");
@@ -29,8 +33,11 @@ Outcome run(const std::string& args) {
   while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) o.out += buf.data();
   const int status = pclose(pipe);
   o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_path);
-  o.err.assign(std::istreambuf_iterator<char>(err), std::istreambuf_iterator<char>());
+  {
+    std::ifstream err(err_path);
+    o.err.assign(std::istreambuf_iterator<char>(err), std::istreambuf_iterator<char>());
+  }
+  std::remove(err_path.c_str());
   return o;
 }
 
@@ -88,7 +95,7 @@ TEST(EvalCommand, BadInputExitsNonZeroNamingTheProblem) {
 }
 
 TEST(EvalCommand, TraceWritesTheElementPosesOverTime) {
-  const std::string path = ::testing::TempDir() + "/gripfarm_trace.jsonl";
+  const std::string path = ::testing::TempDir() + "/gripfarm_trace_" + std::to_string(getpid()) + ".jsonl";
   const Outcome o = run("eval --scenario " + scenario("cylinder") + " --trace " + path + " --trace-every 20");
   ASSERT_EQ(o.exit_code, 0) << o.out;
   std::ifstream in(path);

@@ -41,7 +41,7 @@ TEST(Simulate, EveryBundledExampleDesignTouchesItsObjectAndScores) {
 }
 
 TEST(Simulate, ContactForcesBalanceTheDriveAndTheGrippersWeightAtTheFinalState) {
-  for (const std::string& name : {"cylinder", "box", "prism45", "polygon"}) {
+  for (const char* name : {"cylinder", "box", "prism45", "polygon"}) {
     const Scenario s = bundled(name);
     const EvalResult r = simulate_gripper(s, *s.example_genes);
     ASSERT_FALSE(r.contacts.empty()) << name;
@@ -95,7 +95,7 @@ TEST(Simulate, SupportDoesNotDependOnTheObjectsMassSoFitnessScalesWithIt) {
 }
 
 TEST(Simulate, MoreFrictionNeverRaisesFitness) {
-  for (const std::string& name : {"cylinder", "box", "prism30"}) {
+  for (const char* name : {"cylinder", "box", "prism30"}) {
     double previous = std::numeric_limits<double>::infinity();
     for (const char* mu : {"0", "0.2", "0.5", "0.72", "1.0"}) {
       const EvalResult r = simulate_example(name, {std::string("object.mu=") + mu});
@@ -107,7 +107,7 @@ TEST(Simulate, MoreFrictionNeverRaisesFitness) {
 }
 
 TEST(Simulate, SameInputGivesBitIdenticalOutput) {
-  for (const std::string& name : {"cylinder", "polygon"}) {
+  for (const char* name : {"cylinder", "polygon"}) {
     EvalResult a = simulate_example(name);
     EvalResult b = simulate_example(name);
     a.wall_time_s = b.wall_time_s = 0;
@@ -128,7 +128,7 @@ TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
 }
 
 TEST(Simulate, SkippingTheFreeDescentDoesNotChangeTheResult) {
-  for (const std::string& name : {"box", "prism15", "prism45"}) {
+  for (const char* name : {"box", "prism15", "prism45"}) {
     const EvalResult skipped = simulate_example(name);
     const EvalResult full = simulate_example(name, {"simulation.approach_clearance_mm=1000"});
     EXPECT_GT(full.steps, skipped.steps) << name;
