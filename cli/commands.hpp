@@ -7,5 +7,7 @@ namespace gripfarm::cli {
 
 /// `gripfarm eval`: one evaluation printed as JSON.
 void register_eval_command(CLI::App& app, int& exit_code);
+/// `gripfarm worker`, `gripfarm coordinator` and `gripfarm run`: the evaluation farm.
+void register_farm_commands(CLI::App& app, int& exit_code);
 
 }  // namespace gripfarm::cli

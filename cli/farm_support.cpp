@@ -1,0 +1,65 @@
+// Signal handling and run-scenario selection shared by the farm subcommands, and their registration.
+
+#include "cli/farm_support.hpp"
+
+#include <csignal>
+#include <stdexcept>
+
+#include "cli/commands.hpp"
+#include "coordinator/run_record.hpp"
+
+namespace gripfarm::cli {
+
+std::atomic<bool> g_stop_requested{false};
+std::atomic<int> g_stop_signal{0};
+
+namespace {
+void on_stop_signal(int signal) {
+  g_stop_signal = signal;
+  g_stop_requested = true;
+}
+}  // namespace
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;  // no SA_RESTART: a blocking poll returns and the loop sees the flag
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+}
+
+int stopped_exit_code() { return 128 + (g_stop_signal == 0 ? SIGTERM : g_stop_signal.load()); }
+
+Scenario scenario_for_run(const std::string& scenario_path, const std::vector<std::string>& overrides,
+                          const std::string& run_dir, bool resume) {
+  if (!resume) {
+    if (scenario_path.empty()) throw std::invalid_argument("--scenario is required (unless resuming)");
+    return load_scenario(scenario_path, overrides);
+  }
+  const RunPaths paths{run_dir};
+  Scenario snapshot = load_scenario_snapshot(paths);
+  if (!scenario_path.empty()) {
+    const Scenario given = load_scenario(scenario_path, overrides);
+    if (scenario_hash(given) != scenario_hash(snapshot)) {
+      throw std::invalid_argument(scenario_path + " (with --set overrides) differs from the run's snapshot " +
+                                  paths.scenario() + "; resume without --scenario to continue the run as it was");
+    }
+  } else if (!overrides.empty()) {
+    throw std::invalid_argument("--set needs --scenario; a resumed run continues with its snapshot unchanged");
+  }
+  return snapshot;
+}
+
+}  // namespace gripfarm::cli
+
+namespace gripfarm::cli {
+
+void register_farm_commands(CLI::App& app, int& exit_code) {
+  register_worker_command(app, exit_code);
+  register_coordinator_command(app, exit_code);
+  register_run_command(app, exit_code);
+}
+
+}  // namespace gripfarm::cli

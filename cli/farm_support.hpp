@@ -1,0 +1,36 @@
+#pragma once
+// Shared by the farm subcommands (worker, coordinator, run): stop-on-signal handling and the
+// scenario a coordinator or a resumed run works on.
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "common/scenario.hpp"
+
+namespace gripfarm::cli {
+
+/// Set by SIGINT/SIGTERM once install_stop_handlers() ran.
+extern std::atomic<bool> g_stop_requested;
+/// The signal that set g_stop_requested (0 if none).
+extern std::atomic<int> g_stop_signal;
+
+/// SIGINT and SIGTERM request a stop (interrupting blocking polls); SIGPIPE is ignored.
+void install_stop_handlers();
+
+/// Exit status after a stop by signal: 128 + signal number, as shells report it.
+int stopped_exit_code();
+
+/// The scenario of a run: from `scenario_path` with `overrides` for a fresh run; for a resume the
+/// run dir's snapshot, which must match `scenario_path` + overrides if those are given.
+/// Throws ConfigError / std::runtime_error with a message.
+Scenario scenario_for_run(const std::string& scenario_path, const std::vector<std::string>& overrides,
+                          const std::string& run_dir, bool resume);
+
+void register_worker_command(CLI::App& app, int& exit_code);
+void register_coordinator_command(CLI::App& app, int& exit_code);
+void register_run_command(CLI::App& app, int& exit_code);
+
+}  // namespace gripfarm::cli

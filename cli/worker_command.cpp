@@ -1,0 +1,33 @@
+// `gripfarm worker --connect ENDPOINT [--slots K]`: serves evaluations to a coordinator.
+
+#include <memory>
+
+#include "cli/farm_support.hpp"
+#include "worker/service/worker_service.hpp"
+
+namespace gripfarm::cli {
+
+void register_worker_command(CLI::App& app, int& exit_code) {
+  auto options = std::make_shared<WorkerOptions>();
+  auto heartbeat_ms = std::make_shared<int>(1000);
+  CLI::App* cmd = app.add_subcommand("worker", "Serve evaluations to a coordinator (one child process per slot)");
+  cmd->add_option("--connect", options->endpoint, "Coordinator endpoint, e.g. tcp://host:5555")->required();
+  cmd->add_option("--slots", options->slots, "Evaluations at once")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--heartbeat-ms", *heartbeat_ms, "Heartbeat period until the coordinator's welcome says otherwise")
+      ->check(CLI::Range(1, 3600000))
+      ->capture_default_str();
+  cmd->add_option("--liveness", options->liveness, "Missed heartbeats before reconnecting")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  cmd->add_option("--max-message-bytes", options->max_message_bytes, "Largest accepted message")
+      ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 31))
+      ->capture_default_str();
+  cmd->add_flag("--verbose", options->verbose, "Log joins");
+  cmd->callback([options, heartbeat_ms, &exit_code] {
+    options->heartbeat = std::chrono::milliseconds(*heartbeat_ms);
+    install_stop_handlers();
+    exit_code = run_worker(*options, g_stop_requested);
+  });
+}
+
+}  // namespace gripfarm::cli

@@ -1,0 +1,375 @@
+#include "common/protocol.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <initializer_list>
+#include <limits>
+
+namespace gripfarm {
+
+namespace {
+
+using nlohmann::json;
+
+template <class... Ts>
+struct Overloaded : Ts... {
+  using Ts::operator()...;
+};
+template <class... Ts>
+Overloaded(Ts...) -> Overloaded<Ts...>;
+
+[[noreturn]] void fail(const std::string& where, const std::string& problem) {
+  throw ProtocolError(where + ": " + problem);
+}
+
+/// Rejects keys outside `allowed`, so a misspelt field is an error and never silently ignored.
+void only_keys(const json& j, const std::string& where, std::initializer_list<const char*> allowed) {
+  for (const auto& item : j.items()) {
+    bool known = false;
+    for (const char* a : allowed) known = known || item.key() == a;
+    if (!known) fail(where + "." + item.key(), "unknown field");
+  }
+}
+
+const json& field(const json& j, const std::string& where, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end()) fail(where + "." + key, "missing");
+  return *it;
+}
+
+std::string text(const json& j, const std::string& where, const char* key) {
+  const json& v = field(j, where, key);
+  if (!v.is_string()) fail(where + "." + key, "must be a string");
+  return v.get<std::string>();
+}
+
+long long integer(const json& j, const std::string& where, const char* key, long long min, long long max) {
+  const json& v = field(j, where, key);
+  if (!v.is_number_integer()) fail(where + "." + key, "must be an integer");
+  if (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(max)) {
+    fail(where + "." + key, "must be <= " + std::to_string(max));
+  }
+  const long long x = v.get<long long>();
+  if (x < min || x > max) {
+    fail(where + "." + key, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+  }
+  return x;
+}
+
+std::uint64_t job_id(const json& j, const std::string& where) {
+  return static_cast<std::uint64_t>(integer(j, where, "job_id", 1, static_cast<long long>(kMaxJobId)));
+}
+
+void check_job_id(std::uint64_t id) {
+  if (id < 1 || id > kMaxJobId) fail("job_id", "must be in [1, 2^53 - 1]");
+}
+
+std::vector<double> genes_of(const json& v, const std::string& where) {
+  if (!v.is_array() || v.empty()) fail(where, "must be a non-empty array of numbers");
+  std::vector<double> out;
+  out.reserve(v.size());
+  for (const auto& x : v) {
+    if (!x.is_number()) fail(where, "must hold only numbers");
+    const double d = x.get<double>();
+    if (!std::isfinite(d)) fail(where, "must hold finite numbers");
+    out.push_back(d);
+  }
+  return out;
+}
+
+json envelope(const char* type) { return json{{"type", type}, {"protocol", kProtocolVersion}}; }
+
+}  // namespace
+
+/// Results without diagnostics, written directly (same fields and order as job_result_to_json).
+static std::string encode_plain_results(const ResultsMsg& m) {
+  std::string out = R"({"type":"results","protocol":)" + std::to_string(kProtocolVersion) + R"(,"results":[)";
+  for (std::size_t i = 0; i < m.results.size(); ++i) {
+    const JobResult& r = m.results[i];
+    check_job_id(r.job_id);
+    if (!std::isfinite(r.result.fitness)) fail("results[].fitness", "must be finite");
+    if (i > 0) out += ',';
+    out += R"({"job_id":)";
+    out += std::to_string(r.job_id);
+    out += r.result.penalised ? R"(,"status":"penalty","reason":)" + json(reason_code(r.result.reason)).dump()
+                              : std::string(R"(,"status":"ok","reason":null)");
+    out += R"(,"fitness":)";
+    out += json_number_text(r.result.fitness);
+    out += R"(,"wall_time_s":)";
+    out += json_number_text(r.result.wall_time_s);
+    out += '}';
+  }
+  out += "]}";
+  return out;
+}
+
+std::string message_type(const Message& message) {
+  return std::visit(Overloaded{
+                        [](const HelloMsg&) { return "hello"; },
+                        [](const WelcomeMsg&) { return "welcome"; },
+                        [](const HeartbeatMsg&) { return "heartbeat"; },
+                        [](const JobsMsg&) { return "jobs"; },
+                        [](const ResultsMsg&) { return "results"; },
+                        [](const RejectMsg&) { return "reject"; },
+                        [](const ByeMsg&) { return "bye"; },
+                        [](const ReconnectMsg&) { return "reconnect"; },
+                    },
+                    message);
+}
+
+json job_result_to_json(const JobResult& r) {
+  if (!std::isfinite(r.result.fitness)) fail("results[].fitness", "must be finite");
+  check_job_id(r.job_id);
+  const EvalResult& e = r.result;
+  json out{{"job_id", r.job_id},
+           {"status", e.penalised ? "penalty" : "ok"},
+           {"reason", e.penalised ? json(reason_code(e.reason)) : json(nullptr)},
+           {"fitness", e.fitness},
+           {"wall_time_s", e.wall_time_s}};
+  if (has_diagnostics(e)) {
+    json full = to_json(e);
+    for (const char* k : {"status", "reason", "fitness", "wall_time_s"}) full.erase(k);
+    out["diagnostics"] = std::move(full);
+  }
+  return out;
+}
+
+bool has_diagnostics(const EvalResult& e) {
+  return e.simulated || !e.contacts.empty() || e.steps != 0 || e.f_weight_n != 0 || e.f_support_n != 0;
+}
+
+JobResult job_result_from_json(const json& j) {
+  const std::string where = "results[]";
+  if (!j.is_object()) fail(where, "must be an object");
+  only_keys(j, where, {"job_id", "status", "reason", "fitness", "wall_time_s", "diagnostics"});
+  JobResult out;
+  out.job_id = job_id(j, where);
+  const json& wall = field(j, where, "wall_time_s");
+  if (!wall.is_number() || !std::isfinite(wall.get<double>()) || wall.get<double>() < 0) {
+    fail(where + ".wall_time_s", "must be a finite number >= 0");
+  }
+  const auto d = j.find("diagnostics");
+  if (d == j.end()) {  // the common case for quick objectives: no detour through a merged object
+    const json& status = field(j, where, "status");
+    const json& reason = field(j, where, "reason");
+    const json& fitness = field(j, where, "fitness");
+    if (status != "ok" && status != "penalty") fail(where + ".status", "must be \"ok\" or \"penalty\"");
+    EvalResult& e = out.result;
+    e.penalised = status == "penalty";
+    if (e.penalised) {
+      if (!reason.is_string()) fail(where + ".reason", "a penalty needs a reason code");
+      const auto parsed = reason_from_code(reason.get<std::string>());
+      if (!parsed) fail(where + ".reason", "unknown code " + reason.dump());
+      e.reason = *parsed;
+    } else {
+      if (!reason.is_null()) fail(where + ".reason", "must be null when status is ok");
+      e.reason = Reason::kNone;
+    }
+    if (!fitness.is_number() || !std::isfinite(fitness.get<double>())) fail(where + ".fitness", "must be a finite number");
+    e.fitness = fitness.get<double>();
+    e.wall_time_s = wall.get<double>();
+    return out;
+  }
+  if (!d->is_object()) fail(where + ".diagnostics", "must be an object");
+  json merged = *d;
+  for (const char* k : {"status", "reason", "fitness", "wall_time_s"}) {
+    if (merged.contains(k)) fail(where + ".diagnostics." + k, "belongs at the top level");
+  }
+  merged["status"] = field(j, where, "status");
+  merged["reason"] = field(j, where, "reason");
+  merged["fitness"] = field(j, where, "fitness");
+  merged["wall_time_s"] = wall;
+  try {
+    out.result = eval_result_from_json(merged);
+  } catch (const std::exception& e) {
+    fail(where, e.what());
+  }
+  return out;
+}
+
+std::string json_number_text(double value) {
+  if (!std::isfinite(value)) fail("number", "must be finite");
+  char buf[32];
+  const auto end = std::to_chars(buf, buf + sizeof buf, value).ptr;  // shortest exact form
+  std::string out(buf, end);
+  // A bare integer would read back as a JSON integer; keep it a float, as nlohmann writes it.
+  if (out.find_first_of(".e") == std::string::npos) out += ".0";
+  return out;
+}
+
+std::string genes_to_json_text(const std::vector<double>& genes) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < genes.size(); ++i) {
+    if (i > 0) out += ',';
+    out += json_number_text(genes[i]);
+  }
+  out += ']';
+  return out;
+}
+
+std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash, const nlohmann::json* scenario,
+                        const std::vector<PreparedJob>& jobs) {
+  std::string out = R"({"type":"jobs","protocol":)" + std::to_string(kProtocolVersion) + R"(,"run_id":)" +
+                    json(run_id).dump() + R"(,"scenario_hash":)" + json(scenario_hash).dump();
+  if (scenario != nullptr) out += R"(,"scenario":)" + scenario->dump();
+  out += R"(,"jobs":[)";
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    check_job_id(jobs[i].job_id);
+    if (i > 0) out += ',';
+    out += R"({"job_id":)";
+    out += std::to_string(jobs[i].job_id);
+    out += R"(,"genes":)";
+    out += jobs[i].genes_json;
+    out += '}';
+  }
+  out += "]}";
+  return out;
+}
+
+std::string encode(const Message& message) {
+  std::string fast;
+  json j = envelope(message_type(message).c_str());
+  std::visit(Overloaded{
+                 [&](const HelloMsg& m) {
+                   if (m.slots < 1) fail("hello.slots", "must be >= 1");
+                   j["host"] = m.host;
+                   j["pid"] = m.pid;
+                   j["slots"] = m.slots;
+                 },
+                 [&](const WelcomeMsg& m) {
+                   j["run_id"] = m.run_id;
+                   j["heartbeat_ms"] = m.heartbeat_ms;
+                   j["liveness"] = m.liveness;
+                   j["max_message_bytes"] = m.max_message_bytes;
+                 },
+                 [&](const HeartbeatMsg&) {},
+                 [&](const JobsMsg& m) {
+                   j["run_id"] = m.run_id;
+                   j["scenario_hash"] = m.scenario_hash;
+                   if (m.scenario) j["scenario"] = *m.scenario;
+                   json jobs = json::array();
+                   for (const auto& job : m.jobs) {
+                     check_job_id(job.job_id);
+                     for (double g : job.genes) {
+                       if (!std::isfinite(g)) fail("jobs[].genes", "must hold finite numbers");
+                     }
+                     jobs.push_back(json{{"job_id", job.job_id}, {"genes", job.genes}});
+                   }
+                   j["jobs"] = std::move(jobs);
+                 },
+                 [&](const ResultsMsg& m) {
+                   if (std::none_of(m.results.begin(), m.results.end(),
+                                    [](const JobResult& r) { return has_diagnostics(r.result); })) {
+                     fast = encode_plain_results(m);  // quick objectives: no JSON tree per result
+                     return;
+                   }
+                   json results = json::array();
+                   for (const auto& r : m.results) results.push_back(job_result_to_json(r));
+                   j["results"] = std::move(results);
+                 },
+                 [&](const RejectMsg& m) {
+                   for (auto id : m.job_ids) check_job_id(id);
+                   j["job_ids"] = m.job_ids;
+                   j["error"] = m.error;
+                   j["detail"] = m.detail;
+                 },
+                 [&](const ByeMsg&) {},
+                 [&](const ReconnectMsg&) {},
+             },
+             message);
+  return fast.empty() ? j.dump() : fast;
+}
+
+Message decode(std::string_view payload, std::size_t max_bytes) {
+  if (payload.size() > max_bytes) {
+    fail("message", "oversized (" + std::to_string(payload.size()) + " bytes > limit " +
+                        std::to_string(max_bytes) + ")");
+  }
+  json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) fail("message", "not valid JSON");
+  if (!j.is_object()) fail("message", "must be a JSON object");
+  const json& type_field = field(j, "message", "type");
+  if (!type_field.is_string()) fail("message.type", "must be a string");
+  const std::string type = type_field.get<std::string>();
+  const json& version = field(j, type, "protocol");
+  if (!version.is_number_integer() || version.get<long long>() != kProtocolVersion) {
+    fail(type + ".protocol", "version " + version.dump() + " not supported (expected " +
+                                 std::to_string(kProtocolVersion) + ")");
+  }
+
+  if (type == "hello") {
+    only_keys(j, type, {"type", "protocol", "host", "pid", "slots"});
+    HelloMsg m;
+    m.host = text(j, type, "host");
+    m.pid = integer(j, type, "pid", 0, std::numeric_limits<long long>::max());
+    m.slots = static_cast<int>(integer(j, type, "slots", 1, 100000));
+    return m;
+  }
+  if (type == "welcome") {
+    only_keys(j, type, {"type", "protocol", "run_id", "heartbeat_ms", "liveness", "max_message_bytes"});
+    WelcomeMsg m;
+    m.run_id = text(j, type, "run_id");
+    m.heartbeat_ms = static_cast<int>(integer(j, type, "heartbeat_ms", 1, 3600000));
+    m.liveness = static_cast<int>(integer(j, type, "liveness", 1, 1000));
+    m.max_message_bytes = static_cast<std::uint64_t>(
+        integer(j, type, "max_message_bytes", 1024, std::numeric_limits<long long>::max()));
+    return m;
+  }
+  if (type == "heartbeat" || type == "bye" || type == "reconnect") {
+    only_keys(j, type, {"type", "protocol"});
+    if (type == "heartbeat") return HeartbeatMsg{};
+    if (type == "bye") return ByeMsg{};
+    return ReconnectMsg{};
+  }
+  if (type == "jobs") {
+    only_keys(j, type, {"type", "protocol", "run_id", "scenario_hash", "scenario", "jobs"});
+    JobsMsg m;
+    m.run_id = text(j, type, "run_id");
+    m.scenario_hash = text(j, type, "scenario_hash");
+    if (m.scenario_hash.empty()) fail("jobs.scenario_hash", "must not be empty");
+    if (const auto s = j.find("scenario"); s != j.end()) {
+      if (!s->is_object()) fail("jobs.scenario", "must be an object");
+      m.scenario = *s;
+    }
+    const json& jobs = field(j, type, "jobs");
+    if (!jobs.is_array() || jobs.empty()) fail("jobs.jobs", "must be a non-empty array");
+    m.jobs.reserve(jobs.size());
+    for (const auto& job : jobs) {
+      if (!job.is_object()) fail("jobs.jobs[]", "must be an object");
+      only_keys(job, "jobs.jobs[]", {"job_id", "genes"});
+      m.jobs.push_back(JobSpec{job_id(job, "jobs.jobs[]"), genes_of(field(job, "jobs.jobs[]", "genes"), "jobs.jobs[].genes")});
+    }
+    return m;
+  }
+  if (type == "results") {
+    only_keys(j, type, {"type", "protocol", "results"});
+    const json& results = field(j, type, "results");
+    if (!results.is_array() || results.empty()) fail("results.results", "must be a non-empty array");
+    ResultsMsg m;
+    m.results.reserve(results.size());
+    for (const auto& r : results) m.results.push_back(job_result_from_json(r));
+    return m;
+  }
+  if (type == "reject") {
+    only_keys(j, type, {"type", "protocol", "job_ids", "error", "detail"});
+    RejectMsg m;
+    const json& ids = field(j, type, "job_ids");
+    if (!ids.is_array()) fail("reject.job_ids", "must be an array");
+    for (const auto& id : ids) {
+      if (!id.is_number_unsigned() || id.get<std::uint64_t>() < 1 || id.get<std::uint64_t>() > kMaxJobId) {
+        fail("reject.job_ids", "must hold job ids (integers in [1, 2^53 - 1])");
+      }
+      m.job_ids.push_back(id.get<std::uint64_t>());
+    }
+    m.error = text(j, type, "error");
+    if (m.error != "unknown_scenario" && m.error != "bad_scenario" && m.error != "bad_job") {
+      fail("reject.error", "must be unknown_scenario, bad_scenario or bad_job");
+    }
+    m.detail = j.contains("detail") ? text(j, type, "detail") : "";
+    return m;
+  }
+  fail("message.type", "unknown type \"" + type + "\"");
+}
+
+}  // namespace gripfarm

@@ -1,0 +1,141 @@
+#pragma once
+// The farm's wire messages (docs/protocol.md): JSON objects, one per ZeroMQ frame, between the
+// coordinator's ROUTER and each worker's DEALER. Pure data and strict validation, no ZeroMQ here.
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/eval_result.hpp"
+
+namespace gripfarm {
+
+/// Version every message carries in its "protocol" field; a message with another version is dropped.
+inline constexpr int kProtocolVersion = 1;
+/// Default largest accepted message payload, bytes (both sides; configurable).
+inline constexpr std::size_t kDefaultMaxMessageBytes = 16u << 20;
+/// Job ids are integers in [1, kMaxJobId] so that any JSON implementation holds them exactly.
+inline constexpr std::uint64_t kMaxJobId = (std::uint64_t{1} << 53) - 1;
+
+/// A message that is not valid protocol: not JSON, wrong shape, unknown type or wrong version.
+class ProtocolError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+/// worker -> coordinator, first message on every (re)connection.
+struct HelloMsg {
+  std::string host;
+  long long pid{0};
+  int slots{1};  ///< evaluations the worker runs at once, >= 1
+  bool operator==(const HelloMsg&) const = default;
+};
+
+/// coordinator -> worker, answer to hello: the heartbeat rules and limits the worker must follow.
+struct WelcomeMsg {
+  std::string run_id;
+  int heartbeat_ms{1000};
+  int liveness{3};
+  std::uint64_t max_message_bytes{kDefaultMaxMessageBytes};
+  bool operator==(const WelcomeMsg&) const = default;
+};
+
+/// Both directions: "I am alive" when nothing else was sent for heartbeat_ms.
+struct HeartbeatMsg {
+  bool operator==(const HeartbeatMsg&) const = default;
+};
+
+/// One individual to evaluate.
+struct JobSpec {
+  std::uint64_t job_id{0};
+  std::vector<double> genes;
+  bool operator==(const JobSpec&) const = default;
+};
+
+/// coordinator -> worker: one or more jobs on one scenario. `scenario` (the validated scenario
+/// document) is sent the first time a worker sees `scenario_hash`; afterwards only the hash.
+struct JobsMsg {
+  std::string run_id;
+  std::string scenario_hash;
+  std::optional<nlohmann::json> scenario;
+  std::vector<JobSpec> jobs;
+  bool operator==(const JobsMsg&) const = default;
+};
+
+/// The outcome of one job: an EvalResult (status, reason, fitness, wall time; the rest of
+/// EvalResult travels as "diagnostics").
+struct JobResult {
+  std::uint64_t job_id{0};
+  EvalResult result;
+};
+
+/// worker -> coordinator: results of one or more jobs, in any order.
+struct ResultsMsg {
+  std::vector<JobResult> results;
+};
+
+/// worker -> coordinator: jobs the worker cannot run. `error` is "unknown_scenario" (send the
+/// scenario again), "bad_scenario" (it does not parse or its hash differs) or "bad_job".
+struct RejectMsg {
+  std::vector<std::uint64_t> job_ids;
+  std::string error;
+  std::string detail;
+  bool operator==(const RejectMsg&) const = default;
+};
+
+/// worker -> coordinator: leaving now; its jobs can be re-queued at once.
+struct ByeMsg {
+  bool operator==(const ByeMsg&) const = default;
+};
+
+/// coordinator -> worker: "I do not know you" (e.g. after a coordinator restart): drop all jobs
+/// and send hello again.
+struct ReconnectMsg {
+  bool operator==(const ReconnectMsg&) const = default;
+};
+
+using Message = std::variant<HelloMsg, WelcomeMsg, HeartbeatMsg, JobsMsg, ResultsMsg, RejectMsg,
+                             ByeMsg, ReconnectMsg>;
+
+/// The "type" field of a message, e.g. "jobs".
+std::string message_type(const Message& message);
+
+/// Serialises to the wire form (compact JSON text). Throws ProtocolError for a message that
+/// would not validate (non-finite genes or fitness, job id out of range, slots < 1).
+std::string encode(const Message& message);
+
+/// Parses and strictly validates one payload of at most `max_bytes`. Throws ProtocolError naming
+/// the first problem (size, JSON syntax, type, version, field).
+Message decode(std::string_view payload, std::size_t max_bytes = kDefaultMaxMessageBytes);
+
+/// The wire object of one result, {"job_id", "status", "reason", "fitness", "wall_time_s",
+/// "diagnostics"?}; diagnostics are left out for a result with no simulation data.
+nlohmann::json job_result_to_json(const JobResult& result);
+/// Strict inverse of job_result_to_json; throws ProtocolError.
+JobResult job_result_from_json(const nlohmann::json& j);
+/// True when a result carries simulation data worth sending as "diagnostics".
+bool has_diagnostics(const EvalResult& result);
+
+/// A finite double as JSON text that reads back to the same bits. Throws ProtocolError otherwise.
+std::string json_number_text(double value);
+/// Genes as a JSON array in the shortest text that reads back to the same doubles.
+/// Throws ProtocolError for a non-finite value.
+std::string genes_to_json_text(const std::vector<double>& genes);
+
+/// A job whose genes are already JSON text (genes_to_json_text), for the coordinator's fast path.
+struct PreparedJob {
+  std::uint64_t job_id{0};
+  std::string_view genes_json;
+};
+/// The same wire text as encode(JobsMsg{...}) up to number formatting, built without a JSON tree.
+std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
+                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs);
+
+}  // namespace gripfarm

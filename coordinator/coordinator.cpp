@@ -1,0 +1,701 @@
+#include "coordinator/coordinator.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <map>
+#include <random>
+#include <set>
+#include <unordered_map>
+#include <unordered_set>
+
+#include <zmq.hpp>
+
+#include "coordinator/gene_key.hpp"
+#include "coordinator/journal.hpp"
+#include "coordinator/run_record.hpp"
+
+namespace gripfarm {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct JobState {
+  std::uint64_t id{0};
+  GeneVector genes;
+  GeneKey key;
+  std::string genes_json;
+  int dispatches{0};
+  int crash_attempts{0};               ///< crashed results received (one retry is allowed)
+  std::set<std::string> excluded;      ///< workers it crashed on: retry elsewhere if possible
+  std::set<std::string> assignees;     ///< every worker it was ever given to
+  std::string holder;                  ///< the worker whose capacity it occupies now ("" none)
+  Clock::time_point deadline;
+  bool queued{false};
+  bool done{false};
+  std::uint64_t answered_in_message{0};  ///< serial of the last results message that answered it
+};
+
+struct WorkerState {
+  std::string identity;
+  std::string name;  ///< host:pid, for logs and the journal
+  int slots{1};
+  Clock::time_point last_heard, last_sent;
+  bool knows_scenario{false};
+  bool disabled{false};
+  std::unordered_set<std::uint64_t> in_flight;
+};
+
+std::string random_run_id() {
+  std::random_device rd;
+  std::uniform_int_distribution<std::uint64_t> d;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(d(rd)));
+  return buf;
+}
+
+std::string printable_identity(const std::string& id) {
+  std::string out;
+  for (unsigned char c : id) {
+    char b[3];
+    std::snprintf(b, sizeof b, "%02x", c);
+    out += b;
+  }
+  return out;
+}
+
+}  // namespace
+
+class Coordinator::Impl {
+ public:
+  Impl(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer)
+      : scenario_(std::move(scenario)),
+        options_(std::move(options)),
+        optimizer_(std::move(optimizer)),
+        paths_{options_.run_dir},
+        hash_(scenario_hash(scenario_)) {
+    if (options_.run_dir.empty()) throw std::runtime_error("--run-dir: required");
+    if (!optimizer_) throw std::invalid_argument("coordinator: no optimiser");
+    // Bound before the run directory is touched, so a bad endpoint leaves nothing behind.
+    router_.set(zmq::sockopt::linger, 0);
+    router_.set(zmq::sockopt::router_mandatory, 1);
+    router_.set(zmq::sockopt::sndhwm, 100000);
+    router_.set(zmq::sockopt::rcvhwm, 100000);
+    // libzmq drops the connection of a peer sending more than this; the tighter application
+    // limit (max_message_bytes) is checked on every payload and logged.
+    router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
+    try {
+      router_.bind(options_.bind_endpoint);
+    } catch (const zmq::error_t& e) {
+      throw std::runtime_error("--bind " + options_.bind_endpoint + ": " + e.what());
+    }
+    endpoint_ = router_.get(zmq::sockopt::last_endpoint);
+    JournalReplay replay;
+    if (options_.resume) {
+      replay = read_journal(paths_.journal());
+      run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
+      cache_ = std::move(replay.results);
+      replay_crashes_ = std::move(replay.crash_attempts);
+      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) + " journaled results, " +
+          std::to_string(replay.skipped_lines) + " unreadable lines skipped");
+    } else {
+      prepare_fresh_run_dir(paths_);
+      write_scenario_snapshot(paths_, scenario_);
+      run_id_ = random_run_id();
+    }
+    next_job_id_ = replay.max_job_id + 1;
+    journal_ = std::make_unique<Journal>(paths_.journal(), replay.valid_bytes);
+    journal_->append(Journal::start_line(run_id_, hash_, scenario_.seed, options_.resume));
+    journal_->sync();
+    history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
+
+  }
+
+  std::string endpoint() const { return endpoint_; }
+  std::size_t workers_alive() const { return workers_.size(); }
+
+  RunOutcome run(const std::atomic<bool>& stop, const std::function<void()>& on_tick) {
+    start_ = Clock::now();
+    auto last_tick = start_;
+    log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
+    while (!optimizer_->done() && !stop) {
+      refill();
+      write_new_generations();
+      if (optimizer_->done()) break;
+      dispatch();
+      poll(std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
+      receive_all();
+      const auto now = Clock::now();
+      check_workers(now);
+      check_deadlines(now);
+      if (on_tick && now - last_tick >= std::chrono::milliseconds(100)) {
+        on_tick();
+        last_tick = now;
+      }
+    }
+    write_new_generations();
+    journal_->sync();
+    RunOutcome outcome;
+    if (!optimizer_->done()) {
+      log("stopped before the end; resume with --resume (run dir " + paths_.dir + ")");
+      return outcome;
+    }
+    outcome.finished = true;
+    outcome.result = result_document();
+    write_result(paths_, outcome.result);
+    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) + " after " +
+        std::to_string(told_) + " evaluations; " + paths_.result());
+    return outcome;
+  }
+
+ private:
+  void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
+
+  static std::string format(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+  }
+
+  std::string worker_name(const std::string& identity) const {
+    const auto it = workers_.find(identity);
+    return it == workers_.end() ? "unknown peer " + printable_identity(identity) : it->second.name;
+  }
+
+  // ---- optimiser side ---------------------------------------------------------------------
+
+  /// Mean evaluation time (s) from recent results; negative until the first one.
+  int auto_batch() const {
+    if (eval_time_s_ < 0) return 1;
+    // Aim for about 2 ms of work per message, so messaging cost vanishes for quick objectives.
+    return static_cast<int>(std::clamp(0.002 / std::max(eval_time_s_, 1e-7), 1.0, 512.0));
+  }
+  bool quick_evaluations() const { return eval_time_s_ >= 0 && eval_time_s_ < 0.02; }
+
+  std::size_t limit_of(const WorkerState& w) const {
+    const std::size_t per_message = static_cast<std::size_t>(std::max(scenario_.ga.batch_size, auto_batch()));
+    // Quick evaluations: two messages in flight per slot, so a worker never waits for the next.
+    return static_cast<std::size_t>(w.slots) * per_message * (quick_evaluations() ? 2 : 1);
+  }
+
+  std::size_t total_capacity() const {
+    std::size_t c = 0;
+    for (const auto& [id, w] : workers_) {
+      if (!w.disabled) c += limit_of(w);
+    }
+    return c;
+  }
+
+  /// Asks the optimiser for individuals until enough are outstanding; journaled and cached
+  /// genes are answered at once (that is how a resume replays), the rest become jobs.
+  void refill() {
+    const bool steady = scenario_.ga.algorithm == "steady_state";
+    while (!optimizer_->done()) {
+      const std::size_t capacity = total_capacity();
+      const std::size_t target =
+          steady ? std::max<std::size_t>(capacity, 1)
+                 : std::max(capacity, static_cast<std::size_t>(scenario_.ga.population_size));
+      if (active_by_key_.size() >= target) return;
+      std::vector<Individual> asked = optimizer_->ask(target - active_by_key_.size());
+      if (asked.empty()) return;
+      for (auto& ind : asked) submit(std::move(ind));
+    }
+  }
+
+  void submit(Individual ind) {
+    GeneKey key = gene_key(ind.genes);
+    if (const auto hit = cache_.find(key); hit != cache_.end()) {
+      tell(ind.id, hit->second);
+      return;
+    }
+    if (const auto active = active_by_key_.find(key); active != active_by_key_.end()) {
+      waiting_[active->second].push_back(ind.id);
+      return;
+    }
+    JobState job;
+    job.id = next_job_id_++;
+    job.genes_json = genes_to_json_text(ind.genes);
+    job.genes = std::move(ind.genes);
+    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) job.crash_attempts = c->second;
+    job.key = key;
+    active_by_key_.emplace(std::move(key), job.id);
+    waiting_[job.id].push_back(ind.id);
+    const std::uint64_t id = job.id;
+    jobs_.emplace(id, std::move(job));
+    enqueue(jobs_.at(id), /*front=*/false);
+  }
+
+  void tell(std::uint64_t individual, const EvalResult& result) {
+    optimizer_->tell(individual, result.fitness);
+    ++told_;
+    if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
+    if (result.penalised && result.reason == Reason::kCrashed) ++crashes_;
+  }
+
+  void write_new_generations() {
+    const auto& history = optimizer_->history();
+    if (history.size() <= generations_written_) return;
+    journal_->sync();  // durable at least once per generation
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    for (; generations_written_ < history.size(); ++generations_written_) {
+      const GenerationRecord& r = history[generations_written_];
+      history_->write(r, timeouts_, crashes_, elapsed);
+      if (options_.progress) {
+        const double rate = elapsed > 0 ? static_cast<double>(told_) / elapsed : 0.0;
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu timeouts %lld crashed %lld",
+                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far, r.mean_fitness,
+                      r.evaluations, rate, workers_.size(), timeouts_, crashes_);
+        std::cerr << line << std::endl;
+      }
+    }
+  }
+
+  nlohmann::json result_document() const {
+    const GeneVector best = optimizer_->best_genes();
+    const auto names = gene_names(scenario_);
+    nlohmann::json genes = nlohmann::json::object();
+    for (std::size_t i = 0; i < best.size() && i < names.size(); ++i) genes[names[i]] = best[i];
+    const auto hit = cache_.find(gene_key(best));
+    const double fitness = optimizer_->best_fitness();
+    nlohmann::json doc{
+        {"run_id", run_id_},
+        {"scenario", scenario_.name},
+        {"scenario_hash", hash_},
+        {"objective", scenario_.objective},
+        {"algorithm", scenario_.ga.algorithm},
+        {"seed", scenario_.seed},
+        {"best_genes", genes},
+        {"best_fitness", fitness},
+        {"status", hit == cache_.end() ? "unknown" : (hit->second.penalised ? "penalty" : "ok")},
+        {"reason", hit == cache_.end() || !hit->second.penalised ? nlohmann::json(nullptr)
+                                                                 : nlohmann::json(reason_code(hit->second.reason))},
+        {"lift", fitness <= scenario_.lift_threshold},
+        {"lift_threshold", scenario_.lift_threshold},
+        {"generations", optimizer_->history().size()},
+        {"evaluations", told_},
+        {"simulated", simulated_},
+        {"unique_designs", cache_.size()},
+        {"timeouts", timeouts_},
+        {"crashes", crashes_},
+        {"resumed", options_.resume},
+        {"wall_time_s", std::chrono::duration<double>(Clock::now() - start_).count()},
+        {"stop_reason", optimizer_->stop_reason()},
+    };
+    return doc;
+  }
+
+  // ---- job bookkeeping --------------------------------------------------------------------
+
+  void enqueue(JobState& job, bool front) {
+    if (job.done || job.queued || !job.holder.empty()) return;
+    job.queued = true;
+    if (front) {
+      queue_.push_front(job.id);
+    } else {
+      queue_.push_back(job.id);
+    }
+  }
+
+  /// Frees the capacity a job occupies on its current worker.
+  void release(JobState& job) {
+    if (job.holder.empty()) return;
+    if (const auto w = workers_.find(job.holder); w != workers_.end()) w->second.in_flight.erase(job.id);
+    job.holder.clear();
+  }
+
+  void finish(JobState& job, const EvalResult& result) {
+    job.done = true;
+    release(job);
+    cache_.emplace(job.key, result);
+    active_by_key_.erase(job.key);
+    const auto waiting = waiting_.find(job.id);
+    if (waiting != waiting_.end()) {
+      for (std::uint64_t individual : waiting->second) tell(individual, result);
+      waiting_.erase(waiting);
+    }
+    job.genes.clear();
+    job.genes.shrink_to_fit();
+    job.genes_json.clear();
+    job.genes_json.shrink_to_fit();
+  }
+
+  // ---- dispatch: load-balancing broker ----------------------------------------------------
+
+  bool someone_else_can_take(const JobState& job, const std::string& identity) const {
+    for (const auto& [id, w] : workers_) {
+      if (id != identity && !w.disabled && !job.excluded.contains(id)) return true;
+    }
+    return false;
+  }
+
+  void dispatch() {
+    if (queue_.empty() || workers_.empty()) return;
+    std::size_t total_slots = 0, in_flight = 0;
+    for (const auto& [id, w] : workers_) {
+      if (w.disabled) continue;
+      total_slots += static_cast<std::size_t>(w.slots);
+      in_flight += w.in_flight.size();
+    }
+    if (total_slots == 0) return;
+    bool progress = true;
+    while (!queue_.empty() && progress) {
+      progress = false;
+      // Least recently served first, one message each per round, so the queue spreads evenly.
+      for (std::size_t i = 0, n = lru_.size(); i < n && !queue_.empty() && !lru_.empty(); ++i) {
+        const std::string identity = lru_.front();
+        lru_.pop_front();
+        lru_.push_back(identity);
+        WorkerState& w = workers_.at(identity);
+        if (w.disabled) continue;
+        const std::size_t limit = limit_of(w);
+        if (w.in_flight.size() >= limit) continue;
+        const std::size_t outstanding = queue_.size() + in_flight;
+        const std::size_t fair_total = (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
+        const std::size_t fair = fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
+        std::size_t count = std::min(static_cast<std::size_t>(auto_batch()), fair);
+        count = std::max(count, static_cast<std::size_t>(scenario_.ga.batch_size));
+        count = std::min(count, limit - w.in_flight.size());
+        const std::size_t sent = send_jobs(w, std::max<std::size_t>(count, 1));
+        in_flight += sent;
+        progress = progress || sent > 0;
+      }
+    }
+  }
+
+  /// Sends up to `count` queued jobs to `w` in one message; returns how many.
+  std::size_t send_jobs(WorkerState& w, std::size_t count) {
+    std::vector<PreparedJob> msg_jobs;
+    std::vector<std::uint64_t> kept;  // jobs that crashed on w wait for another worker
+    std::string lines;
+    std::size_t bytes = 0;
+    const auto now = Clock::now();
+    const auto deadline_step = std::chrono::duration<double>(scenario_.timeout_s);
+    while (!queue_.empty() && msg_jobs.size() < count) {
+      const std::uint64_t id = queue_.front();
+      queue_.pop_front();
+      JobState& job = jobs_.at(id);
+      job.queued = false;
+      if (job.done || !job.holder.empty()) continue;
+      if (job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) {
+        kept.push_back(id);
+        job.queued = true;
+        continue;
+      }
+      bytes += job.genes_json.size() + 32;
+      if (!msg_jobs.empty() && bytes > options_.max_message_bytes / 2) {
+        queue_.push_front(id);
+        job.queued = true;
+        break;
+      }
+      const std::size_t ahead = w.in_flight.size() / static_cast<std::size_t>(w.slots);
+      job.deadline = now + std::chrono::duration_cast<Clock::duration>(
+                               deadline_step * static_cast<double>(ahead + 1) +
+                               std::chrono::duration<double>(options_.deadline_slack_s));
+      job.holder = w.identity;
+      job.assignees.insert(w.identity);
+      ++job.dispatches;
+      w.in_flight.insert(id);
+      lines += Journal::dispatch_line(id, job.genes_json, w.name, job.dispatches);
+      msg_jobs.push_back(PreparedJob{id, job.genes_json});
+    }
+    for (auto it = kept.rbegin(); it != kept.rend(); ++it) queue_.push_front(*it);
+    if (msg_jobs.empty()) return 0;
+    journal_->append(lines);  // on disk before the worker can answer
+    const std::size_t sent = msg_jobs.size();
+    const std::string payload = encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
+    if (!send_payload(w.identity, payload)) return 0;
+    w.knows_scenario = true;
+    return sent;
+  }
+
+  // ---- messaging --------------------------------------------------------------------------
+
+  /// False (and the worker removed) when the peer is gone.
+  bool send_to(const std::string& identity, const Message& message) { return send_payload(identity, encode(message)); }
+
+  bool send_payload(const std::string& identity, const std::string& payload) {
+    try {
+      router_.send(zmq::buffer(identity), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
+      router_.send(zmq::buffer(payload), zmq::send_flags::dontwait);
+    } catch (const zmq::error_t& e) {
+      if (workers_.contains(identity)) {
+        log("cannot reach " + worker_name(identity) + " (" + e.what() + "); dropping it");
+        remove_worker(identity);
+      }
+      return false;
+    }
+    if (const auto w = workers_.find(identity); w != workers_.end()) w->second.last_sent = Clock::now();
+    return true;
+  }
+
+  void poll(std::chrono::milliseconds timeout) {
+    std::vector<zmq::pollitem_t> items{{static_cast<void*>(router_), 0, ZMQ_POLLIN, 0}};
+    try {
+      zmq::poll(items, timeout);
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+    }
+  }
+
+  void receive_all() {
+    for (int budget = 0; budget < 10000; ++budget) {
+      std::vector<zmq::message_t> frames;
+      try {
+        zmq::message_t first;
+        if (!router_.recv(first, zmq::recv_flags::dontwait)) return;
+        frames.push_back(std::move(first));
+        while (frames.back().more()) {
+          zmq::message_t next;
+          (void)router_.recv(next, zmq::recv_flags::none);
+          frames.push_back(std::move(next));
+        }
+      } catch (const zmq::error_t& e) {
+        if (e.num() == EINTR) return;
+        throw;
+      }
+      const std::string identity = frames[0].to_string();
+      if (frames.size() != 2) {
+        log("dropped message from " + worker_name(identity) + ": expected 1 frame, got " +
+            std::to_string(frames.size() - 1));
+        continue;
+      }
+      handle(identity, frames[1].to_string_view());
+    }
+  }
+
+  void handle(const std::string& identity, std::string_view payload) {
+    Message message;
+    try {
+      message = decode(payload, options_.max_message_bytes);
+    } catch (const ProtocolError& e) {
+      log("dropped message from " + worker_name(identity) + ": " + e.what());
+      return;
+    }
+    const auto now = Clock::now();
+    if (const auto* hello = std::get_if<HelloMsg>(&message)) {
+      register_worker(identity, *hello, now);
+      return;
+    }
+    const auto it = workers_.find(identity);
+    if (it == workers_.end()) {
+      log("message (" + message_type(message) + ") from " + worker_name(identity) + "; asking it to say hello");
+      send_to(identity, ReconnectMsg{});
+      return;
+    }
+    WorkerState& w = it->second;
+    w.last_heard = now;
+    if (const auto* results = std::get_if<ResultsMsg>(&message)) {
+      on_results(w, *results);
+    } else if (const auto* reject = std::get_if<RejectMsg>(&message)) {
+      on_reject(w, *reject);
+    } else if (std::holds_alternative<ByeMsg>(message)) {
+      log(w.name + " said bye");
+      remove_worker(identity);
+    } else if (!std::holds_alternative<HeartbeatMsg>(message)) {
+      log("dropped message from " + w.name + ": unexpected type " + message_type(message));
+    }
+  }
+
+  void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now) {
+    if (workers_.contains(identity)) remove_worker(identity);  // it restarted: its jobs are gone
+    WorkerState w;
+    w.identity = identity;
+    w.name = hello.host + ":" + std::to_string(hello.pid);
+    w.slots = hello.slots;
+    w.last_heard = now;
+    workers_.emplace(identity, std::move(w));
+    lru_.push_front(identity);
+    log(workers_.at(identity).name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
+        std::to_string(workers_.size()) + " worker(s)");
+    send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()), options_.liveness,
+                                 options_.max_message_bytes});
+  }
+
+  void remove_worker(const std::string& identity) {
+    const auto it = workers_.find(identity);
+    if (it == workers_.end()) return;
+    std::vector<std::uint64_t> ids(it->second.in_flight.begin(), it->second.in_flight.end());
+    std::sort(ids.rbegin(), ids.rend());  // keep ask order when pushing to the front
+    for (std::uint64_t id : ids) {
+      JobState& job = jobs_.at(id);
+      job.holder.clear();
+      enqueue(job, /*front=*/true);
+    }
+    if (!ids.empty()) log("re-queued " + std::to_string(ids.size()) + " job(s) of " + it->second.name);
+    workers_.erase(it);
+    lru_.erase(std::remove(lru_.begin(), lru_.end(), identity), lru_.end());
+  }
+
+  JobState* job_given_to(const WorkerState& w, std::uint64_t job_id, const char* what) {
+    const auto it = jobs_.find(job_id);
+    if (it == jobs_.end() || !it->second.assignees.contains(w.identity)) {
+      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " + w.name +
+          ": never given to it");
+      return nullptr;
+    }
+    if (it->second.done) {
+      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) + " from " + w.name);
+      return nullptr;
+    }
+    return &it->second;
+  }
+
+  void on_results(WorkerState& w, const ResultsMsg& msg) {
+    // Journal first, then act: a result the optimiser has seen is always on disk.
+    ++message_serial_;
+    std::vector<std::pair<JobState*, EvalResult>> finals;
+    std::vector<JobState*> retries;
+    std::string lines;
+    for (const auto& r : msg.results) {
+      JobState* job = job_given_to(w, r.job_id, "result");
+      if (job == nullptr) continue;
+      if (job->answered_in_message == message_serial_) {
+        log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
+        continue;
+      }
+      job->answered_in_message = message_serial_;
+      const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
+      if (!crashed && r.result.reason != Reason::kTimeout) {
+        eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
+      }
+      if (crashed && job->crash_attempts < 1) {
+        lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/false, r.result);
+        retries.push_back(job);
+        continue;
+      }
+      EvalResult result = r.result;
+      if (crashed) {
+        result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        result.wall_time_s = r.result.wall_time_s;
+      }
+      lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/true, result);
+      finals.emplace_back(job, std::move(result));
+    }
+    if (!lines.empty()) journal_->append(lines);
+    for (JobState* job : retries) {
+      ++job->crash_attempts;
+      job->excluded.insert(w.identity);
+      release(*job);
+      log("job " + std::to_string(job->id) + " crashed on " + w.name + "; retrying once elsewhere");
+      enqueue(*job, /*front=*/true);
+    }
+    for (auto& [job, result] : finals) {
+      ++simulated_;
+      finish(*job, result);
+    }
+  }
+
+  void on_reject(WorkerState& w, const RejectMsg& msg) {
+    for (std::uint64_t id : msg.job_ids) {
+      JobState* job = job_given_to(w, id, "reject");
+      if (job == nullptr) continue;
+      if (msg.error == "unknown_scenario") {
+        w.knows_scenario = false;
+        release(*job);
+        enqueue(*job, /*front=*/true);
+      } else if (msg.error == "bad_scenario") {
+        if (!w.disabled) log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
+        w.disabled = true;
+        release(*job);
+        enqueue(*job, /*front=*/true);
+      } else {  // bad_job: the evaluation threw; counts like a crash
+        log("job " + std::to_string(id) + " rejected by " + w.name + ": " + msg.detail);
+        EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        ResultsMsg as_result;
+        as_result.results.push_back(JobResult{id, crashed});
+        on_results(w, as_result);
+      }
+    }
+  }
+
+  // ---- timers -----------------------------------------------------------------------------
+
+  /// Paranoid Pirate: heartbeat idle workers, bury the ones silent for `liveness` beats.
+  void check_workers(Clock::time_point now) {
+    std::vector<std::string> dead, idle;
+    for (const auto& [id, w] : workers_) {
+      if (now - w.last_heard > options_.heartbeat * options_.liveness) {
+        dead.push_back(id);
+      } else if (now - w.last_sent >= options_.heartbeat) {
+        idle.push_back(id);
+      }
+    }
+    for (const auto& id : idle) send_to(id, HeartbeatMsg{});  // may remove the worker: not while iterating
+    for (const auto& id : dead) {
+      if (!workers_.contains(id)) continue;
+      log(worker_name(id) + " missed " + std::to_string(options_.liveness) + " heartbeats; declared dead");
+      remove_worker(id);
+    }
+  }
+
+  void check_deadlines(Clock::time_point now) {
+    if (now - last_deadline_check_ < std::chrono::milliseconds(50)) return;
+    last_deadline_check_ = now;
+    std::vector<std::uint64_t> late;
+    for (const auto& [id, w] : workers_) {
+      for (std::uint64_t job_id : w.in_flight) {
+        if (jobs_.at(job_id).deadline < now) late.push_back(job_id);
+      }
+    }
+    std::sort(late.rbegin(), late.rend());
+    for (std::uint64_t job_id : late) {
+      JobState& job = jobs_.at(job_id);
+      log("job " + std::to_string(job_id) + " on " + worker_name(job.holder) + " passed its deadline; re-queued");
+      release(job);
+      enqueue(job, /*front=*/true);
+    }
+  }
+
+  Scenario scenario_;
+  CoordinatorOptions options_;
+  std::unique_ptr<Optimizer> optimizer_;
+  RunPaths paths_;
+  std::string hash_;
+  std::string run_id_;
+  std::unique_ptr<Journal> journal_;
+  std::unique_ptr<HistoryWriter> history_;
+
+  std::unordered_map<GeneKey, EvalResult, GeneKeyHash> cache_;
+  std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
+  std::unordered_map<std::uint64_t, JobState> jobs_;
+  std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;
+  std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> individuals
+  std::deque<std::uint64_t> queue_;
+  std::map<std::string, WorkerState> workers_;
+  std::deque<std::string> lru_;
+  std::uint64_t next_job_id_{1};
+
+  zmq::context_t context_{1};
+  zmq::socket_t router_{context_, zmq::socket_type::router};
+  std::string endpoint_;
+
+  double eval_time_s_{-1};
+  long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};
+  std::size_t generations_written_{0};
+  std::uint64_t message_serial_{0};
+  Clock::time_point start_{Clock::now()};
+  Clock::time_point last_deadline_check_{};
+};
+
+Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer)
+    : impl_(std::make_unique<Impl>(std::move(scenario), std::move(options), std::move(optimizer))) {}
+
+Coordinator::~Coordinator() = default;
+
+std::string Coordinator::endpoint() const { return impl_->endpoint(); }
+
+RunOutcome Coordinator::run(const std::atomic<bool>& stop, const std::function<void()>& on_tick) {
+  return impl_->run(stop, on_tick);
+}
+
+std::size_t Coordinator::workers_alive() const { return impl_->workers_alive(); }
+
+}  // namespace gripfarm

@@ -1,0 +1,67 @@
+#pragma once
+// The coordinator: holds the optimiser, binds a ROUTER, hands jobs to any worker with free
+// capacity (load-balancing broker), collects results asynchronously, watches heartbeats
+// (Paranoid Pirate) and per-job deadlines, and records everything in the run directory so a
+// killed run resumes by replaying its journal.
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "common/protocol.hpp"
+#include "common/scenario.hpp"
+#include "coordinator/optimizer.hpp"
+
+namespace gripfarm {
+
+struct CoordinatorOptions {
+  std::string bind_endpoint{"tcp://*:5555"};
+  std::string run_dir;
+  /// Continue the run in run_dir: results in its journal answer the optimiser without dispatch.
+  bool resume{false};
+  std::chrono::milliseconds heartbeat{1000};
+  int liveness{3};  ///< missed heartbeats before a worker is declared dead
+  /// A job with no result by dispatch + timeout_s (per job queued ahead of it per slot) + this
+  /// slack is re-queued on another worker.
+  double deadline_slack_s{5.0};
+  std::size_t max_message_bytes{kDefaultMaxMessageBytes};
+  bool progress{true};  ///< one line per generation on stderr
+  bool verbose{false};  ///< log every worker join and re-queue
+};
+
+/// How a run ended.
+struct RunOutcome {
+  bool finished{false};     ///< false when stopped early (signal); the run dir is resumable
+  nlohmann::json result;    ///< the result.json document (empty when not finished)
+};
+
+class Coordinator {
+ public:
+  /// Prepares the run directory (fresh: snapshot; resume: replays the journal) and binds.
+  /// Throws std::runtime_error / zmq::error_t with a message for a bad directory or endpoint.
+  Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer);
+  ~Coordinator();
+  Coordinator(const Coordinator&) = delete;
+  Coordinator& operator=(const Coordinator&) = delete;
+
+  /// The endpoint actually bound, with the port resolved (e.g. tcp://127.0.0.1:41123).
+  std::string endpoint() const;
+
+  /// Runs until the optimiser is done or `stop` turns true. `on_tick` (optional) is called about
+  /// every 100 ms from the loop, e.g. to supervise local workers.
+  RunOutcome run(const std::atomic<bool>& stop, const std::function<void()>& on_tick = {});
+
+  /// Workers currently alive.
+  std::size_t workers_alive() const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace gripfarm

@@ -1,0 +1,105 @@
+#include "coordinator/run_record.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+
+#include "common/config_reader.hpp"
+
+namespace gripfarm {
+
+namespace {
+
+void write_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) throw std::runtime_error(tmp + ": cannot write");
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error(tmp + ": write failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot replace (" + ec.message() + ")");
+}
+
+std::FILE* open_truncated(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) throw std::runtime_error(path + ": cannot open for writing");
+  return f;
+}
+
+}  // namespace
+
+void prepare_fresh_run_dir(const RunPaths& paths) {
+  std::error_code ec;
+  std::filesystem::create_directories(paths.dir, ec);
+  if (ec) throw std::runtime_error(paths.dir + ": cannot create run directory (" + ec.message() + ")");
+  if (std::filesystem::exists(paths.journal()) && std::filesystem::file_size(paths.journal()) > 0) {
+    throw std::runtime_error(paths.dir + ": already holds a run (journal.jsonl); resume it with --resume or choose another --run-dir");
+  }
+}
+
+void write_scenario_snapshot(const RunPaths& paths, const Scenario& scenario) {
+  write_atomically(paths.scenario(), scenario.source.dump(2) + "\n");
+}
+
+Scenario load_scenario_snapshot(const RunPaths& paths) {
+  if (!std::filesystem::exists(paths.scenario())) {
+    throw std::runtime_error(paths.dir + ": not a run directory (no scenario.json to resume from)");
+  }
+  return load_scenario(paths.scenario());
+}
+
+std::vector<std::string> gene_names(const Scenario& scenario) {
+  std::vector<std::string> names;
+  if (scenario.is_gripper()) {
+    for (auto n : kGeneNames) names.emplace_back(n);
+  } else {
+    for (int i = 0; i < scenario.dimension; ++i) {
+      std::string name = "x";
+      name += std::to_string(i);
+      names.push_back(std::move(name));
+    }
+  }
+  return names;
+}
+
+HistoryWriter::HistoryWriter(const RunPaths& paths, const Scenario& scenario)
+    : names_(gene_names(scenario)) {
+  jsonl_ = open_truncated(paths.history_jsonl());
+  csv_ = open_truncated(paths.history_csv());
+  std::fprintf(csv_, "generation,best,mean,worst,best_so_far,evaluations,timeouts,crashes,elapsed_s");
+  for (const auto& n : names_) std::fprintf(csv_, ",%s", n.c_str());
+  std::fprintf(csv_, "\n");
+  std::fflush(csv_);
+}
+
+HistoryWriter::~HistoryWriter() {
+  if (jsonl_ != nullptr) std::fclose(jsonl_);
+  if (csv_ != nullptr) std::fclose(csv_);
+}
+
+void HistoryWriter::write(const GenerationRecord& r, long long timeouts, long long crashes, double elapsed_s) {
+  nlohmann::json genes = nlohmann::json::object();
+  for (std::size_t i = 0; i < r.best_genes.size() && i < names_.size(); ++i) genes[names_[i]] = r.best_genes[i];
+  const nlohmann::json row{{"generation", r.generation}, {"best", r.best_fitness},  {"mean", r.mean_fitness},
+                           {"worst", r.worst_fitness},   {"best_so_far", r.best_so_far},
+                           {"best_genes", genes},        {"evaluations", r.evaluations},
+                           {"timeouts", timeouts},       {"crashes", crashes},
+                           {"elapsed_s", elapsed_s}};
+  std::fprintf(jsonl_, "%s\n", row.dump().c_str());
+  std::fflush(jsonl_);
+  std::fprintf(csv_, "%d,%.17g,%.17g,%.17g,%.17g,%lld,%lld,%lld,%.3f", r.generation, r.best_fitness,
+               r.mean_fitness, r.worst_fitness, r.best_so_far, r.evaluations, timeouts, crashes, elapsed_s);
+  for (double g : r.best_genes) std::fprintf(csv_, ",%.17g", g);
+  std::fprintf(csv_, "\n");
+  std::fflush(csv_);
+}
+
+void write_result(const RunPaths& paths, const nlohmann::json& result) {
+  write_atomically(paths.result(), result.dump(2) + "\n");
+}
+
+}  // namespace gripfarm

@@ -1,0 +1,57 @@
+#pragma once
+// The human-facing files of a run directory: scenario.json (the snapshot a resume starts from),
+// history.jsonl + history.csv (one row per generation) and result.json (written at the end).
+// The journal (coordinator/journal.hpp) is the machine-facing record.
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/scenario.hpp"
+#include "coordinator/optimizer.hpp"
+
+namespace gripfarm {
+
+/// Paths inside a run directory.
+struct RunPaths {
+  std::string dir;
+  std::string scenario() const { return dir + "/scenario.json"; }
+  std::string journal() const { return dir + "/journal.jsonl"; }
+  std::string history_jsonl() const { return dir + "/history.jsonl"; }
+  std::string history_csv() const { return dir + "/history.csv"; }
+  std::string result() const { return dir + "/result.json"; }
+};
+
+/// Creates `dir` (and parents) for a fresh run. Throws std::runtime_error if it already holds a
+/// journal with content (resume it or choose another directory) or cannot be created.
+void prepare_fresh_run_dir(const RunPaths& paths);
+/// Writes the snapshot atomically (temporary file + rename).
+void write_scenario_snapshot(const RunPaths& paths, const Scenario& scenario);
+/// Loads the snapshot of an existing run. Throws ConfigError / std::runtime_error.
+Scenario load_scenario_snapshot(const RunPaths& paths);
+
+/// Gene names: kGeneNames for the gripper, x0..x{n-1} for analytic objectives.
+std::vector<std::string> gene_names(const Scenario& scenario);
+
+/// Writes history.jsonl and history.csv from scratch, one flushed row per generation.
+class HistoryWriter {
+ public:
+  HistoryWriter(const RunPaths& paths, const Scenario& scenario);
+  ~HistoryWriter();
+  HistoryWriter(const HistoryWriter&) = delete;
+  HistoryWriter& operator=(const HistoryWriter&) = delete;
+  /// `timeouts`, `crashes`: evaluations so far with that reason; `elapsed_s`: coordinator wall time.
+  void write(const GenerationRecord& record, long long timeouts, long long crashes, double elapsed_s);
+
+ private:
+  std::vector<std::string> names_;
+  std::FILE* jsonl_{nullptr};
+  std::FILE* csv_{nullptr};
+};
+
+/// Writes `result` to result.json atomically.
+void write_result(const RunPaths& paths, const nlohmann::json& result);
+
+}  // namespace gripfarm

@@ -1,0 +1,159 @@
+// Wire messages: every type survives encode -> decode, and every kind of broken payload is
+// refused with a ProtocolError naming the problem.
+
+#include "common/protocol.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+namespace gripfarm {
+namespace {
+
+Message round_trip(const Message& m) { return decode(encode(m)); }
+
+EvalResult ok_result(double fitness) {
+  EvalResult r;
+  r.penalised = false;
+  r.reason = Reason::kNone;
+  r.fitness = fitness;
+  r.wall_time_s = 0.25;
+  return r;
+}
+
+void expect_refused(const std::string& payload, const std::string& fragment) {
+  try {
+    decode(payload, 4096);
+    FAIL() << "accepted: " << payload.substr(0, 200);
+  } catch (const ProtocolError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(Protocol, HelloRoundTrips) {
+  const HelloMsg hello{"node7", 4242, 3};
+  EXPECT_EQ(std::get<HelloMsg>(round_trip(hello)), hello);
+}
+
+TEST(Protocol, WelcomeRoundTrips) {
+  const WelcomeMsg welcome{"abc123", 250, 4, 1 << 20};
+  EXPECT_EQ(std::get<WelcomeMsg>(round_trip(welcome)), welcome);
+}
+
+TEST(Protocol, HeartbeatByeAndReconnectRoundTrip) {
+  EXPECT_TRUE(std::holds_alternative<HeartbeatMsg>(round_trip(HeartbeatMsg{})));
+  EXPECT_TRUE(std::holds_alternative<ByeMsg>(round_trip(ByeMsg{})));
+  EXPECT_TRUE(std::holds_alternative<ReconnectMsg>(round_trip(ReconnectMsg{})));
+}
+
+TEST(Protocol, JobsRoundTripWithAndWithoutTheScenario) {
+  JobsMsg jobs{"run1", "00ff", nlohmann::json{{"objective", "sphere"}}, {{1, {0.5, -0.0, 1e-300}}, {kMaxJobId, {3.0}}}};
+  EXPECT_EQ(std::get<JobsMsg>(round_trip(jobs)), jobs);
+  jobs.scenario.reset();
+  const auto back = std::get<JobsMsg>(round_trip(jobs));
+  EXPECT_EQ(back, jobs);
+  EXPECT_TRUE(std::signbit(back.jobs[0].genes[1])) << "-0.0 must stay -0.0 (genes are compared bit for bit)";
+}
+
+TEST(Protocol, GenesRoundTripBitForBit) {
+  const std::vector<double> genes{0.1, 1.0 / 3.0, -2.5e-17, 5.119999999999999, std::nextafter(1.0, 2.0)};
+  const auto back = std::get<JobsMsg>(round_trip(JobsMsg{"r", "h", std::nullopt, {{7, genes}}}));
+  for (std::size_t i = 0; i < genes.size(); ++i) {
+    EXPECT_EQ(std::memcmp(&genes[i], &back.jobs[0].genes[i], sizeof(double)), 0) << i;
+  }
+}
+
+TEST(Protocol, ResultsRoundTripIncludingPenaltiesAndDiagnostics) {
+  EvalResult timeout = penalty_result(Reason::kTimeout, 40, 16);
+  timeout.wall_time_s = 1.5;
+  EvalResult simulated = ok_result(3.25);
+  simulated.simulated = true;
+  simulated.f_weight_n = 0.1;
+  simulated.f_support_n = 0.2;
+  simulated.steps = 1200;
+  ResultsMsg msg;
+  msg.results = {{1, ok_result(2.0)}, {2, timeout}, {3, simulated}};
+  const auto back = std::get<ResultsMsg>(round_trip(msg));
+  ASSERT_EQ(back.results.size(), 3u);
+  EXPECT_EQ(back.results[0].job_id, 1u);
+  EXPECT_FALSE(back.results[0].result.penalised);
+  EXPECT_EQ(back.results[0].result.fitness, 2.0);
+  EXPECT_EQ(back.results[1].result.reason, Reason::kTimeout);
+  EXPECT_EQ(back.results[1].result.fitness, 40);
+  EXPECT_EQ(back.results[1].result.wall_time_s, 1.5);
+  EXPECT_TRUE(back.results[2].result.simulated);
+  EXPECT_EQ(back.results[2].result.steps, 1200);
+  EXPECT_EQ(back.results[2].result.f_support_n, 0.2);
+}
+
+TEST(Protocol, AnalyticResultsTravelWithoutDiagnostics) {
+  const auto j = job_result_to_json(JobResult{5, ok_result(1.0)});
+  EXPECT_FALSE(j.contains("diagnostics"));
+  EXPECT_EQ(j.at("status"), "ok");
+  EXPECT_TRUE(j.at("reason").is_null());
+}
+
+TEST(Protocol, RejectRoundTrips) {
+  const RejectMsg reject{{4, 5}, "unknown_scenario", "send it again"};
+  EXPECT_EQ(std::get<RejectMsg>(round_trip(reject)), reject);
+}
+
+TEST(Protocol, RefusesGarbageBytes) { expect_refused(std::string("\xff\x00\x13garbage", 10), "not valid JSON"); }
+
+TEST(Protocol, RefusesMalformedJson) { expect_refused(R"({"type":"hello","protocol":)", "not valid JSON"); }
+
+TEST(Protocol, RefusesANonObject) { expect_refused("[1,2,3]", "must be a JSON object"); }
+
+TEST(Protocol, RefusesAnUnknownType) { expect_refused(R"({"type":"gossip","protocol":1})", "unknown type"); }
+
+TEST(Protocol, RefusesAWrongProtocolVersion) {
+  expect_refused(R"({"type":"heartbeat","protocol":2})", "version 2 not supported");
+  expect_refused(R"({"type":"heartbeat"})", "protocol: missing");
+}
+
+TEST(Protocol, RefusesAnOversizedPayload) {
+  expect_refused(R"({"type":"heartbeat","protocol":1,"pad":")" + std::string(5000, 'x') + "\"}", "oversized");
+}
+
+TEST(Protocol, RefusesUnknownFields) { expect_refused(R"({"type":"heartbeat","protocol":1,"extra":1})", "unknown field"); }
+
+TEST(Protocol, RefusesNaNOrMissingFitness) {
+  const std::string head = R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"ok","reason":null,)";
+  expect_refused(head + R"("fitness":NaN,"wall_time_s":0}]})", "not valid JSON");
+  expect_refused(head + R"("fitness":null,"wall_time_s":0}]})", "fitness");
+  expect_refused(head + R"("fitness":"1.0","wall_time_s":0}]})", "fitness");
+  expect_refused(head + R"("wall_time_s":0}]})", "fitness");
+}
+
+TEST(Protocol, RefusesResultsWithBadStatusReasonOrJobId) {
+  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"great","reason":null,"fitness":1,"wall_time_s":0}]})", "status");
+  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"penalty","reason":"bored","fitness":1,"wall_time_s":0}]})", "reason");
+  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":0,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})", "job_id");
+  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":-3,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})", "job_id");
+  expect_refused(R"({"type":"results","protocol":1,"results":[]})", "non-empty");
+}
+
+TEST(Protocol, RefusesJobsWithoutFiniteGenes) {
+  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[1,"x"]}]})", "genes");
+  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[]}]})", "genes");
+  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1]}]})", "scenario_hash");
+}
+
+TEST(Protocol, RefusesAHelloWithoutSlots) {
+  expect_refused(R"({"type":"hello","protocol":1,"host":"h","pid":1})", "slots");
+  expect_refused(R"({"type":"hello","protocol":1,"host":"h","pid":1,"slots":0})", "slots");
+}
+
+TEST(Protocol, RefusesARejectWithAnUnknownError) {
+  expect_refused(R"({"type":"reject","protocol":1,"job_ids":[1],"error":"tired"})", "error");
+}
+
+TEST(Protocol, EncodeRefusesNonFiniteValues) {
+  EXPECT_THROW(encode(ResultsMsg{{{1, ok_result(std::numeric_limits<double>::quiet_NaN())}}}), ProtocolError);
+  EXPECT_THROW(encode(JobsMsg{"r", "h", std::nullopt, {{1, {std::numeric_limits<double>::infinity()}}}}), ProtocolError);
+  EXPECT_THROW(encode(JobsMsg{"r", "h", std::nullopt, {{0, {1.0}}}}), ProtocolError);
+}
+
+}  // namespace
+}  // namespace gripfarm

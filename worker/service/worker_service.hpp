@@ -1,0 +1,34 @@
+#pragma once
+// `gripfarm worker`: connects a DEALER to the coordinator, announces its slots, and runs the
+// jobs it receives in long-lived child processes (one per slot) under the scenario's wall-clock
+// limit. A hung child is killed (reason "timeout"), a dead one replaced (reason "crashed"); the
+// worker itself survives both and reconnects whenever the coordinator goes silent.
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <string>
+
+#include "common/protocol.hpp"
+
+namespace gripfarm {
+
+struct WorkerOptions {
+  std::string endpoint;  ///< e.g. tcp://host:5555
+  int slots{1};          ///< evaluations at once, one child process each
+  /// Heartbeat period and how many may be missed before the coordinator counts as lost
+  /// (the coordinator's welcome overrides both).
+  std::chrono::milliseconds heartbeat{1000};
+  int liveness{3};
+  /// Paranoid Pirate reconnect back-off: first wait, doubled up to the maximum.
+  std::chrono::milliseconds reconnect_initial{250};
+  std::chrono::milliseconds reconnect_max{8000};
+  std::size_t max_message_bytes{kDefaultMaxMessageBytes};
+  bool verbose{false};
+};
+
+/// Serves jobs until `stop` turns true (then says bye and returns 0). Throws std::runtime_error
+/// for an unusable endpoint or option.
+int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop);
+
+}  // namespace gripfarm
