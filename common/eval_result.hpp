@@ -23,7 +23,7 @@ enum class Reason {
   kHitsGround,    ///< the tips press into the table the object stands on
   kTimeout,       ///< exceeded the wall-clock limit and was killed
   kCrashed,       ///< the evaluating process died
-  kUnstable,      ///< the simulation produced non-finite values
+  kUnstable,      ///< non-finite or runaway values, or a jammed final state (docs/model.md)
 };
 
 /// Machine-readable code, e.g. "tip_crossing"; kNone gives "".

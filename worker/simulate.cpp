@@ -52,6 +52,7 @@ class HalfModel {
     root_ = dBodyCreate(world_.id());
     dBodySetPosition(root_, e.x(), e.y(), 0);
     dBodySetKinematic(root_);
+    root_half_length_m_ = layout.middle.length_mm() * kMetresPerMm / 2;
     dBodySetLinearVel(root_, 0, initial_vy, 0);
 
     std::vector<ChainElement> elements;
@@ -150,6 +151,22 @@ class HalfModel {
     return true;
   }
 
+  /// False when the final state left the model's validity: a joint pulled apart by more than 5 %
+  /// of an element, or a tip sample's centre inside the object (the tip went through its
+  /// surface). Both happen only when the kinematic drive jams the gripper into the object.
+  bool valid_final_state() const {
+    const Vec2 anchor = Vec2(dBodyGetPosition(root_)[0], dBodyGetPosition(root_)[1]) +
+                        Vec2(side_ * root_half_length_m_, 0);
+    for (std::size_t i = 0; i < chain_->size(); ++i) {
+      const Vec2 joint = i == 0 ? anchor : chain_->end(i - 1);
+      if ((chain_->start(i) - joint).norm() > 0.05 * chain_->length(i)) return false;
+    }
+    for (const TipSample& ts : samples_) {
+      if (object_.signed_distance(chain_->point(ts.element, ts.offset_m)) < 0) return false;
+    }
+    return true;
+  }
+
   HalfOutcome outcome(double mu, const std::string& side_name) const {
     HalfOutcome out;
     for (const ActiveContact& ac : contacts_) {
@@ -221,6 +238,7 @@ class HalfModel {
   };
   std::vector<ActiveContact> contacts_;
   double margin_m_{0};
+  double root_half_length_m_{0};
   double tip_radius_m_{0}, contact_k_{0}, contact_b_{0}, weight_n_{0}, h_{0};
   SoftConstraint contact_soft_;
 };
@@ -353,6 +371,9 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
     if (speed < rest_speed) break;
   }
   if (trace) record(time_s);
+  for (auto& half : halves) {
+    if (!half->valid_final_state()) return unstable_result();
+  }
 
   const HalfOutcome right = halves.front()->outcome(s.object.mu, "right");
   const HalfOutcome left = symmetric ? mirror(right, "left") : halves.back()->outcome(s.object.mu, "left");

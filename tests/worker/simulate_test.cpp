@@ -206,6 +206,15 @@ TEST(Penalties, TipsDrivenIntoTheTableAreHitsGround) {
   EXPECT_GT(r.ground_force_n, 0.01);
 }
 
+TEST(Penalties, AGripperJammedIntoTheObjectIsUnstableNotAHugeSupport) {
+  // Splayed beams with tips pointing inwards and up: the drive rams the tips through the
+  // cylinder's side and pulls the chain apart (an optimiser found this at fitness 0.027).
+  const EvalResult r =
+      simulate_genes("cylinder", "0.944,5,7.28,5,5.305175328210731,4.915729103111825,20.222494367730523,0.0806");
+  EXPECT_EQ(r.reason, Reason::kUnstable);
+  EXPECT_EQ(r.fitness, 400);
+}
+
 TEST(Penalties, PenaltyValuesComeFromTheScenario) {
   const EvalResult r = simulate_genes("cylinder", "2,3,10,3,6,3,0,0", {"penalties.tip_crossing=123"});
   EXPECT_EQ(r.fitness, 123);
