@@ -8,8 +8,8 @@
 // change status or fitness by more than 2 %: the figure behind the default step.
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -47,12 +47,13 @@ int main(int argc, char** argv) {
     }
   }
   if (files.empty()) {
-    for (const char* name : {"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"}) {
+    for (const char* name :
+         {"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"}) {
       files.push_back(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json");
     }
   }
-  std::printf("%-10s %8s %12s %12s %12s %10s %10s  %s\n", "scenario", "samples", "median_ms", "sim_med_ms",
-              "p90_ms", "simulated", "ok", "best (fitness: genes)");
+  std::printf("%-10s %8s %12s %12s %12s %10s %10s  %s\n", "scenario", "samples", "median_ms",
+              "sim_med_ms", "p90_ms", "simulated", "ok", "best (fitness: genes)");
   for (const std::string& file : files) {
     const gripfarm::Scenario s = gripfarm::load_scenario(file);
     const gripfarm::Scenario half_step = gripfarm::load_scenario(
@@ -72,7 +73,8 @@ int main(int argc, char** argv) {
       const Genes g = Genes::from_array(v);
       const auto t0 = std::chrono::steady_clock::now();
       const gripfarm::EvalResult r = gripfarm::simulate_gripper(s, g);
-      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const double ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       all_ms.push_back(ms);
       if (convergence && r.simulated) {
         const gripfarm::EvalResult fine = gripfarm::simulate_gripper(half_step, g);
@@ -94,13 +96,16 @@ int main(int argc, char** argv) {
     }
     std::sort(all_ms.begin(), all_ms.end());
     const auto bv = best_genes.to_array();
-    std::printf("%-10s %8d %12.2f %12.2f %12.2f %10zu %10d  %.3f:", s.name.c_str(), samples, median(all_ms),
-                median(simulated_ms), all_ms[all_ms.size() * 9 / 10], simulated_ms.size(), ok, best);
+    std::printf("%-10s %8d %12.2f %12.2f %12.2f %10zu %10d  %.3f:", s.name.c_str(), samples,
+                median(all_ms), median(simulated_ms), all_ms[all_ms.size() * 9 / 10],
+                simulated_ms.size(), ok, best);
     for (double x : bv) std::printf(" %.2f", x);
     std::printf("\n");
     if (convergence) {
-      std::printf("%-10s half step: %d compared, %d changed status, %d ok designs moved > 2%%, worst %.2f%%\n",
-                  s.name.c_str(), compared, status_changed, over_2_percent, 100 * worst_change);
+      std::printf(
+          "%-10s half step: %d compared, %d changed status, %d ok designs moved > 2%%, worst "
+          "%.2f%%\n",
+          s.name.c_str(), compared, status_changed, over_2_percent, 100 * worst_change);
     }
   }
   return 0;

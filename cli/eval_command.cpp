@@ -2,9 +2,9 @@
 
 #include <chrono>
 #include <fstream>
-#include <sstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "cli/commands.hpp"
 #include "common/scenario.hpp"
@@ -32,8 +32,13 @@ class JsonlTraceWriter {
   void write(const TraceFrame& frame) {
     nlohmann::json elements = nlohmann::json::array();
     for (const auto& e : frame.elements) {
-      elements.push_back({{"side", e.side}, {"index", e.index}, {"x_mm", e.x_mm}, {"y_mm", e.y_mm},
-                          {"angle_deg", e.angle_deg}, {"length_mm", e.length_mm}, {"width_mm", e.width_mm}});
+      elements.push_back({{"side", e.side},
+                          {"index", e.index},
+                          {"x_mm", e.x_mm},
+                          {"y_mm", e.y_mm},
+                          {"angle_deg", e.angle_deg},
+                          {"length_mm", e.length_mm},
+                          {"width_mm", e.width_mm}});
     }
     out_ << nlohmann::json{{"time_s", frame.time_s}, {"elements", elements}}.dump() << '\n';
   }
@@ -52,7 +57,8 @@ int run_eval(const EvalArgs& args) {
     } else if (scenario.example_genes) {
       genes = *scenario.example_genes;
     } else {
-      throw std::invalid_argument(args.scenario_path + ": no --genes given and the scenario has no example_genes");
+      throw std::invalid_argument(args.scenario_path +
+                                  ": no --genes given and the scenario has no example_genes");
     }
     const auto values = genes.to_array();
     for (std::size_t i = 0; i < kGeneCount; ++i) {
@@ -70,9 +76,11 @@ int run_eval(const EvalArgs& args) {
     }
     const auto start = std::chrono::steady_clock::now();
     result = simulate_gripper(scenario, genes, sink, args.trace_every);
-    result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    result.wall_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   } else {
-    if (args.genes_csv.empty()) throw std::invalid_argument("--genes is required for objective " + scenario.objective);
+    if (args.genes_csv.empty())
+      throw std::invalid_argument("--genes is required for objective " + scenario.objective);
     std::vector<double> genes;
     std::stringstream in(args.genes_csv);
     for (std::string field; std::getline(in, field, ',');) {
@@ -83,7 +91,8 @@ int run_eval(const EvalArgs& args) {
       } catch (const std::exception&) {
         used = 0;
       }
-      if (used == 0 || used != field.size()) throw std::invalid_argument("--genes: '" + field + "' is not a number");
+      if (used == 0 || used != field.size())
+        throw std::invalid_argument("--genes: '" + field + "' is not a number");
       genes.push_back(v);
     }
     result = evaluate(scenario, genes);
@@ -98,10 +107,14 @@ void register_eval_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand("eval", "Evaluate one design and print the result as JSON");
   cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON)")->required();
-  cmd->add_option("--genes", args->genes_csv, "l1,w1,l2,w2,l3,w3,alpha,beta (mm, deg); default: example_genes");
-  cmd->add_option("--set", args->overrides, "Override a scenario key: dotted.key=value (repeatable)");
-  cmd->add_option("--trace", args->trace_path, "Write element poses over time to this file (JSON Lines)");
-  cmd->add_option("--trace-every", args->trace_every, "Record every Nth step in the trace")->check(CLI::PositiveNumber);
+  cmd->add_option("--genes", args->genes_csv,
+                  "l1,w1,l2,w2,l3,w3,alpha,beta (mm, deg); default: example_genes");
+  cmd->add_option("--set", args->overrides,
+                  "Override a scenario key: dotted.key=value (repeatable)");
+  cmd->add_option("--trace", args->trace_path,
+                  "Write element poses over time to this file (JSON Lines)");
+  cmd->add_option("--trace-every", args->trace_every, "Record every Nth step in the trace")
+      ->check(CLI::PositiveNumber);
   cmd->callback([args, &exit_code] { exit_code = run_eval(*args); });
 }
 

@@ -14,7 +14,8 @@ std::optional<CheckFailure> precheck(const Scenario& s, const Genes& g) {
   const bool flat_sided = s.object.type == ObjectType::kBox || s.object.type == ObjectType::kPrism;
   if (flat_sided) {
     const double half_width = ObjectShape::from_spec(s.object, 1.0).half_width();
-    if (half_top + a <= half_width) return CheckFailure{Reason::kUpperEdgeHit, s.penalties.upper_edge_hit};
+    if (half_top + a <= half_width)
+      return CheckFailure{Reason::kUpperEdgeHit, s.penalties.upper_edge_hit};
   }
   return std::nullopt;
 }
@@ -31,7 +32,8 @@ std::optional<CheckFailure> postcheck(const Scenario& s, const ObjectShape& obje
   if (f.beam_end_right.y() >= lowest_allowed || f.beam_end_left.y() >= lowest_allowed) {
     return CheckFailure{Reason::kNotLowEnough, p.not_low_enough};
   }
-  if (f.ground_force_n > p.ground_force_limit_n) return CheckFailure{Reason::kHitsGround, p.hits_ground};
+  if (f.ground_force_n > p.ground_force_limit_n)
+    return CheckFailure{Reason::kHitsGround, p.hits_ground};
   if (!(f.support_n > 0)) return CheckFailure{Reason::kNoContact, p.no_contact};
   return std::nullopt;
 }

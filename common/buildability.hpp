@@ -27,7 +27,7 @@ struct FinalShape {
   Vec2 tip_left, tip_right;            ///< tip ends
   bool beams_penetrate_object{false};  ///< a top or vertical beam element reaches into the object
   double support_n{0};
-  double ground_force_n{0};            ///< the table's push on the tips
+  double ground_force_n{0};  ///< the table's push on the tips
 };
 
 /// In the thesis' order: upper-edge hit, beam crossing, tips crossing, not low enough, then

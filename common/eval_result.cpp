@@ -92,7 +92,8 @@ nlohmann::json to_json(const EvalResult& r) {
       {"simulated", r.simulated},
       {"contacts", contacts},
       {"tips_mm", {{"left", point(r.tip_left_mm)}, {"right", point(r.tip_right_mm)}}},
-      {"beam_ends_mm", {{"left", point(r.beam_end_left_mm)}, {"right", point(r.beam_end_right_mm)}}},
+      {"beam_ends_mm",
+       {{"left", point(r.beam_end_left_mm)}, {"right", point(r.beam_end_right_mm)}}},
       {"drive_force_n", point(r.drive_force_n)},
       {"ground_force_n", r.ground_force_n},
       {"steps", r.steps},
@@ -111,12 +112,14 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
   r.penalised = status == "penalty";
   const nlohmann::json& reason = field(j, "reason");
   if (r.penalised) {
-    if (!reason.is_string()) throw std::invalid_argument("result.reason: a penalty needs a reason code");
+    if (!reason.is_string())
+      throw std::invalid_argument("result.reason: a penalty needs a reason code");
     const auto parsed = reason_from_code(reason.get<std::string>());
     if (!parsed) throw std::invalid_argument("result.reason: unknown code " + reason.dump());
     r.reason = *parsed;
   } else {
-    if (!reason.is_null()) throw std::invalid_argument("result.reason: must be null when status is ok");
+    if (!reason.is_null())
+      throw std::invalid_argument("result.reason: must be null when status is ok");
     r.reason = Reason::kNone;
   }
   r.fitness = finite(j, "fitness");
@@ -146,7 +149,8 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
     r.beam_end_left_mm = read_point(j["beam_ends_mm"].at("left"), "result.beam_ends_mm.left");
     r.beam_end_right_mm = read_point(j["beam_ends_mm"].at("right"), "result.beam_ends_mm.right");
   }
-  if (j.contains("drive_force_n")) r.drive_force_n = read_point(j["drive_force_n"], "result.drive_force_n");
+  if (j.contains("drive_force_n"))
+    r.drive_force_n = read_point(j["drive_force_n"], "result.drive_force_n");
   r.ground_force_n = j.value("ground_force_n", 0.0);
   r.steps = j.value("steps", 0LL);
   r.sim_time_s = j.value("sim_time_s", 0.0);

@@ -56,7 +56,7 @@ struct EvalResult {
   std::vector<ContactReport> contacts;
   Point2 tip_left_mm{}, tip_right_mm{};            ///< tip ends
   Point2 beam_end_left_mm{}, beam_end_right_mm{};  ///< bottom ends of the vertical beams
-  Point2 drive_force_n{};  ///< force the robot exerts on the gripper at E, final state
+  Point2 drive_force_n{};    ///< force the robot exerts on the gripper at E, final state
   double ground_force_n{0};  ///< upward force of the table on the tips, final state
   long long steps{0};
   double sim_time_s{0};

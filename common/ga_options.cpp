@@ -30,14 +30,17 @@ GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   const long long five_percent = (o.population_size + 19) / 20;
   o.elite_count = static_cast<int>(r.integer("elite_count", five_percent, 0, 1000000));
   if (o.elite_count >= o.population_size) {
-    r.fail("elite_count", "must be < ga.population_size (" + std::to_string(o.population_size) + ")");
+    r.fail("elite_count",
+           "must be < ga.population_size (" + std::to_string(o.population_size) + ")");
   }
   o.crossover_fraction = r.number("crossover_fraction", o.crossover_fraction, 0.0, 1.0);
   o.generations = static_cast<int>(r.integer("generations", o.generations, 1, 100000000));
   o.fitness_limit = r.number("fitness_limit", o.fitness_limit);
-  o.stall_generations = static_cast<int>(r.integer("stall_generations", o.stall_generations, 1, 100000000));
+  o.stall_generations =
+      static_cast<int>(r.integer("stall_generations", o.stall_generations, 1, 100000000));
   o.function_tolerance = r.number("function_tolerance", o.function_tolerance, 0.0);
-  o.selection = r.choice("selection", o.selection, {"stochastic_uniform", "tournament", "roulette"});
+  o.selection =
+      r.choice("selection", o.selection, {"stochastic_uniform", "tournament", "roulette"});
   o.tournament_size = static_cast<int>(r.integer("tournament_size", o.tournament_size, 1, 1000000));
   o.crossover = r.choice("crossover", o.crossover, {"scattered", "intermediate", "blend"});
   o.mutation = r.choice("mutation", o.mutation, {"adaptive_feasible", "gaussian"});
@@ -54,7 +57,8 @@ GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
       r.fail("init_lower", "element " + std::to_string(i) + " must be <= ga.init_upper's");
     }
   }
-  o.max_evaluations = r.integer("max_evaluations", o.max_evaluations, 0, std::numeric_limits<long long>::max());
+  o.max_evaluations =
+      r.integer("max_evaluations", o.max_evaluations, 0, std::numeric_limits<long long>::max());
   o.batch_size = static_cast<int>(r.integer("batch_size", o.batch_size, 1, 100000));
   r.reject_unknown();
   return o;

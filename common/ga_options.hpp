@@ -1,5 +1,6 @@
 #pragma once
-// Optimiser settings (scenario keys ga.*), modelled on MATLAB's gaoptimset where a counterpart exists.
+// Optimiser settings (scenario keys ga.*), modelled on MATLAB's gaoptimset where a counterpart
+// exists.
 
 #include <cstdint>
 #include <string>
@@ -21,7 +22,8 @@ struct GaOptions {
   int generations{200};
   /// Stop as soon as the best fitness is <= this (MATLAB FitnessLimit; -inf disables).
   double fitness_limit{0.7};
-  /// Stop when the best improved by less than function_tolerance (relative) over this many generations.
+  /// Stop when the best improved by less than function_tolerance (relative) over this many
+  /// generations.
   int stall_generations{50};
   double function_tolerance{1e-6};
   /// "stochastic_uniform" | "tournament" | "roulette"

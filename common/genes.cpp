@@ -28,8 +28,9 @@ Genes Genes::parse_csv(std::string_view text) {
   }
   fields.push_back(current);
   if (fields.size() != kGeneCount) {
-    throw std::invalid_argument("genes: expected 8 comma-separated numbers (l1,w1,l2,w2,l3,w3,alpha,beta), got " +
-                                std::to_string(fields.size()));
+    throw std::invalid_argument(
+        "genes: expected 8 comma-separated numbers (l1,w1,l2,w2,l3,w3,alpha,beta), got " +
+        std::to_string(fields.size()));
   }
   std::array<double, kGeneCount> values{};
   for (std::size_t i = 0; i < kGeneCount; ++i) {

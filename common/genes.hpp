@@ -12,8 +12,8 @@ namespace gripfarm {
 inline constexpr std::size_t kGeneCount = 8;
 
 /// Gene names in order: lengths and widths in mm, angles in degrees.
-inline constexpr std::array<std::string_view, kGeneCount> kGeneNames{
-    "l1", "w1", "l2", "w2", "l3", "w3", "alpha", "beta"};
+inline constexpr std::array<std::string_view, kGeneCount> kGeneNames{"l1", "w1", "l2",    "w2",
+                                                                     "l3", "w3", "alpha", "beta"};
 
 /// One gripper design. Lengths are per element (a beam of n elements is n·l long).
 struct Genes {

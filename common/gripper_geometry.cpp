@@ -9,7 +9,8 @@ HalfLayout right_half_layout(const Genes& g, const ElementCounts& n, double e_he
   constexpr double kDeg = std::numbers::pi / 180.0;
   HalfLayout h;
   const double y = e_height_mm;
-  h.middle = ElementLayout{BeamKind::kTop, -1, Vec2(-g.l1_mm / 2, y), Vec2(g.l1_mm / 2, y), g.w1_mm};
+  h.middle =
+      ElementLayout{BeamKind::kTop, -1, Vec2(-g.l1_mm / 2, y), Vec2(g.l1_mm / 2, y), g.w1_mm};
 
   Vec2 at(g.l1_mm / 2, y);
   int index = 0;

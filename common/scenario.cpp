@@ -37,7 +37,8 @@ void apply_override(nlohmann::json& doc, const std::string& assignment) {
   std::size_t start = 0;
   while (true) {
     const auto dot = path.find('.', start);
-    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    const std::string part =
+        path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     if (part.empty()) throw ConfigError("--set '" + assignment + "': empty key segment");
     if (!node->is_object()) {
       throw ConfigError("--set " + path + ": '" + path.substr(0, start - 1) + "' is not an object");
@@ -66,14 +67,16 @@ bool segments_cross(const std::array<double, 2>& p1, const std::array<double, 2>
 
 std::vector<std::array<double, 2>> read_polygon(ConfigReader& r) {
   const nlohmann::json& pts = r.raw("points_mm");
-  if (!pts.is_array() || pts.size() < 3) r.fail("points_mm", "must be an array of at least 3 [x, y] points");
+  if (!pts.is_array() || pts.size() < 3)
+    r.fail("points_mm", "must be an array of at least 3 [x, y] points");
   std::vector<std::array<double, 2>> out;
   for (const auto& p : pts) {
     if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number() ||
         !std::isfinite(p[0].get<double>()) || !std::isfinite(p[1].get<double>())) {
       r.fail("points_mm", "every point must be [x, y] with finite numbers");
     }
-    if (p[1].get<double>() < 0) r.fail("points_mm", "y is height above the ground and must be >= 0");
+    if (p[1].get<double>() < 0)
+      r.fail("points_mm", "y is height above the ground and must be >= 0");
     out.push_back({p[0].get<double>(), p[1].get<double>()});
   }
   double area2 = 0;
@@ -94,7 +97,8 @@ std::vector<std::array<double, 2>> read_polygon(ConfigReader& r) {
 
 ObjectSpec read_object(ConfigReader& r) {
   ObjectSpec o;
-  const std::string type = r.choice("type", std::nullopt, {"cylinder", "sphere", "prism", "box", "polygon"});
+  const std::string type =
+      r.choice("type", std::nullopt, {"cylinder", "sphere", "prism", "box", "polygon"});
   o.type = object_type_from(type);
   o.mass_g = r.number("mass_g", std::nullopt, 0.0, std::nullopt, true);
   o.mu = r.number("mu", std::nullopt, 0.0, 10.0);
@@ -205,16 +209,22 @@ Bounds analytic_bounds(const std::string& function, int dim) {
 
 std::string to_string(ObjectType type) {
   switch (type) {
-    case ObjectType::kCylinder: return "cylinder";
-    case ObjectType::kSphere: return "sphere";
-    case ObjectType::kPrism: return "prism";
-    case ObjectType::kBox: return "box";
-    case ObjectType::kPolygon: return "polygon";
+    case ObjectType::kCylinder:
+      return "cylinder";
+    case ObjectType::kSphere:
+      return "sphere";
+    case ObjectType::kPrism:
+      return "prism";
+    case ObjectType::kBox:
+      return "box";
+    case ObjectType::kPolygon:
+      return "polygon";
   }
   return "unknown";
 }
 
-Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env, const ElementCounts& n) {
+Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env,
+                           const ElementCounts& n) {
   // Thesis appendix A.1: bounds bring the gripper's shape near the object.
   const double drop = env.pos_ground_mm - env.descent_mm;  // E's height at the lowest position
   const auto [half_width, height] = object_extent(o);
@@ -242,7 +252,8 @@ Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env, cons
       break;
     }
   }
-  for (std::size_t i = 0; i < 6; ++i) lo[i] = std::max(lo[i], 0.1);  // lengths stay physical for any object
+  for (std::size_t i = 0; i < 6; ++i)
+    lo[i] = std::max(lo[i], 0.1);  // lengths stay physical for any object
   return Bounds{lo, hi};
 }
 
@@ -254,8 +265,10 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
   ConfigReader r(doc, "");
   Scenario s;
   s.name = r.text("name", s.name);
-  s.objective = r.choice("objective", s.objective, {"gripper", "sphere", "rastrigin", "rosenbrock", "synthetic"});
-  s.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+  s.objective = r.choice("objective", s.objective,
+                         {"gripper", "sphere", "rastrigin", "rosenbrock", "synthetic"});
+  s.seed =
+      static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   s.timeout_s = r.number("timeout_s", s.timeout_s, 0.0, 86400.0, true);
   s.lift_threshold = r.number("lift_threshold", s.lift_threshold, 0.0, std::nullopt, true);
   {
@@ -270,7 +283,8 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     auto obj = r.child("object");
     if (!r.has("object")) r.fail("object", "missing (required for objective gripper)");
     s.object = read_object(obj);
-    const bool stiff_object = s.object.type == ObjectType::kCylinder || s.object.type == ObjectType::kSphere;
+    const bool stiff_object =
+        s.object.type == ObjectType::kCylinder || s.object.type == ObjectType::kSphere;
 
     auto env = r.child("environment");
     s.environment.pos_ground_mm = env.number("pos_ground_mm", 90.0, 0.0, std::nullopt, true);
@@ -297,7 +311,8 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     el.reject_unknown();
 
     auto con = r.child("contact");
-    s.contact.stiffness_n_m = con.number("stiffness_n_m", stiff_object ? 1e5 : 1e4, 0.0, std::nullopt, true);
+    s.contact.stiffness_n_m =
+        con.number("stiffness_n_m", stiff_object ? 1e5 : 1e4, 0.0, std::nullopt, true);
     s.contact.damping_n_s_m = con.number("damping_n_s_m", 0.0, 0.0);
     s.contact.points_per_tip = static_cast<int>(con.integer("points_per_tip", 8, 1, 1000));
     s.contact.margin_mm = con.number("margin_mm", s.contact.margin_mm, 0.0, 1.0);
@@ -306,9 +321,12 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     auto sim = r.child("simulation");
     s.simulation.time_step_s = sim.number("time_step_s", s.simulation.time_step_s, 0.0, 0.1, true);
     s.simulation.settle_s = sim.number("settle_s", s.simulation.settle_s, 0.0, 3600.0);
-    s.simulation.settle_step_factor = sim.number("settle_step_factor", s.simulation.settle_step_factor, 1.0, 1000.0);
-    s.simulation.rest_speed_mm_s = sim.number("rest_speed_mm_s", s.simulation.rest_speed_mm_s, 0.0, std::nullopt, true);
-    s.simulation.approach_clearance_mm = sim.number("approach_clearance_mm", s.simulation.approach_clearance_mm, 0.0);
+    s.simulation.settle_step_factor =
+        sim.number("settle_step_factor", s.simulation.settle_step_factor, 1.0, 1000.0);
+    s.simulation.rest_speed_mm_s =
+        sim.number("rest_speed_mm_s", s.simulation.rest_speed_mm_s, 0.0, std::nullopt, true);
+    s.simulation.approach_clearance_mm =
+        sim.number("approach_clearance_mm", s.simulation.approach_clearance_mm, 0.0);
     s.simulation.use_symmetry = sim.boolean("use_symmetry", s.simulation.use_symmetry);
     sim.reject_unknown();
 
@@ -329,15 +347,18 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
         b.fail("lower", std::string(kGeneNames[i]) + " must lie within [-90, 180] deg");
       }
     }
-    if (r.has("example_genes")) s.example_genes = genes_from_json(r.raw("example_genes"), "example_genes");
+    if (r.has("example_genes"))
+      s.example_genes = genes_from_json(r.raw("example_genes"), "example_genes");
   } else {
     s.dimension = static_cast<int>(r.integer("dimension", 8, 1, 10000));
     std::string function = s.objective;
     if (s.objective == "synthetic") {
       auto syn = r.child("synthetic");
-      s.synthetic.function = syn.choice("function", "sphere", {"sphere", "rastrigin", "rosenbrock"});
+      s.synthetic.function =
+          syn.choice("function", "sphere", {"sphere", "rastrigin", "rosenbrock"});
       s.synthetic.mean_sleep_s = syn.number("mean_sleep_s", 0.01, 0.0, 3600.0);
-      s.synthetic.distribution = syn.choice("distribution", "constant", {"constant", "exponential", "pareto"});
+      s.synthetic.distribution =
+          syn.choice("distribution", "constant", {"constant", "exponential", "pareto"});
       s.synthetic.pareto_shape = syn.number("pareto_shape", 1.5, 1.0, std::nullopt, true);
       syn.reject_unknown();
       function = s.synthetic.function;
@@ -350,9 +371,9 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
   }
   for (std::size_t i = 0; i < s.bounds.lower.size(); ++i) {
     if (!(s.bounds.lower[i] < s.bounds.upper[i])) {
-      throw ConfigError("bounds.lower[" + std::to_string(i) + "] = " + std::to_string(s.bounds.lower[i]) +
-                        ": must be < bounds.upper[" + std::to_string(i) + "] = " +
-                        std::to_string(s.bounds.upper[i]));
+      throw ConfigError("bounds.lower[" + std::to_string(i) +
+                        "] = " + std::to_string(s.bounds.lower[i]) + ": must be < bounds.upper[" +
+                        std::to_string(i) + "] = " + std::to_string(s.bounds.upper[i]));
     }
   }
 

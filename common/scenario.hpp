@@ -25,18 +25,18 @@ struct ObjectSpec {
   ObjectType type{ObjectType::kCylinder};
   double mass_g{10};
   double mu{0.72};
-  double radius_mm{23.6};       ///< cylinder, sphere
-  double height_mm{31};         ///< prism, box
-  double half_angle_deg{45};    ///< prism: half the apex angle
-  double width_mm{28};          ///< box
-  double edge_radius_mm{3};     ///< box
+  double radius_mm{23.6};                        ///< cylinder, sphere
+  double height_mm{31};                          ///< prism, box
+  double half_angle_deg{45};                     ///< prism: half the apex angle
+  double width_mm{28};                           ///< box
+  double edge_radius_mm{3};                      ///< box
   std::vector<std::array<double, 2>> points_mm;  ///< polygon: closed contour, any orientation
 };
 
 struct EnvironmentSpec {
-  double pos_ground_mm{90};   ///< start height of the attachment point E above the ground
-  double descent_mm{30};      ///< C: how far E is driven down
-  double speed_mm_s{8};       ///< v
+  double pos_ground_mm{90};  ///< start height of the attachment point E above the ground
+  double descent_mm{30};     ///< C: how far E is driven down
+  double speed_mm_s{8};      ///< v
   double gravity_m_s2{9.81};
 };
 
@@ -83,10 +83,11 @@ struct PenaltySpec {
   double tips_crossing{380};   ///< post-check: right tip end left of the left tip end
   double not_low_enough{70};   ///< post-check: beam ends not low enough to hold the object
   double no_contact{350};      ///< post-check: no supporting force at all
-  double hits_ground{360};     ///< post-check: tips press into the table harder than ground_force_limit_n
-  double timeout{40};          ///< the thesis' timer: simulation exceeded timeout_s
-  double crashed{40};          ///< the simulation process died twice
-  double unstable{400};        ///< the simulation produced non-finite values
+  double hits_ground{
+      360};              ///< post-check: tips press into the table harder than ground_force_limit_n
+  double timeout{40};    ///< the thesis' timer: simulation exceeded timeout_s
+  double crashed{40};    ///< the simulation process died twice
+  double unstable{400};  ///< the simulation produced non-finite values
   /// not_low_enough fires when a beam end stays above object top minus this depth (mm).
   double low_enough_depth_mm{0};
   double ground_force_limit_n{0.01};

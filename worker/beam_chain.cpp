@@ -24,7 +24,8 @@ BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElemen
                      const std::vector<double>& stiffness, double damping, double thickness_m,
                      double density_kg_m3)
     : stiffness_(stiffness), damping_(damping) {
-  if (elements.size() != stiffness.size()) throw std::invalid_argument("BeamChain: one stiffness per element");
+  if (elements.size() != stiffness.size())
+    throw std::invalid_argument("BeamChain: one stiffness per element");
   for (const ChainElement& e : elements) {
     const Vec2 axis = e.end - e.start;
     const double len = axis.norm();

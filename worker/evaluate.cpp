@@ -76,12 +76,16 @@ EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes) 
     std::copy(genes.begin(), genes.end(), values.begin());
     result = simulate_gripper(scenario, Genes::from_array(values));
   } else if (scenario.objective == "synthetic") {
-    std::this_thread::sleep_for(std::chrono::duration<double>(synthetic_sleep_s(scenario.synthetic, genes)));
-    result = analytic_result(analytic_objective(scenario.synthetic.function, genes), scenario.lift_threshold);
+    std::this_thread::sleep_for(
+        std::chrono::duration<double>(synthetic_sleep_s(scenario.synthetic, genes)));
+    result = analytic_result(analytic_objective(scenario.synthetic.function, genes),
+                             scenario.lift_threshold);
   } else {
-    result = analytic_result(analytic_objective(scenario.objective, genes), scenario.lift_threshold);
+    result =
+        analytic_result(analytic_objective(scenario.objective, genes), scenario.lift_threshold);
   }
-  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 

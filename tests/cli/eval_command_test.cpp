@@ -2,13 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <string>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -23,8 +23,8 @@ struct Outcome {
 Outcome run(const std::string& args) {
   // Tests run in parallel processes: one stderr file per process and call.
   static int calls = 0;
-  const std::string err_path = ::testing::TempDir() + "/gripfarm_eval_stderr_" + std::to_string(getpid()) + "_" +
-                               std::to_string(++calls) + ".txt";
+  const std::string err_path = ::testing::TempDir() + "/gripfarm_eval_stderr_" +
+                               std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt";
   const std::string command = std::string(GRIPFARM_BINARY) + " " + args + " 2>" + err_path;
   Outcome o;
   FILE* pipe = popen(command.c_str(), "r");
@@ -49,8 +49,9 @@ TEST(EvalCommand, PrintsOneJsonObjectWithEveryDocumentedField) {
   const Outcome o = run("eval --scenario " + scenario("box"));
   ASSERT_EQ(o.exit_code, 0) << o.out;
   const auto j = nlohmann::json::parse(o.out);
-  for (const char* key : {"status", "reason", "fitness", "f_weight_n", "f_support_n", "lift", "contacts",
-                          "tips_mm", "beam_ends_mm", "steps", "sim_time_s", "wall_time_s"}) {
+  for (const char* key :
+       {"status", "reason", "fitness", "f_weight_n", "f_support_n", "lift", "contacts", "tips_mm",
+        "beam_ends_mm", "steps", "sim_time_s", "wall_time_s"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["status"], "ok");
@@ -72,7 +73,9 @@ TEST(EvalCommand, APenaltyIsACompletedEvaluationAndExitsZero) {
 TEST(EvalCommand, GenesOutsideTheBoundsAreEvaluatedWithAWarning) {
   const Outcome o = run("eval --scenario " + scenario("cylinder") + " --genes 11,3,9,3,5,3,5,35");
   ASSERT_EQ(o.exit_code, 0) << o.err;
-  EXPECT_NE(o.err.find("warning: l1 = 11 lies outside the scenario bounds [0.944, 9.44]"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("warning: l1 = 11 lies outside the scenario bounds [0.944, 9.44]"),
+            std::string::npos)
+      << o.err;
   EXPECT_NO_THROW(nlohmann::json::parse(o.out));
 }
 
@@ -80,7 +83,8 @@ TEST(EvalCommand, BadInputExitsNonZeroNamingTheProblem) {
   const std::string cyl = scenario("cylinder");
   const std::vector<std::pair<std::string, std::string>> cases{
       {"eval --scenario " + cyl + " --genes 1,2,3", "expected 8 comma-separated numbers"},
-      {"eval --scenario " + cyl + " --genes 9,3,9,3,5,3,5,nan", "beta = 'nan' is not a finite number"},
+      {"eval --scenario " + cyl + " --genes 9,3,9,3,5,3,5,nan",
+       "beta = 'nan' is not a finite number"},
       {"eval --scenario " + cyl + " --genes 9,3,-9,3,5,3,5,35", "genes.l2"},
       {"eval --scenario " + cyl + " --set object.mass_g=-2", "object.mass_g = -2: must be > 0"},
       {"eval --scenario " + cyl + " --set object.colour=1", "object.colour: unknown key"},
@@ -95,8 +99,10 @@ TEST(EvalCommand, BadInputExitsNonZeroNamingTheProblem) {
 }
 
 TEST(EvalCommand, TraceWritesTheElementPosesOverTime) {
-  const std::string path = ::testing::TempDir() + "/gripfarm_trace_" + std::to_string(getpid()) + ".jsonl";
-  const Outcome o = run("eval --scenario " + scenario("cylinder") + " --trace " + path + " --trace-every 20");
+  const std::string path =
+      ::testing::TempDir() + "/gripfarm_trace_" + std::to_string(getpid()) + ".jsonl";
+  const Outcome o =
+      run("eval --scenario " + scenario("cylinder") + " --trace " + path + " --trace-every 20");
   ASSERT_EQ(o.exit_code, 0) << o.out;
   std::ifstream in(path);
   std::string line;

@@ -57,7 +57,8 @@ TEST(ObjectShape, PrismIsAnApexUpTriangle) {
 
 TEST(ObjectShape, ConcavePolygonInsideTestFollowsItsNotch) {
   ObjectSpec u = spec(ObjectType::kPolygon);
-  u.points_mm = {{-10, 0}, {10, 0}, {10, 20}, {4, 20}, {4, 6}, {-4, 6}, {-4, 20}, {-10, 20}};  // a U
+  u.points_mm = {{-10, 0}, {10, 0}, {10, 20}, {4, 20},
+                 {4, 6},   {-4, 6}, {-4, 20}, {-10, 20}};  // a U
   const ObjectShape shape = ObjectShape::from_spec(u, 1.0);
   EXPECT_GT(shape.signed_distance(Vec2(0, 15)), 0);  // inside the notch is outside the object
   EXPECT_LT(shape.signed_distance(Vec2(7, 15)), 0);

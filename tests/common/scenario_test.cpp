@@ -29,7 +29,8 @@ std::string error_of(const nlohmann::json& doc, const std::vector<std::string>& 
 }
 
 TEST(Scenario, EveryBundledScenarioLoadsWithExampleGenesInsideItsBounds) {
-  for (const char* name : {"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"}) {
+  for (const char* name :
+       {"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"}) {
     const Scenario s = load_scenario(path_of(name));
     ASSERT_TRUE(s.example_genes.has_value()) << name;
     const auto g = s.example_genes->to_array();
@@ -66,11 +67,13 @@ TEST(Scenario, BoxGetsTheThesisBoxPenaltiesAndSofterContact) {
 }
 
 TEST(Scenario, SetOverridesAnyKeyBeforeValidation) {
-  const Scenario s = parse_scenario(minimal(), {"object.mass_g=20", "ga.population_size=30", "name=\"x\""});
+  const Scenario s =
+      parse_scenario(minimal(), {"object.mass_g=20", "ga.population_size=30", "name=\"x\""});
   EXPECT_EQ(s.object.mass_g, 20);
   EXPECT_EQ(s.ga.population_size, 30);
   EXPECT_EQ(s.name, "x");
-  EXPECT_NE(error_of(minimal(), {"object.mass_g=-1"}).find("object.mass_g = -1: must be > 0"), std::string::npos);
+  EXPECT_NE(error_of(minimal(), {"object.mass_g=-1"}).find("object.mass_g = -1: must be > 0"),
+            std::string::npos);
   EXPECT_NE(error_of(minimal(), {"nonsense"}).find("expected dotted.key=value"), std::string::npos);
 }
 
@@ -92,7 +95,8 @@ TEST(Scenario, MissingMistypedAndImpossibleValuesNameTheKeyAndTheProblem) {
   EXPECT_EQ(error_of(doc), "object.radius_mm = \"big\": must be a number");
   doc = minimal();
   doc["environment"] = {{"descent_mm", 100}};
-  EXPECT_NE(error_of(doc).find("environment.descent_mm = 100: must be < environment.pos_ground_mm"), std::string::npos);
+  EXPECT_NE(error_of(doc).find("environment.descent_mm = 100: must be < environment.pos_ground_mm"),
+            std::string::npos);
   doc = minimal();
   doc["elements"] = {{"upper", 4}};
   EXPECT_NE(error_of(doc).find("elements.upper = 4: must be odd"), std::string::npos);
@@ -104,13 +108,17 @@ TEST(Scenario, MissingMistypedAndImpossibleValuesNameTheKeyAndTheProblem) {
   EXPECT_NE(error_of(doc).find("bounds.lower"), std::string::npos);
   doc = minimal();
   doc["object"]["type"] = "torus";
-  EXPECT_NE(error_of(doc).find("object.type = \"torus\": must be one of cylinder|sphere|prism|box|polygon"),
+  EXPECT_NE(error_of(doc).find(
+                "object.type = \"torus\": must be one of cylinder|sphere|prism|box|polygon"),
             std::string::npos);
 }
 
 TEST(Scenario, SelfCrossingPolygonIsRejected) {
-  nlohmann::json doc = {{"object", {{"type", "polygon"}, {"mass_g", 1}, {"mu", 0.5},
-                                    {"points_mm", {{0, 0}, {10, 10}, {10, 0}, {0, 14}}}}}};
+  nlohmann::json doc = {{"object",
+                         {{"type", "polygon"},
+                          {"mass_g", 1},
+                          {"mu", 0.5},
+                          {"points_mm", {{0, 0}, {10, 10}, {10, 0}, {0, 14}}}}}};
   EXPECT_NE(error_of(doc).find("contour crosses itself"), std::string::npos);
 }
 
@@ -121,7 +129,8 @@ TEST(Scenario, MalformedFileIsRejectedWithItsName) {
     load_scenario(path);
     FAIL() << "accepted a truncated file";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("broken_scenario.json: not valid JSON"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("broken_scenario.json: not valid JSON"),
+              std::string::npos);
   }
 }
 

@@ -11,10 +11,10 @@
 namespace gripfarm {
 namespace {
 
-constexpr double kE = 8.9e6;          // HMA Young's modulus, Pa
-constexpr double kWidth = 3e-3;       // m
-constexpr double kThickness = 7e-3;   // m
-constexpr double kLength = 50e-3;     // m, whole beam
+constexpr double kE = 8.9e6;         // HMA Young's modulus, Pa
+constexpr double kWidth = 3e-3;      // m
+constexpr double kThickness = 7e-3;  // m
+constexpr double kLength = 50e-3;    // m, whole beam
 
 /// Tip deflection (m) of an n-element cantilever, clamped to the static world at x = 0, under a
 /// downward tip force F, after it has come to rest.
@@ -49,7 +49,8 @@ double theory_tip_deflection(double force_n) {
 
 TEST(BeamChain, JointStiffnessIsTheSeriesComplianceOfTwoHalfElements) {
   EXPECT_DOUBLE_EQ(joint_stiffness(0.01, 2.0, 0.01, 2.0), 2.0 / 0.01);
-  EXPECT_DOUBLE_EQ(joint_stiffness(0, std::numeric_limits<double>::infinity(), 0.01, 2.0), 2 * 2.0 / 0.01);
+  EXPECT_DOUBLE_EQ(joint_stiffness(0, std::numeric_limits<double>::infinity(), 0.01, 2.0),
+                   2 * 2.0 / 0.01);
   EXPECT_DOUBLE_EQ(joint_stiffness(0.02, 1.0, 0.01, 2.0), 1.0 / (0.01 / 1.0 + 0.005 / 2.0));
 }
 
@@ -58,7 +59,8 @@ TEST(BeamChain, FiveElementCantileverDeflectsWithinThreePercentOfTheory) {
   const double theory = theory_tip_deflection(force);
   ASSERT_LT(theory, 0.02 * kLength);
   const double simulated = simulated_tip_deflection(5, force);
-  EXPECT_NEAR(simulated / theory, 1.0, 0.03) << "simulated " << simulated << " m, theory " << theory << " m";
+  EXPECT_NEAR(simulated / theory, 1.0, 0.03)
+      << "simulated " << simulated << " m, theory " << theory << " m";
 }
 
 TEST(BeamChain, CantileverErrorShrinksAsElementCountGrows) {

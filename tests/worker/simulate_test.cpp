@@ -12,22 +12,26 @@ namespace gripfarm {
 namespace {
 
 Scenario bundled(const std::string& name, const std::vector<std::string>& overrides = {}) {
-  return load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json", overrides);
+  return load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json",
+                       overrides);
 }
 
-EvalResult simulate_example(const std::string& name, const std::vector<std::string>& overrides = {}) {
+EvalResult simulate_example(const std::string& name,
+                            const std::vector<std::string>& overrides = {}) {
   const Scenario s = bundled(name, overrides);
   return simulate_gripper(s, *s.example_genes);
 }
 
 double gripper_weight_n(const Scenario& s, const Genes& g) {
   const auto& n = s.elements;
-  const double volume_mm3 = s.material.thickness_mm * (n.upper * g.l1_mm * g.w1_mm + 2 * n.vertical * g.l2_mm * g.w2_mm +
-                                                       2 * n.tip * g.l3_mm * g.w3_mm);
+  const double volume_mm3 =
+      s.material.thickness_mm * (n.upper * g.l1_mm * g.w1_mm + 2 * n.vertical * g.l2_mm * g.w2_mm +
+                                 2 * n.tip * g.l3_mm * g.w3_mm);
   return s.material.density_kg_m3 * volume_mm3 * 1e-9 * s.environment.gravity_m_s2;
 }
 
-const std::vector<std::string> kScenarios{"cylinder", "sphere", "prism45", "prism30", "prism15", "box", "polygon"};
+const std::vector<std::string> kScenarios{"cylinder", "sphere", "prism45", "prism30",
+                                          "prism15",  "box",    "polygon"};
 
 TEST(Simulate, EveryBundledExampleDesignTouchesItsObjectAndScores) {
   for (const std::string& name : kScenarios) {
@@ -46,7 +50,8 @@ TEST(Simulate, ContactForcesBalanceTheDriveAndTheGrippersWeightAtTheFinalState) 
     const EvalResult r = simulate_gripper(s, *s.example_genes);
     ASSERT_FALSE(r.contacts.empty()) << name;
     // Forces on the gripper: drive + object contacts + table + gravity = 0.
-    double fx = r.drive_force_n[0], fy = r.drive_force_n[1] + r.ground_force_n - gripper_weight_n(s, *s.example_genes);
+    double fx = r.drive_force_n[0],
+           fy = r.drive_force_n[1] + r.ground_force_n - gripper_weight_n(s, *s.example_genes);
     double scale = gripper_weight_n(s, *s.example_genes);
     for (const ContactReport& c : r.contacts) {
       fx -= c.normal_force_n * c.normal[0];  // c.normal is the push on the object
@@ -119,7 +124,8 @@ TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
   for (const std::string& name : kScenarios) {
     const Scenario s = bundled(name);
     const EvalResult coarse = simulate_gripper(s, *s.example_genes);
-    const Scenario fine_s = bundled(name, {"simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
+    const Scenario fine_s =
+        bundled(name, {"simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
     const EvalResult fine = simulate_gripper(fine_s, *s.example_genes);
     ASSERT_FALSE(coarse.penalised) << name;
     ASSERT_FALSE(fine.penalised) << name;
@@ -201,7 +207,8 @@ TEST(Penalties, TipsMissingTheObjectAreNoContact) {
 
 TEST(Penalties, TipsDrivenIntoTheTableAreHitsGround) {
   // Long straight-down beams: the robot pushes the tips into the table.
-  const EvalResult r = simulate_genes("cylinder", "9,3,12,3,5,3,5,35", {"environment.pos_ground_mm=85"});
+  const EvalResult r =
+      simulate_genes("cylinder", "9,3,12,3,5,3,5,35", {"environment.pos_ground_mm=85"});
   EXPECT_EQ(r.reason, Reason::kHitsGround);
   EXPECT_GT(r.ground_force_n, 0.01);
 }
@@ -209,14 +216,15 @@ TEST(Penalties, TipsDrivenIntoTheTableAreHitsGround) {
 TEST(Penalties, AGripperJammedIntoTheObjectIsUnstableNotAHugeSupport) {
   // Splayed beams with tips pointing inwards and up: the drive rams the tips through the
   // cylinder's side and pulls the chain apart (an optimiser found this at fitness 0.027).
-  const EvalResult r =
-      simulate_genes("cylinder", "0.944,5,7.28,5,5.305175328210731,4.915729103111825,20.222494367730523,0.0806");
+  const EvalResult r = simulate_genes(
+      "cylinder", "0.944,5,7.28,5,5.305175328210731,4.915729103111825,20.222494367730523,0.0806");
   EXPECT_EQ(r.reason, Reason::kUnstable);
   EXPECT_EQ(r.fitness, 400);
 }
 
 TEST(Penalties, PenaltyValuesComeFromTheScenario) {
-  const EvalResult r = simulate_genes("cylinder", "2,3,10,3,6,3,0,0", {"penalties.tip_crossing=123"});
+  const EvalResult r =
+      simulate_genes("cylinder", "2,3,10,3,6,3,0,0", {"penalties.tip_crossing=123"});
   EXPECT_EQ(r.fitness, 123);
 }
 

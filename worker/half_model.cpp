@@ -1,0 +1,192 @@
+#include "worker/half_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace gripfarm {
+
+HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
+                     const ObjectShape& object_m, double initial_vy)
+    : side_(side), object_(object_m), tip_begin_(layout.tip_begin) {
+  const MaterialSpec& mat = s.material;
+  const double thickness = mat.thickness_mm * kMetresPerMm;
+  dWorldSetGravity(world_.id(), 0, -s.environment.gravity_m_s2, 0);
+  dWorldSetContactSurfaceLayer(world_.id(), 0);
+  dWorldSetAutoDisableFlag(world_.id(), 0);
+
+  const Vec2 e = to_m(layout.middle.start + layout.middle.end) / 2;
+  root_ = dBodyCreate(world_.id());
+  dBodySetPosition(root_, e.x(), e.y(), 0);
+  dBodySetKinematic(root_);
+  root_half_length_m_ = layout.middle.length_mm() * kMetresPerMm / 2;
+  dBodySetLinearVel(root_, 0, initial_vy, 0);
+
+  std::vector<ChainElement> elements;
+  std::vector<double> stiffness;
+  const ElementLayout* previous = &layout.middle;
+  for (const ElementLayout& el : layout.elements) {
+    elements.push_back(ChainElement{to_m(el.start), to_m(el.end), el.width_mm * kMetresPerMm});
+    const double ei_prev =
+        bending_stiffness(mat.youngs_modulus_pa, previous->width_mm * kMetresPerMm, thickness);
+    const double ei =
+        bending_stiffness(mat.youngs_modulus_pa, el.width_mm * kMetresPerMm, thickness);
+    stiffness.push_back(joint_stiffness(previous->length_mm() * kMetresPerMm, ei_prev,
+                                        el.length_mm() * kMetresPerMm, ei));
+    previous = &el;
+  }
+  chain_ = std::make_unique<BeamChain>(world_.id(), root_, elements, stiffness, mat.damping,
+                                       thickness, mat.density_kg_m3);
+  for (std::size_t i = 0; i < chain_->size(); ++i)
+    dBodySetLinearVel(chain_->body(i), 0, initial_vy, 0);
+
+  // Tip samples spaced evenly along the tip, the last one at its end.
+  const int n_tip = static_cast<int>(layout.elements.size()) - tip_begin_;
+  const double l3 = layout.elements.back().length_mm() * kMetresPerMm;
+  const int points = s.contact.points_per_tip;
+  for (int j = 0; j < points; ++j) {
+    const double arc = (j + 1.0) / points * n_tip * l3;
+    const int k = std::min(static_cast<int>(arc / l3), n_tip - 1);
+    samples_.push_back(TipSample{static_cast<std::size_t>(tip_begin_ + k), arc - k * l3 - l3 / 2});
+  }
+  tip_radius_m_ = layout.elements.back().width_mm * kMetresPerMm / 2;
+  contacts_.reserve(2 * samples_.size());
+  contact_k_ = s.contact.stiffness_n_m;
+  contact_b_ = s.contact.damping_n_s_m;
+  margin_m_ = s.contact.margin_mm * kMetresPerMm;
+}
+
+void HalfModel::set_time_step(double h) {
+  h_ = h;
+  chain_->set_time_step(h);
+  contact_soft_ = spring_damper(contact_k_, contact_b_, h);
+}
+
+void HalfModel::step(double root_vy) {
+  dBodySetLinearVel(root_, 0, root_vy, 0);
+  contacts_.clear();
+  for (std::size_t k = 0; k < samples_.size(); ++k) {
+    const TipSample& ts = samples_[k];
+    const Vec2 p = chain_->point(ts.element, ts.offset_m);
+    add_contact(k, false, p, object_.query(p));
+    // The object stands on a table: tips cannot pass through the ground (y = 0) either.
+    add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)});
+  }
+  dWorldStep(world_.id(), h_);
+  dJointGroupEmpty(world_.contacts());
+}
+
+double HalfModel::max_speed() const {
+  double v = 0;
+  for (std::size_t i = 0; i < chain_->size(); ++i) {
+    const dReal* lv = dBodyGetLinearVel(chain_->body(i));
+    v = std::max(v, std::hypot(lv[0], lv[1]));
+  }
+  return v;
+}
+
+void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q) {
+  if (q.distance >= tip_radius_m_ + margin_m_) return;
+  const TipSample& ts = samples_[sample];
+  dContact c{};
+  c.surface.mode = dContactSoftERP | dContactSoftCFM;
+  c.surface.mu = 0;  // friction is off during the descent (thesis)
+  c.surface.soft_erp = contact_soft_.erp;
+  c.surface.soft_cfm = contact_soft_.cfm;
+  const Vec2 at = p - q.normal * q.distance;
+  c.geom.pos[0] = at.x();
+  c.geom.pos[1] = at.y();
+  c.geom.normal[0] = q.normal.x();
+  c.geom.normal[1] = q.normal.y();
+  c.geom.depth = tip_radius_m_ - q.distance;
+  dJointID j = dJointCreateContact(world_.id(), world_.contacts(), &c);
+  dJointAttach(j, chain_->body(ts.element), nullptr);
+  // contacts_ holds at most two per sample (reserved), so the feedback addresses stay put.
+  contacts_.push_back(ActiveContact{sample, ground, at, q.normal, c.geom.depth, {}});
+  dJointSetFeedback(j, &contacts_.back().feedback);
+}
+
+bool HalfModel::sane(double limit_m) const {
+  for (std::size_t i = 0; i < chain_->size(); ++i) {
+    const Vec2 c = chain_->centre(i);
+    if (!std::isfinite(c.x()) || !std::isfinite(c.y()) || c.norm() > limit_m) return false;
+  }
+  return true;
+}
+
+bool HalfModel::valid_final_state() const {
+  const Vec2 anchor = Vec2(dBodyGetPosition(root_)[0], dBodyGetPosition(root_)[1]) +
+                      Vec2(side_ * root_half_length_m_, 0);
+  for (std::size_t i = 0; i < chain_->size(); ++i) {
+    const Vec2 joint = i == 0 ? anchor : chain_->end(i - 1);
+    if ((chain_->start(i) - joint).norm() > 0.05 * chain_->length(i)) return false;
+  }
+  for (const TipSample& ts : samples_) {
+    if (object_.signed_distance(chain_->point(ts.element, ts.offset_m)) < 0) return false;
+  }
+  return true;
+}
+
+HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
+  HalfOutcome out;
+  for (const ActiveContact& ac : contacts_) {
+    const Vec2 force(ac.feedback.f1[0], ac.feedback.f1[1]);  // on the gripper
+    const double fn = std::max(0.0, force.dot(ac.normal));
+    if (fn == 0 && ac.depth <= 0) continue;  // within the margin, not touching
+    if (ac.ground) {
+      out.ground_force_n += fn;
+      continue;
+    }
+    ContactReport c;
+    c.side = side_name;
+    c.index = static_cast<int>(ac.sample);
+    c.position_mm = {ac.position.x() / kMetresPerMm, ac.position.y() / kMetresPerMm};
+    c.depth_mm = ac.depth / kMetresPerMm;
+    c.normal_force_n = fn;
+    c.normal = {-ac.normal.x(), -ac.normal.y()};  // the gripper pushes into the object
+    c.tangent = {-ac.normal.y(), ac.normal.x()};
+    c.support_n = std::max(0.0, fn * c.normal[1]) + mu * fn * std::abs(c.tangent[1]);
+    out.contacts.push_back(c);
+  }
+  out.beam_end_mm = chain_->end(tip_begin_ - 1) / kMetresPerMm;
+  out.tip_end_mm = chain_->end(chain_->size() - 1) / kMetresPerMm;
+  out.root_force_n = chain_->root_force();
+  for (int i = 0; i < tip_begin_ && !out.penetrates; ++i) {
+    for (int j = 0; j <= 4; ++j) {
+      const double s = (j / 4.0 - 0.5) * chain_->length(i);
+      if (object_.signed_distance(chain_->point(i, s)) < 0) out.penetrates = true;
+    }
+  }
+  return out;
+}
+
+void HalfModel::append_trace(TraceFrame& frame, const std::string& side_name) const {
+  for (std::size_t i = 0; i < chain_->size(); ++i) {
+    const Vec2 c = chain_->centre(i) / kMetresPerMm;
+    frame.elements.push_back({side_name, static_cast<int>(i), c.x(), c.y(),
+                              chain_->angle(i) * 180 / std::numbers::pi,
+                              chain_->length(i) / kMetresPerMm, chain_->width(i) / kMetresPerMm});
+  }
+}
+
+Vec2 HalfModel::root_position_mm() const {
+  const dReal* p = dBodyGetPosition(root_);
+  return Vec2(p[0], p[1]) / kMetresPerMm;
+}
+
+HalfOutcome mirror(const HalfOutcome& in, const std::string& side_name) {
+  HalfOutcome out = in;
+  auto flip = [](Point2 p) { return Point2{-p[0], p[1]}; };
+  for (ContactReport& c : out.contacts) {
+    c.side = side_name;
+    c.position_mm = flip(c.position_mm);
+    c.normal = flip(c.normal);
+    c.tangent = {c.tangent[0], -c.tangent[1]};  // t = (-n_y, n_x) of the mirrored outward normal
+  }
+  out.beam_end_mm = mirrored(in.beam_end_mm);
+  out.tip_end_mm = mirrored(in.tip_end_mm);
+  out.root_force_n = mirrored(in.root_force_n);
+  return out;
+}
+
+}  // namespace gripfarm
