@@ -124,6 +124,11 @@ bool HalfModel::valid_final_state() const {
   for (const TipSample& ts : samples_) {
     if (object_.signed_distance(chain_->point(ts.element, ts.offset_m)) < 0) return false;
   }
+  // The forces are read from the last step's contacts: their depths (before that step) must be
+  // plausible too.
+  for (const ActiveContact& ac : contacts_) {
+    if (ac.depth > tip_radius_m_) return false;
+  }
   return true;
 }
 

@@ -59,7 +59,8 @@ class HalfModel {
 
   /// False when the final state left the model's validity: a joint pulled apart by more than 5 %
   /// of an element, or a tip sample's centre inside the object (the tip went through its
-  /// surface). Both happen only when the kinematic drive jams the gripper into the object.
+  /// surface) now or before the last step. These happen only when the kinematic drive jams the
+  /// gripper into the object.
   bool valid_final_state() const;
 
   /// Contacts, forces and end positions of the final state (the last step's contacts).

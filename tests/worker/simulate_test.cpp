@@ -222,6 +222,14 @@ TEST(Penalties, AGripperJammedIntoTheObjectIsUnstableNotAHugeSupport) {
   EXPECT_EQ(r.fitness, 400);
 }
 
+TEST(Penalties, TipsRammedThroughTheBoxBeforeTheLastStepAreUnstable) {
+  // Tips pointing inwards and up, driven into the box's lid: before the last step the tip
+  // centres were inside the box, so the forces read from that step mean nothing (an optimiser
+  // found this at fitness 0.077).
+  const EvalResult r = simulate_genes("box", "11.171310251909533,5.0,10.6555806765715,3.741398642212724,9.62588509539242,5.0,0.0,17.35525192951602");
+  EXPECT_EQ(r.reason, Reason::kUnstable);
+}
+
 TEST(Penalties, PenaltyValuesComeFromTheScenario) {
   const EvalResult r =
       simulate_genes("cylinder", "2,3,10,3,6,3,0,0", {"penalties.tip_crossing=123"});
