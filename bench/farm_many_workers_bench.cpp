@@ -1,8 +1,17 @@
 // Scaling to 200 evaluation slots: a coordinator and 10 `gripfarm worker --slots 20` processes
 // (200 child processes), every evaluation sleeping 100 ms, so the ideal is 2000 evaluations/s.
-// Steady-state (no generation barrier) measures the farm's throughput against that ideal
-// (target >= 95%); generational also pays for the slowest of each generation's 200 sleeps.
-// Not a test.
+// Not a test. What it measures, and why:
+//  * The 200 evaluation processes, 10 workers and the coordinator share the machine (2 cores on
+//    the development VM). Starting them (200 forks) takes ~0.5 s of CPU there, before the first
+//    result; that is the bench's own start-up, not farm throughput, so the figures are taken
+//    from the moment the first window of results (population_size of them) is complete, i.e.
+//    when all 200 slots are busy, to the end. The whole-run figure is printed as well.
+//  * steady_state: simulated evaluations (cache hits are free and excluded) per second over that
+//    span, against 2000/s (200 slots / 100 ms).
+//  * generational: wall time per generation (history elapsed_s), against two floors: the nominal
+//    100 ms, and the honest one, the slowest sleep of each generation as measured inside the
+//    evaluation (journal wall_time_s), averaged over the same generations: a generation cannot
+//    end before its slowest evaluation does.
 
 #include <signal.h>
 #include <spawn.h>
@@ -70,23 +79,50 @@ int main() {
     const auto run = run_on_200_slots(dir, "steady_state");
     nlohmann::json result;
     std::ifstream(run / "result.json") >> result;
-    // Simulated evaluations only (duplicates answered from the cache are free), over the whole
-    // coordinator run including the workers joining.
-    const double rate = result.at("simulated").get<double>() / result.at("wall_time_s").get<double>();
-    std::printf("steady_state, 200 slots x 100 ms: %lld simulated in %.2f s = %.0f evaluations/s (ideal 2000) = %.1f%% of ideal\n",
-                result.at("simulated").get<long long>(), result.at("wall_time_s").get<double>(), rate, 100 * rate / 2000);
+    const double whole = result.at("simulated").get<double>() / result.at("wall_time_s").get<double>();
+    const auto history = lines_of(run / "history.jsonl");
+    const auto& first = history.front();
+    const auto& last = history.back();
+    const double span = last.at("elapsed_s").get<double>() - first.at("elapsed_s").get<double>();
+    const double simulated = last.at("simulated").get<double>() - first.at("simulated").get<double>();
+    const double rate = simulated / span;
+    std::printf("steady_state, 200 slots x 100 ms: %.0f simulated in %.3f s after all slots were busy = %.0f evaluations/s "
+                "(ideal 2000) = %.1f%% of ideal; whole run incl. start-up: %lld in %.2f s = %.1f%%\n",
+                simulated, span, rate, 100 * rate / 2000, result.at("simulated").get<long long>(),
+                result.at("wall_time_s").get<double>(), 100 * whole / 2000);
   }
   {
     const auto run = run_on_200_slots(dir, "ga");
     const auto history = lines_of(run / "history.jsonl");
     const double per_generation = (history.back().at("elapsed_s").get<double>() - history.front().at("elapsed_s").get<double>()) /
                                   static_cast<double>(history.size() - 1);
-    double slowest = 0;  // the mean over generations of their slowest evaluation is the real floor
+    // Generations in the journal: all results of a generation come before any dispatch of the
+    // next (the barrier; this scenario has no crashes to retry), so a dispatch line after a
+    // result line starts a new segment.
+    std::vector<double> slowest;  // per generation
+    bool in_results = false;
     for (const auto& j : lines_of(run / "journal.jsonl")) {
-      if (j.at("type") == "result") slowest = std::max(slowest, j.at("result").at("wall_time_s").get<double>());
+      if (j.at("type") == "dispatch") {
+        if (in_results || slowest.empty()) slowest.push_back(0);
+        in_results = false;
+      } else if (j.at("type") == "result") {
+        in_results = true;
+        slowest.back() = std::max(slowest.back(), j.at("result").at("wall_time_s").get<double>());
+      }
     }
-    std::printf("generational, population 200: %.1f ms per generation (ideal 100 ms, slowest single sleep %.1f ms) = %.1f%% of ideal\n",
-                per_generation * 1000, slowest * 1000, 100 * 0.1 / per_generation);
+    // history.front() is generation 0; the measured span covers generations 1 .. n-1, the last
+    // history.size() - 1 segments (generation 0 is dispatched piecemeal as workers join, so it
+    // spans several segments).
+    double floor = 0;
+    std::size_t counted = 0;
+    for (std::size_t k = 0; k + 1 < history.size() && k < slowest.size(); ++k, ++counted) {
+      floor += slowest[slowest.size() - 1 - k];
+    }
+    floor /= static_cast<double>(std::max<std::size_t>(counted, 1));
+    std::printf("generational, population 200: %.1f ms per generation = %.1f%% of the nominal 100 ms; "
+                "mean slowest sleep per generation %.1f ms, so %.1f%% of the honest floor (farm overhead %.1f ms per generation)\n",
+                per_generation * 1000, 100 * 0.1 / per_generation, floor * 1000, 100 * floor / per_generation,
+                (per_generation - floor) * 1000);
   }
   std::filesystem::remove_all(dir);
   return 0;

@@ -2,17 +2,21 @@
 // in-process coordinator plus N local `gripfarm worker` processes, stopped together at the end
 // or on Ctrl-C/SIGTERM (the run dir stays resumable).
 
+#include <fcntl.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <thread>
 
 #include "cli/farm_support.hpp"
 #include "coordinator/coordinator.hpp"
+#include "worker/service/worker_service.hpp"
 
 namespace gripfarm::cli {
 
@@ -46,6 +50,52 @@ class LocalWorkers {
     for (int i = 0; i < count; ++i) pids_.push_back(spawn());
   }
 
+  /// Forks `count` workers now, while this process has no threads yet (before the
+  /// coordinator's ZeroMQ context exists), without exec: they wait for the endpoint from
+  /// release(). Saves an exec + dynamic linking per worker at start-up. Replacements for
+  /// workers that die later are started with fork + exec (spawn()).
+  void prefork(int count) {
+    std::cout.flush();
+    std::fflush(nullptr);  // nothing buffered may be written twice
+    for (int i = 0; i < count; ++i) {
+      int fds[2];
+      if (::pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("cannot start a local worker: pipe failed");
+      const pid_t parent = ::getpid();
+      const pid_t pid = ::fork();
+      if (pid < 0) throw std::runtime_error("cannot start a local worker: fork failed");
+      if (pid == 0) {
+        ::close(fds[1]);
+        for (int fd : endpoint_pipes_) ::close(fd);
+        ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (::getppid() != parent) ::_exit(0);
+        std::signal(SIGINT, SIG_IGN);
+        ::_exit(preforked_worker_main(fds[0]));
+      }
+      ::close(fds[0]);
+      pids_.push_back(pid);
+      endpoint_pipes_.push_back(fds[1]);
+    }
+  }
+
+  /// Tells the preforked workers where to connect.
+  void release(const std::string& endpoint) {
+    endpoint_ = endpoint;
+    for (int fd : endpoint_pipes_) {
+      (void)!::write(fd, endpoint.data(), endpoint.size());
+      ::close(fd);
+    }
+    endpoint_pipes_.clear();
+  }
+
+  /// First half of stop_all(): SIGTERM to every worker, without waiting.
+  void signal_all() {
+    for (int fd : endpoint_pipes_) ::close(fd);
+    endpoint_pipes_.clear();
+    for (pid_t pid : pids_) {
+      if (pid > 0) ::kill(pid, SIGTERM);
+    }
+  }
+
   /// Restarts workers that died (a crashed or killed worker must not stall a local run).
   void supervise() {
     for (pid_t& pid : pids_) {
@@ -64,9 +114,7 @@ class LocalWorkers {
   }
 
   void stop_all() {
-    for (pid_t pid : pids_) {
-      if (pid > 0) ::kill(pid, SIGTERM);
-    }
+    signal_all();
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
     for (pid_t& pid : pids_) {
       if (pid <= 0) continue;
@@ -79,13 +127,46 @@ class LocalWorkers {
           ::waitpid(pid, &status, 0);
           break;
         }
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
       }
       pid = -1;
     }
   }
 
  private:
+  /// A preforked worker: reads the endpoint (until end of file), then serves like `gripfarm worker`.
+  int preforked_worker_main(int endpoint_fd) {
+    std::string endpoint;
+    char buf[512];
+    while (true) {
+      const ssize_t n = ::read(endpoint_fd, buf, sizeof buf);
+      if (n > 0) {
+        endpoint.append(buf, static_cast<std::size_t>(n));
+        continue;
+      }
+      if (n < 0 && errno == EINTR && !g_stop_requested) continue;
+      break;
+    }
+    ::close(endpoint_fd);
+    if (endpoint.empty() || g_stop_requested) return 0;  // the run ended before it started
+    WorkerOptions w;
+    w.endpoint = endpoint;
+    w.slots = slots_;
+    w.heartbeat = std::chrono::milliseconds(heartbeat_ms_);
+    w.liveness = options_.liveness;
+    w.max_message_bytes = options_.max_message_bytes;
+    int code = 0;
+    try {
+      code = run_worker(w, g_stop_requested);
+    } catch (const std::exception& e) {
+      std::cerr << "gripfarm worker: " << e.what() << std::endl;
+      code = 1;
+    }
+    std::cout.flush();
+    std::fflush(nullptr);
+    return code;
+  }
+
   pid_t spawn() {
     std::vector<std::string> argv{"gripfarm",
                                   "worker",
@@ -120,6 +201,7 @@ class LocalWorkers {
   CoordinatorOptions options_;
   int heartbeat_ms_;
   std::vector<pid_t> pids_;
+  std::vector<int> endpoint_pipes_;  ///< write ends towards preforked workers not yet released
   int restarts_{0};
 };
 
@@ -137,10 +219,13 @@ int run_local(RunArgs& args) {
   Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
-  Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
-  LocalWorkers workers(coordinator.endpoint(), args.slots, args.options, args.heartbeat_ms);
-  workers.start(args.workers);
-  const RunOutcome outcome = coordinator.run(g_stop_requested, [&workers] { workers.supervise(); });
+  LocalWorkers workers("", args.slots, args.options, args.heartbeat_ms);
+  workers.prefork(args.workers);  // before any thread exists (the coordinator's ZeroMQ context)
+  auto coordinator = std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
+  workers.release(coordinator->endpoint());
+  const RunOutcome outcome = coordinator->run(g_stop_requested, [&workers] { workers.supervise(); });
+  workers.signal_all();  // the workers wind down while the coordinator is torn down
+  coordinator.reset();
   workers.stop_all();
   return outcome.finished ? 0 : stopped_exit_code();
 }

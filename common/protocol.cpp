@@ -5,6 +5,8 @@
 #include <cmath>
 #include <initializer_list>
 #include <limits>
+#include <optional>
+#include <system_error>
 
 namespace gripfarm {
 
@@ -24,7 +26,8 @@ Overloaded(Ts...) -> Overloaded<Ts...>;
 }
 
 /// Rejects keys outside `allowed`, so a misspelt field is an error and never silently ignored.
-void only_keys(const json& j, const std::string& where, std::initializer_list<const char*> allowed) {
+void only_keys(const json& j, const std::string& where,
+               std::initializer_list<const char*> allowed) {
   for (const auto& item : j.items()) {
     bool known = false;
     for (const char* a : allowed) known = known || item.key() == a;
@@ -44,7 +47,8 @@ std::string text(const json& j, const std::string& where, const char* key) {
   return v.get<std::string>();
 }
 
-long long integer(const json& j, const std::string& where, const char* key, long long min, long long max) {
+long long integer(const json& j, const std::string& where, const char* key, long long min,
+                  long long max) {
   const json& v = field(j, where, key);
   if (!v.is_number_integer()) fail(where + "." + key, "must be an integer");
   if (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(max)) {
@@ -52,13 +56,15 @@ long long integer(const json& j, const std::string& where, const char* key, long
   }
   const long long x = v.get<long long>();
   if (x < min || x > max) {
-    fail(where + "." + key, "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+    fail(where + "." + key,
+         "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
   }
   return x;
 }
 
 std::uint64_t job_id(const json& j, const std::string& where) {
-  return static_cast<std::uint64_t>(integer(j, where, "job_id", 1, static_cast<long long>(kMaxJobId)));
+  return static_cast<std::uint64_t>(
+      integer(j, where, "job_id", 1, static_cast<long long>(kMaxJobId)));
 }
 
 void check_job_id(std::uint64_t id) {
@@ -80,11 +86,143 @@ std::vector<double> genes_of(const json& v, const std::string& where) {
 
 json envelope(const char* type) { return json{{"type", type}, {"protocol", kProtocolVersion}}; }
 
+// ---- fast paths for the two hot messages --------------------------------------------------
+// `results` and `jobs` exactly as this implementation writes them (compact, fields in our
+// order, no escapes) are read without building a JSON tree. Anything else, including any value
+// the strict validation below would refuse, makes the fast path give up, and the payload goes
+// through the general parser, so what is accepted and every error message stay the same.
+
+class FastReader {
+ public:
+  explicit FastReader(std::string_view s) : s_(s) {}
+  bool lit(std::string_view t) {
+    if (s_.substr(pos_, t.size()) != t) return false;
+    pos_ += t.size();
+    return true;
+  }
+  bool at_end() const { return pos_ == s_.size(); }
+  bool peek(char c) const { return pos_ < s_.size() && s_[pos_] == c; }
+  /// A JSON string without escapes or control/non-ASCII bytes.
+  bool plain_string(std::string& out) {
+    if (!lit("\"")) return false;
+    const std::size_t start = pos_;
+    while (pos_ < s_.size()) {
+      const unsigned char c = static_cast<unsigned char>(s_[pos_]);
+      if (c == '"') {
+        out.assign(s_.data() + start, pos_ - start);
+        ++pos_;
+        return true;
+      }
+      if (c < 0x20 || c >= 0x7f || c == '\\') return false;
+      ++pos_;
+    }
+    return false;
+  }
+  /// A JSON integer (digits only) in [1, kMaxJobId].
+  bool job_id(std::uint64_t& out) {
+    const std::size_t start = pos_;
+    while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
+    const std::size_t n = pos_ - start;
+    if (n == 0 || n > 16 || s_[start] == '0') return false;
+    if (pos_ < s_.size() && (s_[pos_] == '.' || s_[pos_] == 'e' || s_[pos_] == 'E')) return false;
+    std::uint64_t v = 0;
+    for (std::size_t i = start; i < pos_; ++i) v = v * 10 + static_cast<std::uint64_t>(s_[i] - '0');
+    if (v < 1 || v > kMaxJobId) return false;
+    out = v;
+    return true;
+  }
+  /// A JSON number (strict grammar) that is a finite double.
+  bool number(double& out) {
+    const std::size_t start = pos_;
+    auto digits = [&] {
+      const std::size_t d = pos_;
+      while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
+      return pos_ - d;
+    };
+    if (peek('-')) ++pos_;
+    const std::size_t int_start = pos_;
+    const std::size_t int_digits = digits();
+    if (int_digits == 0 || (int_digits > 1 && s_[int_start] == '0')) return false;
+    bool integral = true;  // nlohmann reads "-0" as the integer 0, i.e. +0.0: leave it to it
+    if (peek('.')) {
+      ++pos_;
+      integral = false;
+      if (digits() == 0) return false;
+    }
+    if (peek('e') || peek('E')) {
+      ++pos_;
+      integral = false;
+      if (peek('+') || peek('-')) ++pos_;
+      if (digits() == 0) return false;
+    }
+    const auto r = std::from_chars(s_.data() + start, s_.data() + pos_, out);
+    return r.ec == std::errc() && r.ptr == s_.data() + pos_ && std::isfinite(out) &&
+           !(integral && out == 0 && std::signbit(out));
+  }
+
+ private:
+  std::string_view s_;
+  std::size_t pos_{0};
+};
+
+std::optional<ResultsMsg> fast_results(std::string_view payload) {
+  FastReader r(payload);
+  if (!r.lit(R"({"type":"results","protocol":1,"results":[)")) return std::nullopt;
+  ResultsMsg m;
+  std::string reason;
+  do {
+    JobResult jr;
+    EvalResult& e = jr.result;
+    if (!r.lit(R"({"job_id":)") || !r.job_id(jr.job_id)) return std::nullopt;
+    if (r.lit(R"(,"status":"ok","reason":null)")) {
+      e.penalised = false;
+      e.reason = Reason::kNone;
+    } else if (r.lit(R"(,"status":"penalty","reason":)") && r.plain_string(reason)) {
+      const auto parsed = reason_from_code(reason);
+      if (!parsed) return std::nullopt;
+      e.penalised = true;
+      e.reason = *parsed;
+    } else {
+      return std::nullopt;
+    }
+    if (!r.lit(R"(,"fitness":)") || !r.number(e.fitness)) return std::nullopt;
+    if (!r.lit(R"(,"wall_time_s":)") || !r.number(e.wall_time_s) || e.wall_time_s < 0) return std::nullopt;
+    if (!r.lit("}")) return std::nullopt;
+    m.results.push_back(std::move(jr));
+  } while (r.lit(","));
+  if (!r.lit("]}") || !r.at_end()) return std::nullopt;
+  return m;
+}
+
+std::optional<JobsMsg> fast_jobs(std::string_view payload) {
+  FastReader r(payload);
+  JobsMsg m;
+  if (!r.lit(R"({"type":"jobs","protocol":1,"run_id":)") || !r.plain_string(m.run_id)) return std::nullopt;
+  if (!r.lit(R"(,"scenario_hash":)") || !r.plain_string(m.scenario_hash) || m.scenario_hash.empty()) {
+    return std::nullopt;
+  }
+  if (!r.lit(R"(,"jobs":[)")) return std::nullopt;  // e.g. a "scenario" comes first: general path
+  do {
+    JobSpec job;
+    if (!r.lit(R"({"job_id":)") || !r.job_id(job.job_id) || !r.lit(R"(,"genes":[)")) return std::nullopt;
+    do {
+      double g = 0;
+      if (!r.number(g)) return std::nullopt;
+      job.genes.push_back(g);
+    } while (r.lit(","));
+    if (!r.lit("]}")) return std::nullopt;
+    m.jobs.push_back(std::move(job));
+  } while (r.lit(","));
+  if (!r.lit("]}") || !r.at_end()) return std::nullopt;
+  return m;
+}
+
 }  // namespace
 
 /// Results without diagnostics, written directly (same fields and order as job_result_to_json).
 static std::string encode_plain_results(const ResultsMsg& m) {
-  std::string out = R"({"type":"results","protocol":)" + std::to_string(kProtocolVersion) + R"(,"results":[)";
+  std::string out =
+      R"({"type":"results","protocol":)" + std::to_string(kProtocolVersion) + R"(,"results":[)";
   for (std::size_t i = 0; i < m.results.size(); ++i) {
     const JobResult& r = m.results[i];
     check_job_id(r.job_id);
@@ -92,8 +230,9 @@ static std::string encode_plain_results(const ResultsMsg& m) {
     if (i > 0) out += ',';
     out += R"({"job_id":)";
     out += std::to_string(r.job_id);
-    out += r.result.penalised ? R"(,"status":"penalty","reason":)" + json(reason_code(r.result.reason)).dump()
-                              : std::string(R"(,"status":"ok","reason":null)");
+    out += r.result.penalised
+               ? R"(,"status":"penalty","reason":)" + json(reason_code(r.result.reason)).dump()
+               : std::string(R"(,"status":"ok","reason":null)");
     out += R"(,"fitness":)";
     out += json_number_text(r.result.fitness);
     out += R"(,"wall_time_s":)";
@@ -136,7 +275,8 @@ json job_result_to_json(const JobResult& r) {
 }
 
 bool has_diagnostics(const EvalResult& e) {
-  return e.simulated || !e.contacts.empty() || e.steps != 0 || e.f_weight_n != 0 || e.f_support_n != 0;
+  return e.simulated || !e.contacts.empty() || e.steps != 0 || e.f_weight_n != 0 ||
+         e.f_support_n != 0;
 }
 
 JobResult job_result_from_json(const json& j) {
@@ -154,7 +294,8 @@ JobResult job_result_from_json(const json& j) {
     const json& status = field(j, where, "status");
     const json& reason = field(j, where, "reason");
     const json& fitness = field(j, where, "fitness");
-    if (status != "ok" && status != "penalty") fail(where + ".status", "must be \"ok\" or \"penalty\"");
+    if (status != "ok" && status != "penalty")
+      fail(where + ".status", "must be \"ok\" or \"penalty\"");
     EvalResult& e = out.result;
     e.penalised = status == "penalty";
     if (e.penalised) {
@@ -166,7 +307,8 @@ JobResult job_result_from_json(const json& j) {
       if (!reason.is_null()) fail(where + ".reason", "must be null when status is ok");
       e.reason = Reason::kNone;
     }
-    if (!fitness.is_number() || !std::isfinite(fitness.get<double>())) fail(where + ".fitness", "must be a finite number");
+    if (!fitness.is_number() || !std::isfinite(fitness.get<double>()))
+      fail(where + ".fitness", "must be a finite number");
     e.fitness = fitness.get<double>();
     e.wall_time_s = wall.get<double>();
     return out;
@@ -208,10 +350,11 @@ std::string genes_to_json_text(const std::vector<double>& genes) {
   return out;
 }
 
-std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash, const nlohmann::json* scenario,
-                        const std::vector<PreparedJob>& jobs) {
-  std::string out = R"({"type":"jobs","protocol":)" + std::to_string(kProtocolVersion) + R"(,"run_id":)" +
-                    json(run_id).dump() + R"(,"scenario_hash":)" + json(scenario_hash).dump();
+std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
+                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs) {
+  std::string out = R"({"type":"jobs","protocol":)" + std::to_string(kProtocolVersion) +
+                    R"(,"run_id":)" + json(run_id).dump() + R"(,"scenario_hash":)" +
+                    json(scenario_hash).dump();
   if (scenario != nullptr) out += R"(,"scenario":)" + scenario->dump();
   out += R"(,"jobs":[)";
   for (std::size_t i = 0; i < jobs.size(); ++i) {
@@ -286,6 +429,11 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
     fail("message", "oversized (" + std::to_string(payload.size()) + " bytes > limit " +
                         std::to_string(max_bytes) + ")");
   }
+  if (payload.starts_with(R"({"type":"results",)")) {
+    if (auto m = fast_results(payload)) return std::move(*m);
+  } else if (payload.starts_with(R"({"type":"jobs",)")) {
+    if (auto m = fast_jobs(payload)) return std::move(*m);
+  }
   json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) fail("message", "not valid JSON");
   if (!j.is_object()) fail("message", "must be a JSON object");
@@ -307,7 +455,8 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
     return m;
   }
   if (type == "welcome") {
-    only_keys(j, type, {"type", "protocol", "run_id", "heartbeat_ms", "liveness", "max_message_bytes"});
+    only_keys(j, type,
+              {"type", "protocol", "run_id", "heartbeat_ms", "liveness", "max_message_bytes"});
     WelcomeMsg m;
     m.run_id = text(j, type, "run_id");
     m.heartbeat_ms = static_cast<int>(integer(j, type, "heartbeat_ms", 1, 3600000));
@@ -338,14 +487,16 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
     for (const auto& job : jobs) {
       if (!job.is_object()) fail("jobs.jobs[]", "must be an object");
       only_keys(job, "jobs.jobs[]", {"job_id", "genes"});
-      m.jobs.push_back(JobSpec{job_id(job, "jobs.jobs[]"), genes_of(field(job, "jobs.jobs[]", "genes"), "jobs.jobs[].genes")});
+      m.jobs.push_back(JobSpec{job_id(job, "jobs.jobs[]"),
+                               genes_of(field(job, "jobs.jobs[]", "genes"), "jobs.jobs[].genes")});
     }
     return m;
   }
   if (type == "results") {
     only_keys(j, type, {"type", "protocol", "results"});
     const json& results = field(j, type, "results");
-    if (!results.is_array() || results.empty()) fail("results.results", "must be a non-empty array");
+    if (!results.is_array() || results.empty())
+      fail("results.results", "must be a non-empty array");
     ResultsMsg m;
     m.results.reserve(results.size());
     for (const auto& r : results) m.results.push_back(job_result_from_json(r));
@@ -357,7 +508,8 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
     const json& ids = field(j, type, "job_ids");
     if (!ids.is_array()) fail("reject.job_ids", "must be an array");
     for (const auto& id : ids) {
-      if (!id.is_number_unsigned() || id.get<std::uint64_t>() < 1 || id.get<std::uint64_t>() > kMaxJobId) {
+      if (!id.is_number_unsigned() || id.get<std::uint64_t>() < 1 ||
+          id.get<std::uint64_t>() > kMaxJobId) {
         fail("reject.job_ids", "must hold job ids (integers in [1, 2^53 - 1])");
       }
       m.job_ids.push_back(id.get<std::uint64_t>());

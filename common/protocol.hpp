@@ -17,7 +17,8 @@
 
 namespace gripfarm {
 
-/// Version every message carries in its "protocol" field; a message with another version is dropped.
+/// Version every message carries in its "protocol" field; a message with another version is
+/// dropped.
 inline constexpr int kProtocolVersion = 1;
 /// Default largest accepted message payload, bytes (both sides; configurable).
 inline constexpr std::size_t kDefaultMaxMessageBytes = 16u << 20;

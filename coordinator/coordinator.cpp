@@ -126,9 +126,12 @@ class Coordinator::Impl {
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
     while (!optimizer_->done() && !stop) {
       refill();
+      // Dispatch before the per-generation fdatasync in write_new_generations(): workers start
+      // on the next generation while the journal is being synced (the history line for a
+      // generation is still written only after its journal lines are durable).
+      if (!optimizer_->done()) dispatch();
       write_new_generations();
       if (optimizer_->done()) break;
-      dispatch();
       poll(std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
       receive_all();
       const auto now = Clock::now();
@@ -245,7 +248,7 @@ class Coordinator::Impl {
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
     for (; generations_written_ < history.size(); ++generations_written_) {
       const GenerationRecord& r = history[generations_written_];
-      history_->write(r, timeouts_, crashes_, elapsed);
+      history_->write(r, timeouts_, crashes_, elapsed, simulated_);
       if (options_.progress) {
         const double rate = elapsed > 0 ? static_cast<double>(told_) / elapsed : 0.0;
         char line[256];
@@ -360,9 +363,13 @@ class Coordinator::Impl {
         const std::size_t outstanding = queue_.size() + in_flight;
         const std::size_t fair_total = (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
         const std::size_t fair = fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
-        std::size_t count = std::min(static_cast<std::size_t>(auto_batch()), fair);
+        const std::size_t free = limit - w.in_flight.size();
+        // Slow evaluations: one job per free slot, but all of them in one message (the worker
+        // starts each on its own idle child), instead of one message per job.
+        const std::size_t per_message = quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
+        std::size_t count = std::min(per_message, fair);
         count = std::max(count, static_cast<std::size_t>(scenario_.ga.batch_size));
-        count = std::min(count, limit - w.in_flight.size());
+        count = std::min(count, free);
         const std::size_t sent = send_jobs(w, std::max<std::size_t>(count, 1));
         in_flight += sent;
         progress = progress || sent > 0;

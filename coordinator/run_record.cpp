@@ -81,7 +81,8 @@ HistoryWriter::~HistoryWriter() {
   if (csv_ != nullptr) std::fclose(csv_);
 }
 
-void HistoryWriter::write(const GenerationRecord& r, long long timeouts, long long crashes, double elapsed_s) {
+void HistoryWriter::write(const GenerationRecord& r, long long timeouts, long long crashes, double elapsed_s,
+                          long long simulated) {
   nlohmann::json genes = nlohmann::json::object();
   for (std::size_t i = 0; i < r.best_genes.size() && i < names_.size(); ++i) genes[names_[i]] = r.best_genes[i];
   const nlohmann::json row{{"generation", r.generation}, {"best", r.best_fitness},  {"mean", r.mean_fitness},
@@ -89,7 +90,9 @@ void HistoryWriter::write(const GenerationRecord& r, long long timeouts, long lo
                            {"best_genes", genes},        {"evaluations", r.evaluations},
                            {"timeouts", timeouts},       {"crashes", crashes},
                            {"elapsed_s", elapsed_s}};
-  std::fprintf(jsonl_, "%s\n", row.dump().c_str());
+  nlohmann::json full = row;
+  if (simulated >= 0) full["simulated"] = simulated;
+  std::fprintf(jsonl_, "%s\n", full.dump().c_str());
   std::fflush(jsonl_);
   std::fprintf(csv_, "%d,%.17g,%.17g,%.17g,%.17g,%lld,%lld,%lld,%.3f", r.generation, r.best_fitness,
                r.mean_fitness, r.worst_fitness, r.best_so_far, r.evaluations, timeouts, crashes, elapsed_s);

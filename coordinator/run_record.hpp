@@ -43,7 +43,9 @@ class HistoryWriter {
   HistoryWriter(const HistoryWriter&) = delete;
   HistoryWriter& operator=(const HistoryWriter&) = delete;
   /// `timeouts`, `crashes`: evaluations so far with that reason; `elapsed_s`: coordinator wall time.
-  void write(const GenerationRecord& record, long long timeouts, long long crashes, double elapsed_s);
+  /// `simulated`: evaluations actually run by workers so far (cache hits excluded); jsonl only.
+  void write(const GenerationRecord& record, long long timeouts, long long crashes, double elapsed_s,
+             long long simulated = -1);
 
  private:
   std::vector<std::string> names_;

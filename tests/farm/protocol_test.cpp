@@ -155,5 +155,55 @@ TEST(Protocol, EncodeRefusesNonFiniteValues) {
   EXPECT_THROW(encode(JobsMsg{"r", "h", std::nullopt, {{0, {1.0}}}}), ProtocolError);
 }
 
+
+// The compact forms this implementation writes are read by a fast path; the general parser reads
+// everything else. Both must agree on what they accept and on the values.
+TEST(Protocol, FastAndGeneralPathsAgreeOnResults) {
+  const std::string compact =
+      R"({"type":"results","protocol":1,"results":[{"job_id":7,"status":"ok","reason":null,"fitness":0.1,"wall_time_s":0.25},)"
+      R"({"job_id":9007199254740991,"status":"penalty","reason":"timeout","fitness":-0.0,"wall_time_s":3}]})";
+  std::string spaced = compact;  // same document, but not in the compact form: general path
+  spaced.insert(1, " ");
+  const auto a = std::get<ResultsMsg>(decode(compact));
+  const auto b = std::get<ResultsMsg>(decode(spaced));
+  ASSERT_EQ(a.results.size(), 2u);
+  ASSERT_EQ(b.results.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(a.results[i].job_id, b.results[i].job_id);
+    EXPECT_EQ(a.results[i].result.penalised, b.results[i].result.penalised);
+    EXPECT_EQ(a.results[i].result.reason, b.results[i].result.reason);
+    EXPECT_EQ(std::signbit(a.results[i].result.fitness), std::signbit(b.results[i].result.fitness));
+    EXPECT_EQ(a.results[i].result.fitness, b.results[i].result.fitness);
+    EXPECT_EQ(a.results[i].result.wall_time_s, b.results[i].result.wall_time_s);
+  }
+  EXPECT_EQ(a.results[1].result.reason, Reason::kTimeout);
+  EXPECT_TRUE(std::signbit(a.results[1].result.fitness));
+}
+
+TEST(Protocol, FastPathStillRefusesBadValues) {
+  const std::string head = R"({"type":"results","protocol":1,"results":[)";
+  expect_refused(head + R"({"job_id":0,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1}]})", "job_id");
+  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":-0.1}]})", "wall_time_s");
+  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1e999,"wall_time_s":0.1}]})", "not valid JSON");  // as the general parser says
+  expect_refused(head + R"({"job_id":1,"status":"penalty","reason":"bored","fitness":1.0,"wall_time_s":0.1}]})", "reason");
+  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1,"x":1}]})", "unknown field");
+  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":01,"wall_time_s":0.1}]})", "not valid JSON");
+  expect_refused(head + R"(]})", "non-empty");
+  const std::string jobs = R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[)";
+  expect_refused(jobs + R"({"job_id":1,"genes":[]}]})", "genes");
+  expect_refused(jobs + R"({"job_id":1,"genes":[1.0,1e999]}]})", "not valid JSON");
+  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1.0]}]})",
+                 "scenario_hash");
+}
+
+TEST(Protocol, FastPathReadsCompactJobs) {
+  const JobsMsg m{"run", "abcd", std::nullopt, {JobSpec{3, {0.1, -0.0, 1e-300, 5.0}}, JobSpec{4, {2.5}}}};
+  const auto back = std::get<JobsMsg>(decode(encode_jobs("run", "abcd", nullptr,
+                                                        {PreparedJob{3, genes_to_json_text(m.jobs[0].genes)},
+                                                         PreparedJob{4, genes_to_json_text(m.jobs[1].genes)}})));
+  EXPECT_EQ(back, m);
+  EXPECT_TRUE(std::signbit(back.jobs[0].genes[1]));
+}
+
 }  // namespace
 }  // namespace gripfarm

@@ -93,7 +93,8 @@ class Worker {
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
     socket_->set(zmq::sockopt::linger, 0);
     socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options_.max_message_bytes));
-    socket_->set(zmq::sockopt::reconnect_ivl, 100);
+    // Retry soon when the coordinator is not there yet (libzmq doubles it up to the maximum).
+    socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
     try {
       socket_->connect(options_.endpoint);
