@@ -1,7 +1,7 @@
 // Compares the optimisers on 8-D Rastrigin (bounds ±5.12) with a budget of about 20,000
 // evaluations over seeds 1-10: median, min and max of the best fitness found. With pagmo2
 // (GRIPFARM_HAVE_PAGMO) its sga runs beside them on the same problem and budget.
-//   build-ga/bench/optimizer_bench
+//   build/bench/optimizer_bench
 
 #include <algorithm>
 #include <cstdio>
