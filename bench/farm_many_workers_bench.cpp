@@ -14,7 +14,6 @@
 //    end before its slowest evaluation does.
 
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -26,19 +25,11 @@
 
 #include <nlohmann/json.hpp>
 
-extern char** environ;
+#include "bench/gripfarm_process.hpp"
 
 namespace {
 
-pid_t spawn_gripfarm(std::vector<std::string> args) {
-  args.insert(args.begin(), GRIPFARM_BINARY);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  return pid;
-}
+using gripfarm::bench::spawn_gripfarm;
 
 /// Runs one scenario on 200 slots; returns the run directory.
 std::filesystem::path run_on_200_slots(const std::filesystem::path& dir, const std::string& algorithm) {

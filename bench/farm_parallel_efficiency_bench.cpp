@@ -7,7 +7,6 @@
 //
 //   build/bench/farm_parallel_efficiency_bench
 
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -22,21 +21,11 @@
 
 #include <nlohmann/json.hpp>
 
-extern char** environ;
+#include "bench/gripfarm_process.hpp"
 
 namespace {
 
-int run_gripfarm(std::vector<std::string> args) {
-  args.insert(args.begin(), GRIPFARM_BINARY);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+using gripfarm::bench::run_gripfarm;
 
 struct Figures {
   double rate{0};         ///< simulated evaluations per second, whole process

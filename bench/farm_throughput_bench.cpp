@@ -2,7 +2,6 @@
 // `gripfarm run --workers 2` as a whole process (start-up included). Prints evaluations/s of
 // three runs and their median. Not a test.
 
-#include <spawn.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -15,23 +14,9 @@
 
 #include <nlohmann/json.hpp>
 
-extern char** environ;
+#include "bench/gripfarm_process.hpp"
 
-namespace {
-
-int run_gripfarm(std::vector<std::string> args) {
-  args.insert(args.begin(), GRIPFARM_BINARY);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-}  // namespace
+using gripfarm::bench::run_gripfarm;
 
 int main() {
   const auto dir = std::filesystem::temp_directory_path() / "gripfarm-throughput-bench";
