@@ -12,15 +12,15 @@
 #include "common/objectives.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/optimizers/drive.hpp"
+#include "tests/coordinator/optimizer_test_support.hpp"
 
 namespace gripfarm {
 namespace {
 
-const Bounds kCube{GeneVector(8, -5.12), GeneVector(8, 5.12)};
-constexpr double kNoLimit = -std::numeric_limits<double>::infinity();
-
-double sphere_of(std::span<const double> x) { return sphere(x); }
-double rastrigin_of(std::span<const double> x) { return rastrigin(x); }
+using test::kCube;
+using test::kNoLimit;
+using test::sphere_of;
+using test::rastrigin_of;
 
 // The settings of the Rastrigin benchmark (docs/optimizers.md): only the budget is given, read
 // like a scenario's ga section; everything else is the scenario default (elite 5 % = 10,

@@ -11,14 +11,14 @@
 #include "common/objectives.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/optimizers/drive.hpp"
+#include "tests/coordinator/optimizer_test_support.hpp"
 #include "coordinator/optimizers/random_draws.hpp"
 
 namespace gripfarm {
 namespace {
 
-const Bounds kCube{GeneVector(8, -5.12), GeneVector(8, 5.12)};
-
-double rastrigin_of(std::span<const double> x) { return rastrigin(x); }
+using test::kCube;
+using test::rastrigin_of;
 
 GaOptions small_run(const std::string& algorithm) {
   GaOptions o;

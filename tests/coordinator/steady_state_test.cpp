@@ -8,14 +8,14 @@
 
 #include "common/objectives.hpp"
 #include "coordinator/optimizers/drive.hpp"
+#include "tests/coordinator/optimizer_test_support.hpp"
 
 namespace gripfarm {
 namespace {
 
-const Bounds kCube{GeneVector(8, -5.12), GeneVector(8, 5.12)};
-constexpr double kNoLimit = -std::numeric_limits<double>::infinity();
-
-double sphere_of(std::span<const double> x) { return sphere(x); }
+using test::kCube;
+using test::kNoLimit;
+using test::sphere_of;
 
 GaOptions steady(int population, long long budget) {
   GaOptions o;
