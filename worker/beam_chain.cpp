@@ -38,7 +38,6 @@ BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElemen
     dMass m;
     dMassSetBox(&m, density_kg_m3, len, e.width_m, thickness_m);
     dBodySetMass(b, &m);
-    total_mass_ += m.mass;
     bodies_.push_back(b);
     lengths_.push_back(len);
     widths_.push_back(e.width_m);

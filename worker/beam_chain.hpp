@@ -50,7 +50,6 @@ class BeamChain {
   dBodyID body(std::size_t i) const { return bodies_[i]; }
   double length(std::size_t i) const { return lengths_[i]; }
   double width(std::size_t i) const { return widths_[i]; }
-  double total_mass() const { return total_mass_; }
 
   /// World position of the point at signed distance s from element i's centre along its axis.
   Vec2 point(std::size_t i, double s) const;
@@ -68,7 +67,6 @@ class BeamChain {
   std::vector<dJointID> joints_;
   std::vector<double> lengths_, widths_, stiffness_;
   double damping_{0};
-  double total_mass_{0};
   dJointFeedback root_feedback_{};
 };
 
