@@ -117,14 +117,26 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
          "\n";
 }
 
-std::string Journal::dispatch_line(std::uint64_t job_id, const std::string& genes_json,
-                                   const std::string& worker, int attempt) {
-  std::string line = R"({"type":"dispatch","job_id":)";
+namespace {
+/// `{"type":TYPE,"job_id":..,"genes":..,"worker":..` — the start every job line shares; written
+/// by hand because it is on the per-result path.
+std::string job_line_start(const char* type, std::uint64_t job_id, const std::string& genes_json,
+                           const std::string& worker) {
+  std::string line = R"({"type":")";
+  line += type;
+  line += R"(","job_id":)";
   line += std::to_string(job_id);
   line += R"(,"genes":)";
   line += genes_json;
   line += R"(,"worker":)";
   line += nlohmann::json(worker).dump();
+  return line;
+}
+}  // namespace
+
+std::string Journal::dispatch_line(std::uint64_t job_id, const std::string& genes_json,
+                                   const std::string& worker, int attempt) {
+  std::string line = job_line_start("dispatch", job_id, genes_json, worker);
   line += R"(,"attempt":)";
   line += std::to_string(attempt);
   line += "}\n";
@@ -133,12 +145,7 @@ std::string Journal::dispatch_line(std::uint64_t job_id, const std::string& gene
 
 std::string Journal::result_line(std::uint64_t job_id, const std::string& genes_json,
                                  const std::string& worker, bool final, const EvalResult& result) {
-  std::string line = R"({"type":"result","job_id":)";
-  line += std::to_string(job_id);
-  line += R"(,"genes":)";
-  line += genes_json;
-  line += R"(,"worker":)";
-  line += nlohmann::json(worker).dump();
+  std::string line = job_line_start("result", job_id, genes_json, worker);
   line += final ? R"(,"final":true,"result":)" : R"(,"final":false,"result":)";
   if (has_diagnostics(result)) {
     nlohmann::json wire = job_result_to_json(JobResult{job_id, result});
