@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "worker/chain_stiffness.hpp"
+
 namespace gripfarm {
 
 HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
@@ -23,18 +25,9 @@ HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
   dBodySetLinearVel(root_, 0, initial_vy, 0);
 
   std::vector<ChainElement> elements;
-  std::vector<double> stiffness;
-  const ElementLayout* previous = &layout.middle;
-  for (const ElementLayout& el : layout.elements) {
+  for (const ElementLayout& el : layout.elements)
     elements.push_back(ChainElement{to_m(el.start), to_m(el.end), el.width_mm * kMetresPerMm});
-    const double ei_prev =
-        bending_stiffness(mat.youngs_modulus_pa, previous->width_mm * kMetresPerMm, thickness);
-    const double ei =
-        bending_stiffness(mat.youngs_modulus_pa, el.width_mm * kMetresPerMm, thickness);
-    stiffness.push_back(joint_stiffness(previous->length_mm() * kMetresPerMm, ei_prev,
-                                        el.length_mm() * kMetresPerMm, ei));
-    previous = &el;
-  }
+  const std::vector<double> stiffness = half_chain_stiffness(layout, mat);
   chain_ = std::make_unique<BeamChain>(world_.id(), root_, elements, stiffness, mat.damping,
                                        thickness, mat.density_kg_m3);
   for (std::size_t i = 0; i < chain_->size(); ++i)
