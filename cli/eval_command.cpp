@@ -40,7 +40,16 @@ class JsonlTraceWriter {
                           {"length_mm", e.length_mm},
                           {"width_mm", e.width_mm}});
     }
-    out_ << nlohmann::json{{"time_s", frame.time_s}, {"elements", elements}}.dump() << '\n';
+    out_ << nlohmann::json{{"time_s", frame.time_s},
+                           {"phase", frame.phase},
+                           {"object",
+                            {{"dx_mm", frame.object_dx_mm},
+                             {"dy_mm", frame.object_dy_mm},
+                             {"angle_deg", frame.object_angle_deg}}},
+                           {"load_n", frame.load_n},
+                           {"elements", elements}}
+                .dump()
+         << '\n';
   }
 
  private:

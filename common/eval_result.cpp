@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 11> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 12> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -20,6 +20,7 @@ constexpr std::array<std::pair<Reason, const char*>, 11> kReasonCodes{{
     {Reason::kTimeout, "timeout"},
     {Reason::kCrashed, "crashed"},
     {Reason::kUnstable, "unstable"},
+    {Reason::kNoGrip, "no_grip"},
 }};
 
 nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }
@@ -66,6 +67,7 @@ EvalResult penalty_result(Reason reason, double fitness, double lift_threshold) 
   r.penalised = true;
   r.reason = reason;
   r.fitness = fitness;
+  r.thesis_fitness = fitness;
   r.lift = fitness <= lift_threshold;
   return r;
 }
@@ -88,7 +90,26 @@ nlohmann::json to_json(const EvalResult& r) {
       {"fitness", r.fitness},
       {"f_weight_n", r.f_weight_n},
       {"f_support_n", r.f_support_n},
+      {"thesis_fitness", r.thesis_fitness},
+      {"f_hold_n", r.f_hold_n},
+      {"safety_factor", r.safety_factor},
+      {"holds_2d", r.holds_2d},
       {"lift", r.lift},
+      {"pullout",
+       {{"done", r.pullout.done},
+        {"lifted", r.pullout.lifted},
+        {"end", r.pullout.end},
+        {"travel_mm", r.pullout.travel_mm},
+        {"peak_travel_mm", r.pullout.peak_travel_mm},
+        {"slip_mm", r.pullout.slip_mm},
+        {"peak_normal_n", r.pullout.peak_normal_n},
+        {"peak_normal_up_n", r.pullout.peak_normal_up_n},
+        {"grade", r.pullout.grade}}},
+      {"phase_wall_s",
+       {{"descent", r.phase_wall.descent_s},
+        {"hold", r.phase_wall.hold_s},
+        {"lift", r.phase_wall.lift_s},
+        {"pull", r.phase_wall.pull_s}}},
       {"simulated", r.simulated},
       {"contacts", contacts},
       {"tips_mm", {{"left", point(r.tip_left_mm)}, {"right", point(r.tip_right_mm)}}},
@@ -97,6 +118,7 @@ nlohmann::json to_json(const EvalResult& r) {
       {"drive_force_n", point(r.drive_force_n)},
       {"ground_force_n", r.ground_force_n},
       {"steps", r.steps},
+      {"solver_warnings", r.solver_warnings},
       {"sim_time_s", r.sim_time_s},
       {"wall_time_s", r.wall_time_s},
   };
@@ -125,7 +147,30 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
   r.fitness = finite(j, "fitness");
   r.f_weight_n = j.contains("f_weight_n") ? finite(j, "f_weight_n") : 0.0;
   r.f_support_n = j.contains("f_support_n") ? finite(j, "f_support_n") : 0.0;
+  r.thesis_fitness = j.contains("thesis_fitness") ? finite(j, "thesis_fitness") : 0.0;
+  r.f_hold_n = j.contains("f_hold_n") ? finite(j, "f_hold_n") : 0.0;
+  r.safety_factor = j.contains("safety_factor") ? finite(j, "safety_factor") : 0.0;
+  r.holds_2d = j.value("holds_2d", false);
   r.lift = j.value("lift", false);
+  if (j.contains("pullout")) {
+    const nlohmann::json& p = j["pullout"];
+    if (!p.is_object()) throw std::invalid_argument("result.pullout: must be an object");
+    r.pullout.done = p.value("done", false);
+    r.pullout.lifted = p.value("lifted", false);
+    r.pullout.end = p.value("end", std::string());
+    r.pullout.travel_mm = p.value("travel_mm", 0.0);
+    r.pullout.peak_travel_mm = p.value("peak_travel_mm", 0.0);
+    r.pullout.slip_mm = p.value("slip_mm", 0.0);
+    r.pullout.peak_normal_n = p.value("peak_normal_n", 0.0);
+    r.pullout.peak_normal_up_n = p.value("peak_normal_up_n", 0.0);
+    r.pullout.grade = p.value("grade", 0.0);
+  }
+  if (j.contains("phase_wall_s")) {
+    const nlohmann::json& p = j["phase_wall_s"];
+    if (!p.is_object()) throw std::invalid_argument("result.phase_wall_s: must be an object");
+    r.phase_wall = {p.value("descent", 0.0), p.value("hold", 0.0), p.value("lift", 0.0),
+                    p.value("pull", 0.0)};
+  }
   r.simulated = j.value("simulated", false);
   if (j.contains("contacts")) {
     for (const auto& c : field(j, "contacts")) {
@@ -153,6 +198,7 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
     r.drive_force_n = read_point(j["drive_force_n"], "result.drive_force_n");
   r.ground_force_n = j.value("ground_force_n", 0.0);
   r.steps = j.value("steps", 0LL);
+  r.solver_warnings = j.value("solver_warnings", 0LL);
   r.sim_time_s = j.value("sim_time_s", 0.0);
   r.wall_time_s = j.value("wall_time_s", 0.0);
   return r;

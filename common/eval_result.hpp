@@ -24,6 +24,7 @@ enum class Reason {
   kTimeout,       ///< exceeded the wall-clock limit and was killed
   kCrashed,       ///< the evaluating process died
   kUnstable,      ///< non-finite or runaway values, or a jammed final state (docs/model.md)
+  kNoGrip,        ///< holding fitness: the pull-out found no holding force (F_hold = 0)
 };
 
 /// Machine-readable code, e.g. "tip_crossing"; kNone gives "".
@@ -45,13 +46,40 @@ struct ContactReport {
   double support_n{0};       ///< this contact's share of F_support
 };
 
+/// How the pull-out test ended (docs/model.md, "The pull-out").
+struct PulloutReport {
+  bool done{false};    ///< false when the design never reached the pull-out
+  bool lifted{false};  ///< the object left the table with the gripper during the lift
+  /// How the pull ended: "slip" (pulled slip_mm on without the load rising), "contact_lost",
+  /// or "travel" (travel_mm reached).
+  std::string end;
+  double travel_mm{0};       ///< how far the object was pulled
+  double peak_travel_mm{0};  ///< where the load peaked (F_hold)
+  double slip_mm{0};         ///< largest slide of any contact
+  double peak_normal_n{0};   ///< sum of the contacts' normal forces on the object at the peak
+  /// At the peak: the normal forces' upward share of the load; the rest is friction.
+  double peak_normal_up_n{0};
+  double grade{0};  ///< no_grip designs: the grade added to the penalty, in [0, 1)
+};
+
+/// Wall time of each simulated phase, s (not part of the physics; for the benchmarks).
+struct PhaseTimes {
+  double descent_s{0}, hold_s{0}, lift_s{0}, pull_s{0};
+};
+
 struct EvalResult {
   bool penalised{true};
   Reason reason{Reason::kCrashed};
-  double fitness{0};
+  double fitness{0};  ///< what the optimiser minimises: per the scenario's fitness.kind
   double f_weight_n{0};
-  double f_support_n{0};
-  bool lift{false};
+  double f_support_n{0};     ///< the thesis' supporting force at the final (lowest) state
+  double thesis_fitness{0};  ///< F_weight / F_support, or the penalty (any fitness.kind)
+  double f_hold_n{0};        ///< the largest load the gripper held in the pull-out
+  double safety_factor{0};   ///< F_hold / F_weight
+  bool holds_2d{false};      ///< F_hold >= F_weight: the 2D slice alone holds the object
+  bool lift{false};          ///< fitness <= lift_threshold (the thesis' 2D-to-real calibration)
+  PulloutReport pullout;
+  PhaseTimes phase_wall;
   bool simulated{false};  ///< false when a pre-check decided without simulating
   std::vector<ContactReport> contacts;
   Point2 tip_left_mm{}, tip_right_mm{};            ///< tip ends
@@ -59,6 +87,7 @@ struct EvalResult {
   Point2 drive_force_n{};    ///< force the robot exerts on the gripper at E, final state
   double ground_force_n{0};  ///< upward force of the table on the tips, final state
   long long steps{0};
+  long long solver_warnings{0};  ///< steps whose LCP ODE reported degenerate (docs/model.md)
   double sim_time_s{0};
   double wall_time_s{0};
 };

@@ -1,5 +1,6 @@
 #include "common/object_shape.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -134,6 +135,67 @@ SurfacePoint ObjectShape::query(const Vec2& p) const {
     return rounded_box_query(b->centre, b->half_extent, b->corner_radius, p);
   }
   return polygon_query(std::get<Polygon>(shape_).points, p);
+}
+
+std::vector<Vec2> ObjectShape::outline(int arc_segments) const {
+  std::vector<Vec2> out;
+  const int quarter = std::max(arc_segments, 1);
+  auto arc = [&](const Vec2& centre, double r, double from) {
+    for (int k = 0; k <= quarter; ++k) {
+      const double a = from + k * (std::numbers::pi / 2) / quarter;
+      out.push_back(centre + r * Vec2(std::cos(a), std::sin(a)));
+    }
+  };
+  if (const auto* c = std::get_if<Circle>(&shape_)) {
+    // Starts at the bottom so the point resting on the table is a vertex.
+    for (int k = 0; k < 4 * quarter; ++k) {
+      const double a = -std::numbers::pi / 2 + k * (std::numbers::pi / 2) / quarter;
+      out.push_back(c->centre + c->radius * Vec2(std::cos(a), std::sin(a)));
+    }
+  } else if (const auto* b = std::get_if<RoundedBox>(&shape_)) {
+    const Vec2 inner = b->half_extent - Vec2(b->corner_radius, b->corner_radius);
+    const double r = b->corner_radius;
+    const Vec2 corners[4] = {Vec2(inner.x(), -inner.y()), Vec2(inner.x(), inner.y()),
+                             Vec2(-inner.x(), inner.y()), Vec2(-inner.x(), -inner.y())};
+    for (int q = 0; q < 4; ++q) {
+      const Vec2 centre = b->centre + corners[q];
+      const double from = -std::numbers::pi / 2 + q * std::numbers::pi / 2;
+      if (r > 0) {
+        arc(centre, r, from);
+      } else {
+        out.push_back(centre);
+      }
+    }
+  } else {
+    out = std::get<Polygon>(shape_).points;
+    double area2 = 0;
+    for (std::size_t i = 0, j = out.size() - 1; i < out.size(); j = i++)
+      area2 += out[j].x() * out[i].y() - out[i].x() * out[j].y();
+    if (area2 < 0) std::reverse(out.begin(), out.end());
+  }
+  return out;
+}
+
+ObjectShape::AreaMoments ObjectShape::area_moments() const {
+  // Green's theorem over the outline's edges (shoelace sums about the origin, then shifted).
+  const std::vector<Vec2> pts = outline(64);
+  double a2 = 0, cx = 0, cy = 0, ixx = 0, iyy = 0;
+  for (std::size_t i = 0, j = pts.size() - 1; i < pts.size(); j = i++) {
+    const Vec2& p = pts[j];
+    const Vec2& q = pts[i];
+    const double cr = p.x() * q.y() - q.x() * p.y();
+    a2 += cr;
+    cx += (p.x() + q.x()) * cr;
+    cy += (p.y() + q.y()) * cr;
+    ixx += (p.y() * p.y() + p.y() * q.y() + q.y() * q.y()) * cr;  // ∫ y² dA × 12
+    iyy += (p.x() * p.x() + p.x() * q.x() + q.x() * q.x()) * cr;  // ∫ x² dA × 12
+  }
+  AreaMoments m;
+  m.area = a2 / 2;
+  m.centroid = Vec2(cx, cy) / (3 * a2);
+  const double polar_origin = (ixx + iyy) / 12;  // ∫ |r|² dA
+  m.polar_per_area = polar_origin / m.area - m.centroid.squaredNorm();
+  return m;
 }
 
 double ObjectShape::vertical_clearance(const Vec2& p, double radius, double limit) const {

@@ -32,6 +32,18 @@ class ObjectShape {
   /// True when the contour is its own mirror image about x = 0.
   bool mirror_symmetric() const { return symmetric_; }
 
+  /// The contour as a counter-clockwise polygon: a polygon's own points, arcs (circle, rounded
+  /// corners) split into `arc_segments` per quarter turn.
+  std::vector<Vec2> outline(int arc_segments = 16) const;
+
+  /// Area moments of the enclosed region (from the outline), for the object's mass properties.
+  struct AreaMoments {
+    double area{0};
+    Vec2 centroid{0, 0};
+    double polar_per_area{0};  ///< ∫ |r − centroid|² dA / A: I_zz = mass × this
+  };
+  AreaMoments area_moments() const;
+
   /// How far a disc of `radius` at `p` can move straight down before touching the object;
   /// returns `limit` if it never touches within it.
   double vertical_clearance(const Vec2& p, double radius, double limit) const;

@@ -186,7 +186,8 @@ std::optional<ResultsMsg> fast_results(std::string_view payload) {
       return std::nullopt;
     }
     if (!r.lit(R"(,"fitness":)") || !r.number(e.fitness)) return std::nullopt;
-    if (!r.lit(R"(,"wall_time_s":)") || !r.number(e.wall_time_s) || e.wall_time_s < 0) return std::nullopt;
+    if (!r.lit(R"(,"wall_time_s":)") || !r.number(e.wall_time_s) || e.wall_time_s < 0)
+      return std::nullopt;
     if (!r.lit("}")) return std::nullopt;
     m.results.push_back(std::move(jr));
   } while (r.lit(","));
@@ -197,14 +198,17 @@ std::optional<ResultsMsg> fast_results(std::string_view payload) {
 std::optional<JobsMsg> fast_jobs(std::string_view payload) {
   FastReader r(payload);
   JobsMsg m;
-  if (!r.lit(R"({"type":"jobs","protocol":1,"run_id":)") || !r.plain_string(m.run_id)) return std::nullopt;
-  if (!r.lit(R"(,"scenario_hash":)") || !r.plain_string(m.scenario_hash) || m.scenario_hash.empty()) {
+  if (!r.lit(R"({"type":"jobs","protocol":1,"run_id":)") || !r.plain_string(m.run_id))
+    return std::nullopt;
+  if (!r.lit(R"(,"scenario_hash":)") || !r.plain_string(m.scenario_hash) ||
+      m.scenario_hash.empty()) {
     return std::nullopt;
   }
   if (!r.lit(R"(,"jobs":[)")) return std::nullopt;  // e.g. a "scenario" comes first: general path
   do {
     JobSpec job;
-    if (!r.lit(R"({"job_id":)") || !r.job_id(job.job_id) || !r.lit(R"(,"genes":[)")) return std::nullopt;
+    if (!r.lit(R"({"job_id":)") || !r.job_id(job.job_id) || !r.lit(R"(,"genes":[)"))
+      return std::nullopt;
     do {
       double g = 0;
       if (!r.number(g)) return std::nullopt;

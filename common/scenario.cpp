@@ -158,6 +158,7 @@ PenaltySpec default_penalties(ObjectType type) {
     p.not_low_enough = 70;
     p.no_contact = 50;
     p.hits_ground = 70;
+    p.no_grip = 45;
     p.low_enough_depth_mm = 6;
   }
   return p;
@@ -175,6 +176,7 @@ PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
   p.timeout = r.number("timeout", p.timeout, 0.0);
   p.crashed = r.number("crashed", p.crashed, 0.0);
   p.unstable = r.number("unstable", p.unstable, 0.0);
+  p.no_grip = r.number("no_grip", p.no_grip, 0.0);
   p.low_enough_depth_mm = r.number("low_enough_depth_mm", p.low_enough_depth_mm, 0.0);
   r.reject_unknown();
   return p;
@@ -221,6 +223,10 @@ std::string to_string(ObjectType type) {
       return "polygon";
   }
   return "unknown";
+}
+
+std::string to_string(FitnessKind kind) {
+  return kind == FitnessKind::kThesis ? "thesis" : "holding";
 }
 
 Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env,
@@ -291,6 +297,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     s.environment.descent_mm = env.number("descent_mm", 30.0, 0.0, std::nullopt, true);
     s.environment.speed_mm_s = env.number("speed_mm_s", 8.0, 0.0, std::nullopt, true);
     s.environment.gravity_m_s2 = env.number("gravity_m_s2", 9.81, 0.0);
+    s.environment.max_push_n = env.number("max_push_n", kInf, 0.0, std::nullopt, true);
     if (s.environment.descent_mm >= s.environment.pos_ground_mm) {
       env.fail("descent_mm", "must be < environment.pos_ground_mm (E would hit the ground)");
     }
@@ -329,6 +336,22 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
         sim.number("approach_clearance_mm", s.simulation.approach_clearance_mm, 0.0);
     s.simulation.use_symmetry = sim.boolean("use_symmetry", s.simulation.use_symmetry);
     sim.reject_unknown();
+
+    auto fit = r.child("fitness");
+    s.fitness_kind = fit.choice("kind", "holding", {"holding", "thesis"}) == "thesis"
+                         ? FitnessKind::kThesis
+                         : FitnessKind::kHolding;
+    fit.reject_unknown();
+
+    auto pull = r.child("pullout");
+    PulloutSpec& po = s.pullout;
+    po.lift_mm = pull.number("lift_mm", po.lift_mm, 0.0, 1000.0, true);
+    po.speed_mm_s = pull.number("speed_mm_s", s.environment.speed_mm_s, 0.0, 1e4, true);
+    po.pull_speed_mm_s = pull.number("pull_speed_mm_s", po.pull_speed_mm_s, 0.0, 1e4, true);
+    po.slip_mm = pull.number("slip_mm", po.slip_mm, 0.0, 1000.0, true);
+    po.travel_mm = pull.number("travel_mm", po.travel_mm, 0.0, 1e4, true);
+    po.joint_damping = pull.number("joint_damping", po.joint_damping, 0.0, 1e3);
+    pull.reject_unknown();
 
     auto pen = r.child("penalties");
     s.penalties = read_penalties(pen, default_penalties(s.object.type));

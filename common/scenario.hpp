@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -38,6 +39,9 @@ struct EnvironmentSpec {
   double descent_mm{30};     ///< C: how far E is driven down
   double speed_mm_s{8};      ///< v
   double gravity_m_s2{9.81};
+  /// A force-limited robot: the descent stops early once the robot pushes the gripper down with
+  /// more than this (N). Infinity (the default, the thesis' position-controlled drive) never stops.
+  double max_push_n{std::numeric_limits<double>::infinity()};
 };
 
 struct MaterialSpec {
@@ -75,6 +79,24 @@ struct SimulationSpec {
   bool use_symmetry{true};
 };
 
+/// What the optimiser minimises (docs/model.md, "Fitness").
+enum class FitnessKind {
+  kHolding,  ///< F_weight / F_hold from the simulated pull-out (GripFarm's default)
+  kThesis,   ///< F_weight / F_support, the thesis' force-closure formula (MODEL.md §4)
+};
+std::string to_string(FitnessKind kind);
+
+/// The pull-out test after the hold (docs/model.md, "The pull-out"): friction on, the object
+/// free, E raised, then the object pulled down out of the gripper.
+struct PulloutSpec {
+  double lift_mm{3};           ///< how far the robot raises E after the hold
+  double speed_mm_s{8};        ///< E's speed during the lift (the descent's, by default)
+  double pull_speed_mm_s{10};  ///< the object is pulled out of the gripper at this speed
+  double slip_mm{1};  ///< slipped out: pulled this far on without the gripper taking 1 % more load
+  double travel_mm{60};     ///< longest pull; the test ends earlier once contact is lost
+  double joint_damping{0};  ///< N·m·s/rad during lift and pull (quasi-static: see docs)
+};
+
 /// Fitness given to designs that cannot be built or cannot work, each with its reason code.
 struct PenaltySpec {
   double tip_crossing{370};    ///< pre-check: the tips would cross before any contact
@@ -88,6 +110,10 @@ struct PenaltySpec {
   double timeout{40};    ///< the thesis' timer: simulation exceeded timeout_s
   double crashed{40};    ///< the simulation process died twice
   double unstable{400};  ///< the simulation produced non-finite values
+  /// Holding fitness: the pull-out found (almost) no holding force, F_hold <= F_weight / no_grip.
+  /// The fitness is no_grip + a grade in [0, 1) (docs/model.md), so designs that hold nothing
+  /// still rank; below every check's penalty, so a design that passes the checks ranks first.
+  double no_grip{60};
   /// not_low_enough fires when a beam end stays above object top minus this depth (mm).
   double low_enough_depth_mm{0};
   double ground_force_limit_n{0.01};
@@ -124,6 +150,8 @@ struct Scenario {
   ContactSpec contact;
   SimulationSpec simulation;
   PenaltySpec penalties;
+  FitnessKind fitness_kind{FitnessKind::kHolding};
+  PulloutSpec pullout;
   double lift_threshold{16};
   double timeout_s{10};
   Bounds bounds;

@@ -31,6 +31,11 @@ struct SoftConstraint {
 };
 SoftConstraint spring_damper(double stiffness, double damping, double time_step_s);
 
+/// Force-dependent slip of every friction row, (m/s)/N: a sticking contact under 0.1 N creeps at
+/// 1 µm/s, nothing next to the pull-out's millimetres, but rows that are redundant (two samples
+/// of one element on one flat side) no longer make ODE's LCP singular.
+inline constexpr double kFrictionSlip = 1e-5;
+
 class BeamChain {
  public:
   /// `stiffness[i]` (N·m/rad) belongs to the joint at element i's start. Elements are cuboids of
@@ -45,6 +50,8 @@ class BeamChain {
 
   /// Re-derives every joint's ERP/CFM for the step size (they depend on it).
   void set_time_step(double time_step_s);
+  /// Changes the joints' torsional damping (N·m·s/rad); takes effect at the next set_time_step.
+  void set_damping(double damping) { damping_ = damping; }
 
   std::size_t size() const { return bodies_.size(); }
   dBodyID body(std::size_t i) const { return bodies_[i]; }

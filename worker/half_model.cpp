@@ -8,17 +8,15 @@
 
 namespace gripfarm {
 
-HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
-                     const ObjectShape& object_m, double initial_vy)
-    : side_(side), object_(object_m), tip_begin_(layout.tip_begin) {
+HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
+                     const HalfLayout& layout, double side, const ObjectBody& object,
+                     double initial_vy)
+    : world_(world), group_(contacts), side_(side), object_(object), tip_begin_(layout.tip_begin) {
   const MaterialSpec& mat = s.material;
   const double thickness = mat.thickness_mm * kMetresPerMm;
-  dWorldSetGravity(world_.id(), 0, -s.environment.gravity_m_s2, 0);
-  dWorldSetContactSurfaceLayer(world_.id(), 0);
-  dWorldSetAutoDisableFlag(world_.id(), 0);
 
   const Vec2 e = to_m(layout.middle.start + layout.middle.end) / 2;
-  root_ = dBodyCreate(world_.id());
+  root_ = dBodyCreate(world_);
   dBodySetPosition(root_, e.x(), e.y(), 0);
   dBodySetKinematic(root_);
   root_half_length_m_ = layout.middle.length_mm() * kMetresPerMm / 2;
@@ -28,8 +26,8 @@ HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
   for (const ElementLayout& el : layout.elements)
     elements.push_back(ChainElement{to_m(el.start), to_m(el.end), el.width_mm * kMetresPerMm});
   const std::vector<double> stiffness = half_chain_stiffness(layout, mat);
-  chain_ = std::make_unique<BeamChain>(world_.id(), root_, elements, stiffness, mat.damping,
-                                       thickness, mat.density_kg_m3);
+  chain_ = std::make_unique<BeamChain>(world_, root_, elements, stiffness, mat.damping, thickness,
+                                       mat.density_kg_m3);
   for (std::size_t i = 0; i < chain_->size(); ++i)
     dBodySetLinearVel(chain_->body(i), 0, initial_vy, 0);
 
@@ -44,6 +42,8 @@ HalfModel::HalfModel(const Scenario& s, const HalfLayout& layout, double side,
   }
   tip_radius_m_ = layout.elements.back().width_mm * kMetresPerMm / 2;
   contacts_.reserve(2 * samples_.size());
+  slip_m_.assign(samples_.size(), 0.0);
+  last_normal_n_.assign(samples_.size(), 0.0);
   contact_k_ = s.contact.stiffness_n_m;
   contact_b_ = s.contact.damping_n_s_m;
   margin_m_ = s.contact.margin_mm * kMetresPerMm;
@@ -55,18 +55,79 @@ void HalfModel::set_time_step(double h) {
   contact_soft_ = spring_damper(contact_k_, contact_b_, h);
 }
 
-void HalfModel::step(double root_vy) {
+void HalfModel::prepare_step(double root_vy, double mu, bool table) {
   dBodySetLinearVel(root_, 0, root_vy, 0);
   contacts_.clear();
   for (std::size_t k = 0; k < samples_.size(); ++k) {
     const TipSample& ts = samples_[k];
     const Vec2 p = chain_->point(ts.element, ts.offset_m);
-    add_contact(k, false, p, object_.query(p));
+    add_contact(k, false, p, object_.query(p), mu);
     // The object stands on a table: tips cannot pass through the ground (y = 0) either.
-    add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)});
+    if (table) add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)}, 0.0);
   }
-  dWorldStep(world_.id(), h_);
-  dJointGroupEmpty(world_.contacts());
+}
+
+double HalfModel::ActiveContact::normal_force() const {
+  return std::max(0.0, Vec2(feedback.f1[0], feedback.f1[1]).dot(normal));
+}
+
+void HalfModel::after_step(double h) {
+  std::fill(last_normal_n_.begin(), last_normal_n_.end(), 0.0);
+  for (const ActiveContact& ac : contacts_) {
+    if (!ac.ground) last_normal_n_[ac.sample] = ac.normal_force();
+  }
+  for (const ActiveContact& ac : contacts_) {
+    if (ac.ground || ac.normal_force() <= 0) continue;
+    const TipSample& ts = samples_[ac.sample];
+    dVector3 v;
+    dBodyGetPointVel(chain_->body(ts.element), ac.position.x(), ac.position.y(), 0, v);
+    const Vec2 relative = Vec2(v[0], v[1]) - object_.point_velocity(ac.position);
+    const Vec2 tangent(-ac.normal.y(), ac.normal.x());
+    slip_m_[ac.sample] += std::abs(relative.dot(tangent)) * h;
+  }
+}
+
+double HalfModel::max_slip() const { return *std::max_element(slip_m_.begin(), slip_m_.end()); }
+
+void HalfModel::reset_slip() { std::fill(slip_m_.begin(), slip_m_.end(), 0.0); }
+
+Vec2 HalfModel::force_on_object() const {
+  Vec2 f(0, 0);
+  for (const ActiveContact& ac : contacts_) {
+    if (!ac.ground) f -= Vec2(ac.feedback.f1[0], ac.feedback.f1[1]);
+  }
+  return f;
+}
+
+double HalfModel::normal_force_on_object() const {
+  double f = 0;
+  for (const ActiveContact& ac : contacts_) {
+    if (!ac.ground) f += ac.normal_force();
+  }
+  return f;
+}
+
+double HalfModel::normal_lift_on_object() const {
+  double f = 0;
+  for (const ActiveContact& ac : contacts_) {
+    if (!ac.ground) f -= ac.normal_force() * ac.normal.y();  // ac.normal points out of the object
+  }
+  return f;
+}
+
+bool HalfModel::touches_object() const {
+  for (const ActiveContact& ac : contacts_) {
+    if (!ac.ground && ac.normal_force() > 0) return true;
+  }
+  return false;
+}
+
+double HalfModel::ground_force() const {
+  double f = 0;
+  for (const ActiveContact& ac : contacts_) {
+    if (ac.ground) f += ac.normal_force();
+  }
+  return f;
 }
 
 double HalfModel::max_speed() const {
@@ -78,12 +139,27 @@ double HalfModel::max_speed() const {
   return v;
 }
 
-void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q) {
+void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q,
+                            double mu) {
   if (q.distance >= tip_radius_m_ + margin_m_) return;
   const TipSample& ts = samples_[sample];
   dContact c{};
   c.surface.mode = dContactSoftERP | dContactSoftCFM;
-  c.surface.mu = 0;  // friction is off during the descent (thesis)
+  c.surface.mu = 0;  // friction is off during the descent and the hold (thesis)
+  const double bound = ground ? 0.0 : mu * last_normal_n_[sample];
+  if (bound > 0) {
+    // 2D Coulomb friction: one row along the contact tangent (none out of the plane, mu2 = 0)
+    // whose force limit is mu times this sample's normal force in the previous step. ODE's own
+    // pyramid mode (Approx1) bounds friction by the normal force *before* friction acts; a
+    // pulled tip bends and relieves its normal force, and friction then reached 1.0·N for mu
+    // = 0.68. One step of lag is nothing in the quasi-static pull (docs/model.md).
+    c.surface.mode |= dContactMu2 | dContactFDir1 | dContactSlip1;
+    c.surface.mu = bound;
+    c.surface.mu2 = 0;
+    c.surface.slip1 = kFrictionSlip;
+    c.fdir1[0] = -q.normal.y();
+    c.fdir1[1] = q.normal.x();
+  }
   c.surface.soft_erp = contact_soft_.erp;
   c.surface.soft_cfm = contact_soft_.cfm;
   const Vec2 at = p - q.normal * q.distance;
@@ -92,8 +168,8 @@ void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, cons
   c.geom.normal[0] = q.normal.x();
   c.geom.normal[1] = q.normal.y();
   c.geom.depth = tip_radius_m_ - q.distance;
-  dJointID j = dJointCreateContact(world_.id(), world_.contacts(), &c);
-  dJointAttach(j, chain_->body(ts.element), nullptr);
+  dJointID j = dJointCreateContact(world_, group_, &c);
+  dJointAttach(j, chain_->body(ts.element), ground ? nullptr : object_.body());
   // contacts_ holds at most two per sample (reserved), so the feedback addresses stay put.
   contacts_.push_back(ActiveContact{sample, ground, at, q.normal, c.geom.depth, {}});
   dJointSetFeedback(j, &contacts_.back().feedback);
@@ -115,7 +191,7 @@ bool HalfModel::valid_final_state() const {
     if ((chain_->start(i) - joint).norm() > 0.05 * chain_->length(i)) return false;
   }
   for (const TipSample& ts : samples_) {
-    if (object_.signed_distance(chain_->point(ts.element, ts.offset_m)) < 0) return false;
+    if (object_.query(chain_->point(ts.element, ts.offset_m)).distance < 0) return false;
   }
   // The forces are read from the last step's contacts: their depths (before that step) must be
   // plausible too.
@@ -128,8 +204,7 @@ bool HalfModel::valid_final_state() const {
 HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
   HalfOutcome out;
   for (const ActiveContact& ac : contacts_) {
-    const Vec2 force(ac.feedback.f1[0], ac.feedback.f1[1]);  // on the gripper
-    const double fn = std::max(0.0, force.dot(ac.normal));
+    const double fn = ac.normal_force();
     if (fn == 0 && ac.depth <= 0) continue;  // within the margin, not touching
     if (ac.ground) {
       out.ground_force_n += fn;
@@ -152,7 +227,7 @@ HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
   for (int i = 0; i < tip_begin_ && !out.penetrates; ++i) {
     for (int j = 0; j <= 4; ++j) {
       const double s = (j / 4.0 - 0.5) * chain_->length(i);
-      if (object_.signed_distance(chain_->point(i, s)) < 0) out.penetrates = true;
+      if (object_.query(chain_->point(i, s)).distance < 0) out.penetrates = true;
     }
   }
   return out;

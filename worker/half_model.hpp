@@ -1,8 +1,8 @@
 #pragma once
-// One half of the gripper (the elements right or left of the middle element) in its own ODE
-// world, with its tip contacts against the object and the table. The middle element is a
-// kinematic body driven by the robot, so the halves interact only through it and are simulated
-// apart (docs/model.md).
+// One half of the gripper (the elements right or left of the middle element) in an ODE world,
+// with its tip contacts against the object and the table. The middle element is a kinematic body
+// driven by the robot, so while the object is fixed the halves interact only through it; once the
+// object is released for the pull-out both halves act on it (docs/model.md).
 
 #include <memory>
 #include <string>
@@ -15,7 +15,7 @@
 #include "common/object_shape.hpp"
 #include "common/scenario.hpp"
 #include "worker/beam_chain.hpp"
-#include "worker/ode_world.hpp"
+#include "worker/object_body.hpp"
 #include "worker/simulate.hpp"
 
 namespace gripfarm {
@@ -40,16 +40,39 @@ struct HalfOutcome {
 /// A half chain of elements with its tip samples (see the file comment).
 class HalfModel {
  public:
-  /// Builds the half's chain in its rest pose (side +1 right, -1 left), moving at `initial_vy`.
-  HalfModel(const Scenario& s, const HalfLayout& layout, double side, const ObjectShape& object_m,
-            double initial_vy);
+  /// Builds the half's chain in `world` in its rest pose (side +1 right, -1 left), moving at
+  /// `initial_vy`; its contacts go into `contacts` (emptied by the caller after each step).
+  HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s, const HalfLayout& layout,
+            double side, const ObjectBody& object, double initial_vy);
 
   /// Re-derives the joints' and contacts' ERP/CFM for step h (s).
   void set_time_step(double h);
+  /// Changes the joints' damping (N·m·s/rad) from the next set_time_step on.
+  void set_joint_damping(double damping) { chain_->set_damping(damping); }
 
-  /// One step with the attachment moving at `root_vy` (m/s). The contacts of the latest step
+  /// Makes this step's contacts with the object (friction `mu`, 0 for none) and, when `table`,
+  /// with the table, and sets the attachment's velocity (m/s). The contacts of the latest step
   /// keep their constraint forces: the final state's forces are read from them.
-  void step(double root_vy);
+  void prepare_step(double root_vy, double mu, bool table);
+
+  /// After a step of h seconds: keeps each sample's normal force (the next step's friction
+  /// bound) and adds each touching contact's slide (the tangential velocity of the tip relative
+  /// to the object at the contact) to that sample's slip.
+  void after_step(double h);
+  /// Largest slip of any sample since the last reset (m).
+  double max_slip() const;
+  void reset_slip();
+
+  /// Force the gripper exerted on the object during the last step (N, world frame).
+  Vec2 force_on_object() const;
+  /// Sum of the normal forces between this half's tips and the object in the last step (N).
+  double normal_force_on_object() const;
+  /// The same forces' upward component on the object (N): what holds it without friction.
+  double normal_lift_on_object() const;
+  /// True when some tip sample pressed on the object during the last step.
+  bool touches_object() const;
+  /// Upward force of the table on the tips during the last step (N).
+  double ground_force() const;
 
   /// Largest speed of any element's centre (m/s), to tell when the gripper has come to rest.
   double max_speed() const;
@@ -69,18 +92,23 @@ class HalfModel {
   /// Appends this half's element poses (mm, deg) to a trace frame.
   void append_trace(TraceFrame& frame, const std::string& side_name) const;
 
+  /// Force (N) the attachment exerted on this half during the last step.
+  Vec2 root_force() const { return chain_->root_force(); }
+
   /// Position of E (the middle element's centre), mm.
   Vec2 root_position_mm() const;
 
  private:
   /// Contacts start `margin` before touching, so a point resting at a tiny equilibrium depth keeps
   /// its contact row between steps instead of switching it on and off every step.
-  void add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q);
+  void add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q,
+                   double mu);
   Vec2 to_m(const Vec2& mm) const { return Vec2(side_ * mm.x(), mm.y()) * kMetresPerMm; }
 
-  OdeWorld world_;
+  dWorldID world_;
+  dJointGroupID group_;
   double side_;
-  const ObjectShape& object_;
+  const ObjectBody& object_;
   int tip_begin_;
   dBodyID root_{nullptr};
   std::unique_ptr<BeamChain> chain_;
@@ -92,8 +120,12 @@ class HalfModel {
     Vec2 normal;    ///< outward from the object (or up from the ground)
     double depth;   ///< m
     dJointFeedback feedback;
+    /// Normal force on the gripper, N (0 for a contact within the margin, not yet touching).
+    double normal_force() const;
   };
   std::vector<ActiveContact> contacts_;
+  std::vector<double> slip_m_;         ///< per sample
+  std::vector<double> last_normal_n_;  ///< per sample: object contact's normal force, last step
   double margin_m_{0};
   double root_half_length_m_{0};
   double tip_radius_m_{0}, contact_k_{0}, contact_b_{0}, h_{0};

@@ -8,6 +8,9 @@ namespace gripfarm {
 /// Initialises ODE once per process (thread-safe, never torn down: ODE keeps global state).
 void ensure_ode_initialised();
 
+/// How many solver messages ODE has reported on this thread (see ode_world.cpp).
+long long ode_solver_warnings();
+
 class OdeWorld {
  public:
   OdeWorld();

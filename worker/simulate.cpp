@@ -1,6 +1,7 @@
 #include "worker/simulate.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -8,7 +9,9 @@
 
 #include "common/buildability.hpp"
 #include "common/gripper_geometry.hpp"
+#include "worker/gripper_scene.hpp"
 #include "worker/half_model.hpp"
+#include "worker/pullout.hpp"
 
 namespace gripfarm {
 
@@ -54,6 +57,10 @@ void check_genes(const Genes& g) {
 
 EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSink& trace,
                             int trace_every) {
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   if (!s.is_gripper())
     throw std::invalid_argument("simulate_gripper: scenario objective is not gripper");
   check_genes(genes);
@@ -76,77 +83,66 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
       static_cast<long long>(std::ceil(travel_m / (s.environment.speed_mm_s * kMetresPerMm) / h)));
   const double vy = -travel_m / (descent_steps * h);
 
-  std::vector<std::unique_ptr<HalfModel>> halves;
-  halves.push_back(std::make_unique<HalfModel>(s, start, +1.0, object_m, vy));
-  if (!symmetric) halves.push_back(std::make_unique<HalfModel>(s, start, -1.0, object_m, vy));
-  for (auto& half : halves) half->set_time_step(h);
+  const double middle_weight = s.material.density_kg_m3 * genes.l1_mm * genes.w1_mm *
+                               s.material.thickness_mm * 1e-9 * s.environment.gravity_m_s2;
+  GripperScene scene(s, start, symmetric, object_m, vy, middle_weight);
+  const long long warnings_before = ode_solver_warnings();
+  scene.set_time_step(h);
 
-  auto record = [&](double time_s) {
-    TraceFrame frame;
-    frame.time_s = time_s;
-    const Vec2 e = halves.front()->root_position_mm();
-    frame.elements.push_back({"middle", 0, e.x(), e.y(), 0.0, genes.l1_mm, genes.w1_mm});
-    halves.front()->append_trace(frame, "right");
-    if (halves.size() > 1) halves.back()->append_trace(frame, "left");
-    trace(frame);
-  };
-
-  const double scene_limit_m = 10 * s.environment.pos_ground_mm * kMetresPerMm;
   const double t0 = skipped_mm / s.environment.speed_mm_s;
   double time_s = t0;
   long long steps = 0;
-  auto unstable = [&] {
-    for (auto& half : halves) {
-      if (!half->sane(scene_limit_m)) return true;
-    }
-    return false;
+  auto record = [&](const char* phase) {
+    if (trace) trace(scene.frame(time_s, phase, genes.l1_mm, genes.w1_mm));
   };
   auto unstable_result = [&] {
     EvalResult r = penalty_result(Reason::kUnstable, s.penalties.unstable, s.lift_threshold);
     r.simulated = true;
     r.steps = steps;
+    r.solver_warnings = ode_solver_warnings() - warnings_before;
     r.sim_time_s = time_s - t0;
     return r;
   };
-  if (trace) record(time_s);
-  // 1. The descent, at the scenario's time step.
+  PhaseTimes wall;
+  record("descent");
+  // 1. The descent, at the scenario's time step. A force-limited robot stops where it would
+  //    push harder than max_push_n.
+  auto phase_start = Clock::now();
   for (long long k = 0; k < descent_steps; ++k) {
-    for (auto& half : halves) half->step(vy);
+    scene.step(vy, 0.0, true);
     ++steps;
     time_s += h;
-    if (k % 16 == 15 && unstable()) return unstable_result();
-    if (trace && steps % trace_every == 0) record(time_s);
+    if (k % 16 == 15 && !scene.sane()) return unstable_result();
+    if (steps % trace_every == 0) record("descent");
+    if (-scene.drive_force().y() > s.environment.max_push_n) break;
   }
+  wall.descent_s = since(phase_start);
   // 2. Held at the lowest position until at rest. The springs and contacts are implicit, so a
   //    larger step only speeds up the approach to the same static equilibrium.
+  phase_start = Clock::now();
   const double h_settle = h * s.simulation.settle_step_factor;
-  for (auto& half : halves) half->set_time_step(h_settle);
+  scene.set_time_step(h_settle);
   const double rest_speed = s.simulation.rest_speed_mm_s * kMetresPerMm;
   const long long max_settle_steps =
       static_cast<long long>(std::ceil(s.simulation.settle_s / h_settle));
   for (long long k = 0; k < max_settle_steps; ++k) {
-    for (auto& half : halves) half->step(0.0);
+    scene.step(0.0, 0.0, true);
     ++steps;
     time_s += h_settle;
-    if (unstable()) return unstable_result();
-    if (trace && steps % trace_every == 0) record(time_s);
-    double speed = 0;
-    for (auto& half : halves) speed = std::max(speed, half->max_speed());
-    if (speed < rest_speed) break;
+    if (!scene.sane()) return unstable_result();
+    if (steps % trace_every == 0) record("hold");
+    if (scene.max_speed() < rest_speed) break;
   }
-  if (trace) record(time_s);
-  for (auto& half : halves) {
-    if (!half->valid_final_state()) return unstable_result();
-  }
+  record("hold");
+  wall.hold_s = since(phase_start);
+  if (!scene.valid_final_state()) return unstable_result();
 
-  const HalfOutcome right = halves.front()->outcome(s.object.mu, "right");
+  const HalfOutcome right = scene.right().outcome(s.object.mu, "right");
   const HalfOutcome left =
-      symmetric ? mirror(right, "left") : halves.back()->outcome(s.object.mu, "left");
+      symmetric ? mirror(right, "left") : scene.left().outcome(s.object.mu, "left");
 
   EvalResult r;
   r.simulated = true;
-  r.steps = steps;
-  r.sim_time_s = time_s - t0;
   r.f_weight_n = s.object.mass_g * 1e-3 * s.environment.gravity_m_s2;
   for (const HalfOutcome* half : {&left, &right}) {
     for (const ContactReport& c : half->contacts) {
@@ -154,9 +150,7 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
       r.f_support_n += c.support_n;
     }
   }
-  const double middle_weight = s.material.density_kg_m3 * genes.l1_mm * genes.w1_mm *
-                               s.material.thickness_mm * 1e-9 * s.environment.gravity_m_s2;
-  const Vec2 drive = left.root_force_n + right.root_force_n + Vec2(0, middle_weight);
+  const Vec2 drive = scene.drive_force();
   r.drive_force_n = {drive.x(), drive.y()};
   r.ground_force_n = left.ground_force_n + right.ground_force_n;
   r.tip_left_mm = {left.tip_end_mm.x(), left.tip_end_mm.y()};
@@ -171,17 +165,59 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
                    left.penetrates || right.penetrates,
                    r.f_support_n,
                    left.ground_force_n + right.ground_force_n};
+  auto finish = [&] {
+    r.steps = steps;
+    r.solver_warnings = ode_solver_warnings() - warnings_before;
+    r.sim_time_s = time_s - t0;
+    r.phase_wall = wall;
+    r.lift = r.fitness <= s.lift_threshold;
+    return r;
+  };
   if (const auto failed = postcheck(s, object_mm, shape)) {
+    // A design that fails a check is scored by it whatever the fitness kind; no pull-out.
     r.penalised = true;
     r.reason = failed->reason;
-    r.fitness = failed->penalty;
+    r.fitness = r.thesis_fitness = failed->penalty;
+    return finish();
+  }
+  r.thesis_fitness = r.f_weight_n / r.f_support_n;  // F_support > 0: no_contact otherwise
+
+  // 3. The pull-out: how much load the gripper really holds.
+  const double pull_t0 = time_s;
+  long long pull_step = 0;
+  const PulloutOutcome pull = run_pullout(scene, s, [&](const char* phase, double since_pull) {
+    time_s = pull_t0 + since_pull;
+    if (++pull_step % trace_every == 0) record(phase);
+  });
+  steps += pull.steps;
+  time_s = pull_t0 + pull.sim_time_s;
+  wall.lift_s = pull.lift_wall_s;
+  wall.pull_s = pull.pull_wall_s;
+  record("pull");
+  if (pull.unstable) return unstable_result();
+  r.pullout = pull.report;
+  r.f_hold_n = pull.f_hold_n;
+  r.safety_factor = r.f_weight_n > 0 ? r.f_hold_n / r.f_weight_n : 0.0;
+  r.holds_2d = r.f_hold_n >= r.f_weight_n;
+
+  if (s.fitness_kind == FitnessKind::kThesis) {
+    r.penalised = false;
+    r.reason = Reason::kNone;
+    r.fitness = r.thesis_fitness;
+  } else if (r.f_hold_n * s.penalties.no_grip <= r.f_weight_n) {
+    // Holds nothing (or less than 1/no_grip of the weight): penalised, and graded by how low
+    // the tips reached around the object so that the optimiser still sees a slope.
+    const double lowest_tip = std::min(left.tip_end_mm.y(), right.tip_end_mm.y());
+    r.pullout.grade = std::clamp(lowest_tip / object_mm.top_y(), 0.0, 0.999);
+    r.penalised = true;
+    r.reason = Reason::kNoGrip;
+    r.fitness = s.penalties.no_grip + r.pullout.grade;
   } else {
     r.penalised = false;
     r.reason = Reason::kNone;
-    r.fitness = r.f_weight_n / r.f_support_n;
+    r.fitness = r.f_weight_n / r.f_hold_n;
   }
-  r.lift = r.fitness <= s.lift_threshold;
-  return r;
+  return finish();
 }
 
 }  // namespace gripfarm

@@ -14,6 +14,10 @@ namespace gripfarm {
 /// One recorded frame of the gripper: time and each element's centre and angle.
 struct TraceFrame {
   double time_s{0};
+  std::string phase;  ///< "descent" | "hold" | "lift" | "pull"
+  /// The object's pose relative to where it stands at rest (it moves only in the pull-out).
+  double object_dx_mm{0}, object_dy_mm{0}, object_angle_deg{0};
+  double load_n{0};  ///< pull: the upward force the gripper exerts on the object
   struct Element {
     std::string side;  ///< "left" | "right" | "middle"
     int index{0};      ///< along the chain from the middle element outwards

@@ -50,8 +50,9 @@ TEST(EvalCommand, PrintsOneJsonObjectWithEveryDocumentedField) {
   ASSERT_EQ(o.exit_code, 0) << o.out;
   const auto j = nlohmann::json::parse(o.out);
   for (const char* key :
-       {"status", "reason", "fitness", "f_weight_n", "f_support_n", "lift", "contacts", "tips_mm",
-        "beam_ends_mm", "steps", "sim_time_s", "wall_time_s"}) {
+       {"status", "reason", "fitness", "f_weight_n", "f_support_n", "thesis_fitness", "f_hold_n",
+        "safety_factor", "holds_2d", "lift", "pullout", "contacts", "tips_mm", "beam_ends_mm",
+        "drive_force_n", "steps", "sim_time_s", "wall_time_s", "phase_wall_s"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["status"], "ok");

@@ -1,5 +1,6 @@
 // The gripper simulation against physical expectations: force balance, mirror symmetry, mass and
-// friction scaling, determinism, time-step convergence, and every penalty path.
+// friction scaling, determinism, time-step convergence, and every penalty path. The thesis'
+// force-closure formula is checked here (fitness.kind = thesis); the pull-out in pullout_test.
 
 #include <gtest/gtest.h>
 
@@ -33,14 +34,17 @@ double gripper_weight_n(const Scenario& s, const Genes& g) {
 const std::vector<std::string> kScenarios{"cylinder", "sphere", "prism45", "prism30",
                                           "prism15",  "box",    "polygon"};
 
+const std::string kThesisKind = "fitness.kind=thesis";
+
 TEST(Simulate, EveryBundledExampleDesignTouchesItsObjectAndScores) {
   for (const std::string& name : kScenarios) {
-    const EvalResult r = simulate_example(name);
+    const EvalResult r = simulate_example(name, {kThesisKind});
     EXPECT_FALSE(r.penalised) << name << ": " << reason_code(r.reason);
     EXPECT_TRUE(r.simulated) << name;
     EXPECT_FALSE(r.contacts.empty()) << name;
     EXPECT_GT(r.f_support_n, 0) << name;
     EXPECT_DOUBLE_EQ(r.fitness, r.f_weight_n / r.f_support_n) << name;
+    EXPECT_EQ(r.thesis_fitness, r.fitness) << name;
   }
 }
 
@@ -86,15 +90,16 @@ TEST(Simulate, MirrorSymmetricDesignGivesMirrorSymmetricContactsWhenBothHalvesAr
 }
 
 TEST(Simulate, SymmetryShortcutAgreesWithTheFullModel) {
-  const EvalResult half = simulate_example("cylinder");
-  const EvalResult full = simulate_example("cylinder", {"simulation.use_symmetry=false"});
+  const EvalResult half = simulate_example("cylinder", {kThesisKind});
+  const EvalResult full =
+      simulate_example("cylinder", {"simulation.use_symmetry=false", kThesisKind});
   EXPECT_NEAR(full.fitness, half.fitness, 1e-6 * half.fitness);
   EXPECT_EQ(full.contacts.size(), half.contacts.size());
 }
 
 TEST(Simulate, SupportDoesNotDependOnTheObjectsMassSoFitnessScalesWithIt) {
-  const EvalResult light = simulate_example("cylinder", {"object.mass_g=10"});
-  const EvalResult heavy = simulate_example("cylinder", {"object.mass_g=25"});
+  const EvalResult light = simulate_example("cylinder", {"object.mass_g=10", kThesisKind});
+  const EvalResult heavy = simulate_example("cylinder", {"object.mass_g=25", kThesisKind});
   EXPECT_EQ(light.f_support_n, heavy.f_support_n);
   EXPECT_NEAR(heavy.fitness / light.fitness, 2.5, 1e-12);
 }
@@ -103,7 +108,7 @@ TEST(Simulate, MoreFrictionNeverRaisesFitness) {
   for (const char* name : {"cylinder", "box", "prism30"}) {
     double previous = std::numeric_limits<double>::infinity();
     for (const char* mu : {"0", "0.2", "0.5", "0.72", "1.0"}) {
-      const EvalResult r = simulate_example(name, {std::string("object.mu=") + mu});
+      const EvalResult r = simulate_example(name, {std::string("object.mu=") + mu, kThesisKind});
       if (r.penalised) continue;
       EXPECT_LE(r.fitness, previous) << name << " mu " << mu;
       previous = r.fitness;
@@ -116,16 +121,18 @@ TEST(Simulate, SameInputGivesBitIdenticalOutput) {
     EvalResult a = simulate_example(name);
     EvalResult b = simulate_example(name);
     a.wall_time_s = b.wall_time_s = 0;
+    a.phase_wall = b.phase_wall = PhaseTimes{};
     EXPECT_EQ(to_json(a).dump(), to_json(b).dump()) << name;
   }
 }
 
 TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
   for (const std::string& name : kScenarios) {
-    const Scenario s = bundled(name);
+    const Scenario s = bundled(name, {kThesisKind});
     const EvalResult coarse = simulate_gripper(s, *s.example_genes);
-    const Scenario fine_s =
-        bundled(name, {"simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
+    const Scenario fine_s = bundled(
+        name,
+        {kThesisKind, "simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
     const EvalResult fine = simulate_gripper(fine_s, *s.example_genes);
     ASSERT_FALSE(coarse.penalised) << name;
     ASSERT_FALSE(fine.penalised) << name;
@@ -135,8 +142,9 @@ TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
 
 TEST(Simulate, SkippingTheFreeDescentDoesNotChangeTheResult) {
   for (const char* name : {"box", "prism15", "prism45"}) {
-    const EvalResult skipped = simulate_example(name);
-    const EvalResult full = simulate_example(name, {"simulation.approach_clearance_mm=1000"});
+    const EvalResult skipped = simulate_example(name, {kThesisKind});
+    const EvalResult full =
+        simulate_example(name, {"simulation.approach_clearance_mm=1000", kThesisKind});
     EXPECT_GT(full.steps, skipped.steps) << name;
     EXPECT_NEAR(full.fitness / skipped.fitness, 1.0, 0.02) << name;
   }
@@ -226,7 +234,9 @@ TEST(Penalties, TipsRammedThroughTheBoxBeforeTheLastStepAreUnstable) {
   // Tips pointing inwards and up, driven into the box's lid: before the last step the tip
   // centres were inside the box, so the forces read from that step mean nothing (an optimiser
   // found this at fitness 0.077).
-  const EvalResult r = simulate_genes("box", "11.171310251909533,5.0,10.6555806765715,3.741398642212724,9.62588509539242,5.0,0.0,17.35525192951602");
+  const EvalResult r = simulate_genes("box",
+                                      "11.171310251909533,5.0,10.6555806765715,3.741398642212724,9."
+                                      "62588509539242,5.0,0.0,17.35525192951602");
   EXPECT_EQ(r.reason, Reason::kUnstable);
 }
 

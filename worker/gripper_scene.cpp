@@ -1,0 +1,132 @@
+#include "worker/gripper_scene.hpp"
+
+#include <algorithm>
+#include <numbers>
+
+namespace gripfarm {
+
+namespace {
+/// World CFM of the pull-out. With friction on, ODE's default (1e-10) left the LCP singular for
+/// some contact sets ("LCP internal error, s <= 0", forces dropped for that step); 1e-7 softens
+/// the hinges' hard rows by 1e-5 m/N at a 10 ms step, a micrometre at the loads that occur.
+constexpr double kPulloutCfm = 1e-7;
+}  // namespace
+
+GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symmetric,
+                           const ObjectShape& object_m, double initial_vy, double middle_weight_n)
+    : object_(world_.id(), object_m),
+      middle_weight_n_(middle_weight_n),
+      scene_limit_m_(10 * s.environment.pos_ground_mm * kMetresPerMm),
+      mu_table_(s.object.mu),
+      contact_k_(s.contact.stiffness_n_m),
+      contact_b_(s.contact.damping_n_s_m) {
+  dWorldSetGravity(world_.id(), 0, -s.environment.gravity_m_s2, 0);
+  dWorldSetContactSurfaceLayer(world_.id(), 0);
+  dWorldSetAutoDisableFlag(world_.id(), 0);
+  halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, +1.0,
+                                                object_, initial_vy));
+  if (!symmetric) {
+    halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, -1.0,
+                                                  object_, initial_vy));
+  }
+}
+
+void GripperScene::set_time_step(double h) {
+  h_ = h;
+  for (auto& half : halves_) half->set_time_step(h);
+  table_soft_ = spring_damper(contact_k_, contact_b_, h);
+}
+
+void GripperScene::set_joint_damping(double damping) {
+  for (auto& half : halves_) half->set_joint_damping(damping);
+}
+
+void GripperScene::step(double root_vy, double mu, bool table) {
+  for (auto& half : halves_) half->prepare_step(root_vy, mu, table);
+  if (object_.released() && table)
+    object_.add_table_contacts(world_.contacts(), table_soft_, mu_table_);
+  dWorldStep(world_.id(), h_);
+  for (auto& half : halves_) half->after_step(h_);
+  dJointGroupEmpty(world_.contacts());
+}
+
+double GripperScene::max_speed() const {
+  double v = 0;
+  for (const auto& half : halves_) v = std::max(v, half->max_speed());
+  return v;
+}
+
+bool GripperScene::sane() const {
+  for (const auto& half : halves_) {
+    if (!half->sane(scene_limit_m_)) return false;
+  }
+  return object_.sane(scene_limit_m_);
+}
+
+bool GripperScene::valid_final_state() const {
+  for (const auto& half : halves_) {
+    if (!half->valid_final_state()) return false;
+  }
+  return true;
+}
+
+Vec2 GripperScene::drive_force() const {
+  const Vec2 right_root = right().root_force();
+  const Vec2 left_root = symmetric() ? mirrored(right_root) : left().root_force();
+  return right_root + left_root + Vec2(0, middle_weight_n_);
+}
+
+void GripperScene::release_object(double mass_kg) {
+  dWorldSetCFM(world_.id(), kPulloutCfm);
+  object_.release(symmetric() ? mass_kg / 2 : mass_kg, symmetric());
+}
+
+Vec2 GripperScene::load_on_object() const {
+  if (symmetric()) return Vec2(0, 2 * right().force_on_object().y());
+  return right().force_on_object() + left().force_on_object();
+}
+
+double GripperScene::normal_force_on_object() const {
+  if (symmetric()) return 2 * right().normal_force_on_object();
+  return right().normal_force_on_object() + left().normal_force_on_object();
+}
+
+double GripperScene::normal_lift_on_object() const {
+  if (symmetric()) return 2 * right().normal_lift_on_object();
+  return right().normal_lift_on_object() + left().normal_lift_on_object();
+}
+
+bool GripperScene::touches_object() const {
+  for (const auto& half : halves_) {
+    if (half->touches_object()) return true;
+  }
+  return false;
+}
+
+double GripperScene::max_slip() const {
+  double slip = 0;
+  for (const auto& half : halves_) slip = std::max(slip, half->max_slip());
+  return slip;
+}
+
+void GripperScene::reset_slip() {
+  for (auto& half : halves_) half->reset_slip();
+}
+
+TraceFrame GripperScene::frame(double time_s, const char* phase, double l1_mm, double w1_mm) const {
+  TraceFrame f;
+  f.time_s = time_s;
+  f.phase = phase;
+  const Vec2 e = root_position_mm();
+  f.elements.push_back({"middle", 0, e.x(), e.y(), 0.0, l1_mm, w1_mm});
+  right().append_trace(f, "right");
+  if (!symmetric()) left().append_trace(f, "left");
+  const Vec2 d = object_.displacement() / kMetresPerMm;
+  f.object_dx_mm = d.x();
+  f.object_dy_mm = d.y();
+  f.object_angle_deg = object_.angle() * 180 / std::numbers::pi;
+  if (object_.released()) f.load_n = load_on_object().y();
+  return f;
+}
+
+}  // namespace gripfarm

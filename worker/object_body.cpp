@@ -1,0 +1,119 @@
+#include "worker/object_body.hpp"
+
+#include <cmath>
+
+namespace gripfarm {
+
+ObjectBody::ObjectBody(dWorldID world, const ObjectShape& shape_m)
+    : world_(world), shape_(shape_m) {
+  const ObjectShape::AreaMoments m = shape_.area_moments();
+  centroid_ = m.centroid;
+  polar_per_area_ = m.polar_per_area;
+  outline_ = shape_.outline(16);
+}
+
+Vec2 ObjectBody::to_world(const Vec2& rest) const {
+  if (!released_) return rest;
+  const double a = angle();
+  const Vec2 r = rest - centroid_;
+  return centroid_ + displacement() +
+         Vec2(std::cos(a) * r.x() - std::sin(a) * r.y(), std::sin(a) * r.x() + std::cos(a) * r.y());
+}
+
+SurfacePoint ObjectBody::query(const Vec2& p) const {
+  if (!released_) return shape_.query(p);
+  const double a = angle();
+  const Vec2 d = p - centroid_ - displacement();
+  const Vec2 rest = centroid_ + Vec2(std::cos(a) * d.x() + std::sin(a) * d.y(),
+                                     -std::sin(a) * d.x() + std::cos(a) * d.y());
+  SurfacePoint q = shape_.query(rest);
+  q.normal = Vec2(std::cos(a) * q.normal.x() - std::sin(a) * q.normal.y(),
+                  std::sin(a) * q.normal.x() + std::cos(a) * q.normal.y());
+  return q;
+}
+
+void ObjectBody::release(double mass_kg, bool vertical_only) {
+  body_ = dBodyCreate(world_);
+  dBodySetPosition(body_, centroid_.x(), centroid_.y(), 0);
+  dMass m;
+  // Planar: only I_zz matters; the out-of-plane terms just need to be positive and alike.
+  const double izz = mass_kg * polar_per_area_;
+  dMassSetParameters(&m, mass_kg, 0, 0, 0, izz, izz, izz, 0, 0, 0);
+  dBodySetMass(body_, &m);
+  dBodySetGravityMode(body_, 0);  // the object's own weight is off during the pull-out
+  if (vertical_only) {
+    dJointID slider = dJointCreateSlider(world_, nullptr);
+    dJointAttach(slider, body_, nullptr);
+    dJointSetSliderAxis(slider, 0, 1, 0);
+  }
+  vertical_only_ = vertical_only;
+  released_ = true;
+}
+
+void ObjectBody::pull_down(double speed_m_s) {
+  if (motor_ == nullptr) {
+    motor_ = dJointCreateLMotor(world_, nullptr);
+    dJointAttach(motor_, body_, nullptr);
+    dJointSetLMotorNumAxes(motor_, 1);
+    dJointSetLMotorAxis(motor_, 0, 0, 0, 1, 0);  // rel 0: a world-fixed axis
+    dJointSetLMotorParam(motor_, dParamFMax, dInfinity);
+  }
+  dJointSetLMotorParam(motor_, dParamVel, -speed_m_s);
+}
+
+void ObjectBody::add_table_contacts(dJointGroupID group, const SoftConstraint& soft, double mu) {
+  // On the slider the object cannot slide sideways at all; free, one friction row suffices:
+  // rows along x at points of one body on y = 0 are identical, and ODE's LCP turns singular.
+  bool friction = mu > 0 && !vertical_only_;
+  // Unlike the tips' contacts, these get no margin: ODE clamps a negative depth to 0, and a row
+  // at depth 0 on a weightless object at rest is a degenerate complementarity pair (no force, no
+  // velocity) on which ODE's LCP fails ("s <= 0") every step.
+  for (const Vec2& rest : outline_) {
+    const Vec2 p = to_world(rest);
+    if (p.y() >= 0) continue;
+    dContact c{};
+    c.surface.mode = dContactSoftERP | dContactSoftCFM;
+    if (friction) {
+      c.surface.mode |= dContactMu2 | dContactFDir1 | dContactApprox1 | dContactSlip1;
+      c.surface.mu = mu;
+      c.surface.slip1 = kFrictionSlip;
+      c.fdir1[0] = 1;
+      friction = false;
+    }
+    c.surface.soft_erp = soft.erp;
+    c.surface.soft_cfm = soft.cfm;
+    c.geom.pos[0] = p.x();
+    c.geom.pos[1] = 0;
+    c.geom.normal[1] = 1;
+    c.geom.depth = -p.y();
+    dJointAttach(dJointCreateContact(world_, group, &c), body_, nullptr);
+  }
+}
+
+Vec2 ObjectBody::displacement() const {
+  if (!released_) return Vec2(0, 0);
+  const dReal* p = dBodyGetPosition(body_);
+  return Vec2(p[0], p[1]) - centroid_;
+}
+
+double ObjectBody::angle() const {
+  if (!released_) return 0;
+  const dReal* r = dBodyGetRotation(body_);
+  return std::atan2(r[4], r[0]);
+}
+
+Vec2 ObjectBody::point_velocity(const Vec2& p) const {
+  if (!released_) return Vec2(0, 0);
+  dVector3 v;
+  dBodyGetPointVel(body_, p.x(), p.y(), 0, v);
+  return Vec2(v[0], v[1]);
+}
+
+bool ObjectBody::sane(double limit_m) const {
+  if (!released_) return true;
+  const Vec2 d = displacement();
+  return std::isfinite(d.x()) && std::isfinite(d.y()) && std::isfinite(angle()) &&
+         d.norm() < limit_m;
+}
+
+}  // namespace gripfarm

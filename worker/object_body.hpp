@@ -1,0 +1,67 @@
+#pragma once
+// The object in the simulated world. During the descent and the hold it is fixed on the table
+// (contacts attach to the static world, as the thesis has it); for the pull-out it is released
+// as a free rigid body with its weight off, standing on the table until the gripper lifts it,
+// and is then pulled down out of the gripper at a constant speed (docs/model.md).
+
+#include <vector>
+
+#include <ode/ode.h>
+
+#include "common/object_shape.hpp"
+#include "worker/beam_chain.hpp"
+
+namespace gripfarm {
+
+class ObjectBody {
+ public:
+  /// `shape_m` in metres at its rest pose (standing on y = 0).
+  ObjectBody(dWorldID world, const ObjectShape& shape_m);
+
+  ObjectBody(const ObjectBody&) = delete;
+  ObjectBody& operator=(const ObjectBody&) = delete;
+
+  /// The contour at the current pose: signed distance and outward normal, world frame.
+  SurfacePoint query(const Vec2& p) const;
+  const ObjectShape& shape() const { return shape_; }
+
+  /// The body contacts attach to: null (the static world) until released.
+  dBodyID body() const { return released_ ? body_ : nullptr; }
+  bool released() const { return released_; }
+
+  /// Makes the object a free rigid body of `mass_kg` with its in-plane inertia from its shape and
+  /// its weight off. `vertical_only`: on a vertical slider (the mirror-symmetric half model).
+  void release(double mass_kg, bool vertical_only);
+
+  /// From now on the object's vertical velocity is held at -speed (m/s, may be changed every
+  /// step), with unlimited force; horizontal motion and rotation stay free.
+  void pull_down(double speed_m_s);
+
+  /// Adds this step's contacts between the object's contour and the table (y = 0).
+  void add_table_contacts(dJointGroupID group, const SoftConstraint& soft, double mu);
+
+  /// Displacement of the reference point (the centroid) from its rest position, m.
+  Vec2 displacement() const;
+  /// Rotation from the rest pose, rad.
+  double angle() const;
+  /// Velocity of the object's material point at world position p (zero while fixed), m/s.
+  Vec2 point_velocity(const Vec2& p) const;
+  /// False once the body left the scene or turned non-finite.
+  bool sane(double limit_m) const;
+
+ private:
+  /// World position of a point given in the rest frame.
+  Vec2 to_world(const Vec2& rest) const;
+
+  dWorldID world_;
+  ObjectShape shape_;
+  Vec2 centroid_;
+  double polar_per_area_{0};
+  std::vector<Vec2> outline_;  ///< rest frame: where the object can touch the table
+  dBodyID body_{nullptr};
+  dJointID motor_{nullptr};
+  bool released_{false};
+  bool vertical_only_{false};
+};
+
+}  // namespace gripfarm

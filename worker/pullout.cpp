@@ -1,0 +1,117 @@
+#include "worker/pullout.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+namespace gripfarm {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+/// A load counts as still rising while it exceeds the last rise by this factor.
+constexpr double kRise = 1.01;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+}  // namespace
+
+PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const PulloutObserver& observe) {
+  const PulloutSpec& po = s.pullout;
+  const double h = s.simulation.time_step_s;
+  const double mu = s.object.mu;
+  PulloutOutcome out;
+  out.report.done = true;
+
+  // Quasi-static from here on: the joints keep their springs, but their damping (a numerical
+  // device of the descent) would add b·ω to every load the gripper takes (docs/model.md).
+  scene.set_joint_damping(po.joint_damping);
+  scene.set_time_step(h);
+  scene.release_object(s.object.mass_g * 1e-3);
+
+  // 1. The lift: E rises lift_mm with a cosine velocity profile peaking at speed_mm_s, from rest
+  //    to rest, so the object (standing on the table) is not jerked: it comes along only if the
+  //    gripper holds it, and its inertia hardly matters (F_hold must not depend on its mass).
+  auto t0 = Clock::now();
+  const double lift_m = po.lift_mm * kMetresPerMm;
+  const double peak_speed = po.speed_mm_s * kMetresPerMm;
+  const long long lift_steps =
+      std::max(2LL, static_cast<long long>(std::ceil(2 * lift_m / peak_speed / h)));
+  for (long long k = 0; k < lift_steps; ++k) {
+    // The mean of (1 - cos)/2 over the step, scaled so that the steps add up to lift_mm exactly.
+    const double phase = 2 * std::numbers::pi * (k + 0.5) / lift_steps;
+    const double vy = (1 - std::cos(phase)) * lift_m / (lift_steps * h);
+    scene.step(vy, mu, true);
+    ++out.steps;
+    out.sim_time_s += h;
+    if (!scene.sane()) {
+      out.unstable = true;
+      return out;
+    }
+    if (observe) observe("lift", out.sim_time_s);
+  }
+  out.report.lifted = scene.object().displacement().y() >= lift_m / 2;
+  out.lift_wall_s = seconds_since(t0);
+
+  // 2. The pull: in the air (no table), the object is pulled straight down at pull_speed with
+  //    its sideways motion and rotation free, as a tensile tester would; the upward force the
+  //    gripper exerts on it is the load it holds. F_hold is the peak of that load. The pull ends
+  //    once the object has slid slip_mm further without the gripper taking 1 % more load (under
+  //    a hanging load of F_hold it would slip out), once no tip has touched the object for
+  //    slip_mm, or after travel_mm.
+  t0 = Clock::now();
+  const double speed = po.pull_speed_mm_s * kMetresPerMm;
+  const double slip_limit = po.slip_mm * kMetresPerMm;
+  // The pull speed ramps up (cosine) over its first slip_mm / 2 of travel: the friction at the
+  // tips reverses from carrying the object up to holding it, gradually enough for the friction
+  // bound, which lags one step (half_model.cpp), to follow.
+  const double ramp_s = po.slip_mm * kMetresPerMm / speed;
+  const long long max_steps = static_cast<long long>(
+      std::ceil((po.travel_mm * kMetresPerMm + speed * ramp_s / 2) / (speed * h)));
+  scene.reset_slip();
+  double peak = 0, rise = 0, last_rise = 0, last_touch = 0, travel = 0, t = 0;
+  out.report.end = "travel";
+  for (long long k = 1; k <= max_steps; ++k) {
+    const double v = t + h <= ramp_s
+                         ? speed * (1 - std::cos(std::numbers::pi * (t + h / 2) / ramp_s)) / 2
+                         : speed;
+    scene.pull_object(v);
+    scene.step(0.0, mu, false);
+    t += h;
+    travel += v * h;
+    ++out.steps;
+    out.sim_time_s += h;
+    if (!scene.sane()) {
+      out.unstable = true;
+      return out;
+    }
+    if (observe) observe("pull", out.sim_time_s);
+    const double load = scene.load_on_object().y();
+    if (load > peak) {
+      peak = load;
+      out.report.peak_travel_mm = travel / kMetresPerMm;
+      out.report.peak_normal_n = scene.normal_force_on_object();
+      out.report.peak_normal_up_n = scene.normal_lift_on_object();
+    }
+    if (load > 0 && load > kRise * rise) {
+      rise = load;
+      last_rise = travel;
+    }
+    if (scene.touches_object()) last_touch = travel;
+    out.report.travel_mm = travel / kMetresPerMm;
+    out.report.slip_mm = scene.max_slip() / kMetresPerMm;
+    if (travel >= po.travel_mm * kMetresPerMm) break;
+    if (travel - last_touch > slip_limit) {
+      out.report.end = "contact_lost";
+      break;
+    }
+    if (travel - last_rise > slip_limit) {
+      out.report.end = "slip";
+      break;
+    }
+  }
+  out.f_hold_n = peak;
+  out.pull_wall_s = seconds_since(t0);
+  return out;
+}
+
+}  // namespace gripfarm
