@@ -223,11 +223,17 @@ TEST(Penalties, AGripperJammedIntoTheObjectIsUnstableNotAHugeSupport) {
 }
 
 TEST(Penalties, TipsRammedThroughTheBoxBeforeTheLastStepAreUnstable) {
-  // Tips pointing inwards and up, driven into the box's lid: before the last step the tip
-  // centres were inside the box, so the forces read from that step mean nothing (an optimiser
-  // found this at fitness 0.077).
-  const EvalResult r = simulate_genes("box", "11.171310251909533,5.0,10.6555806765715,3.741398642212724,9.62588509539242,5.0,0.0,17.35525192951602");
+  // Tips pointing inwards and 13 deg down, pressed onto the box's lid beside its rounded edge.
+  // In the hold's 5x step (50 ms) they never come to rest: every other step leaves the tip's
+  // centre line about 1 mm inside the lid and the next pushes it out again. The final state is
+  // outside, but the last step started with tip centres inside the box, so the forces read from
+  // it mean nothing. Held at 10 ms instead, the same design rests on the lid (fitness 0.51): what
+  // this catches is the hold step driving the tips in. Found by a random search over the box
+  // bounds; the genes an optimiser had found at fitness 0.077 did the same until the clamped
+  // first joint became a clamped end.
+  const EvalResult r = simulate_genes("box", "8.93,4.05,9.26,4.97,10.90,2.46,14.03,26.72");
   EXPECT_EQ(r.reason, Reason::kUnstable);
+  EXPECT_EQ(r.fitness, 400);
 }
 
 TEST(Penalties, PenaltyValuesComeFromTheScenario) {
