@@ -285,6 +285,23 @@ TEST(HalfChainStiffness, HalfElementsPerJointWithGregorysCorrectionAtTheClampAnd
   EXPECT_DOUBLE_EQ(k[9], 1 / c3);  // the free tip end needs no correction
 }
 
+TEST(HalfChainStiffness, AStraightCantileverDeflectsOnePlusOneOverFourNCubedTimesTheory) {
+  // Under a tip load, joint j turns by F·(L − s_j)·c_j, so the tip moves F·Σ c_j·(L − s_j)²:
+  // (1 + 1/(2n²))·F·L³/(3·E·I) with half elements, and with the clamp's correction (the free end
+  // has none) exactly (1 + 1/(4n³))·F·L³/(3·E·I). The chain at rest agrees to better than 1e-9.
+  const MaterialSpec mat;
+  for (int n : {5, 10}) {
+    const double l_mm = 50.0 / n;
+    const HalfLayout bar =
+        right_half_layout(Genes{l_mm, 3, 10, 3, 5, 3, 0, 0}, ElementCounts{2 * n + 1, 0, 0}, 0);
+    const Load small = small_load(bar, mat, kTipPull);
+    const double theory =
+        small.tip_force.y() * 0.05 * 0.05 * 0.05 / (3 * ei_of(bar.elements.front(), mat));
+    const double tip = chain_displacements(bar, mat, small).back().y();
+    EXPECT_NEAR(tip / theory, 1 + 1 / (4.0 * n * n * n), 1e-6) << "n = " << n;
+  }
+}
+
 TEST(FrameModel, TheChainAtRestIsTheLumpedJointStatics) {
   // What remains between the chain and the frame model is where the joints sit and how stiff
   // they are, not the ODE solution: measured agreement 1e-5.
