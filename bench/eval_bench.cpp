@@ -1,6 +1,7 @@
 // Median wall time of one gripper evaluation per bundled scenario, over random genes drawn
 // uniformly inside each scenario's bounds. Also prints the share of designs that were simulated
-// (not rejected by the pre-check) and the best design seen.
+// (not rejected by the pre-check), the share of the wall time each phase takes (descent, hold,
+// lift, pull), and the best design seen.
 //
 //   build/bench/eval_bench [samples=200] [--convergence] [scenario.json ...]
 //
@@ -52,8 +53,9 @@ int main(int argc, char** argv) {
       files.push_back(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json");
     }
   }
-  std::printf("%-10s %8s %12s %12s %12s %10s %10s  %s\n", "scenario", "samples", "median_ms",
-              "sim_med_ms", "p90_ms", "simulated", "ok", "best (fitness: genes)");
+  std::printf("%-10s %8s %10s %10s %8s %9s %5s %23s  %s\n", "scenario", "samples", "median_ms",
+              "sim_med_ms", "p90_ms", "simulated", "ok", "descent/hold/lift/pull %",
+              "best (fitness: genes)");
   for (const std::string& file : files) {
     const gripfarm::Scenario s = gripfarm::load_scenario(file);
     const gripfarm::Scenario half_step = gripfarm::load_scenario(
@@ -64,6 +66,7 @@ int main(int argc, char** argv) {
     std::vector<double> all_ms, simulated_ms;
     int ok = 0;
     double best = 1e300;
+    gripfarm::PhaseTimes phases;
     Genes best_genes;
     for (int k = 0; k < samples; ++k) {
       std::array<double, kGeneCount> v{};
@@ -88,6 +91,10 @@ int main(int argc, char** argv) {
         }
       }
       if (r.simulated) simulated_ms.push_back(ms);
+      phases.descent_s += r.phase_wall.descent_s;
+      phases.hold_s += r.phase_wall.hold_s;
+      phases.lift_s += r.phase_wall.lift_s;
+      phases.pull_s += r.phase_wall.pull_s;
       if (!r.penalised) ++ok;
       if (r.fitness < best) {
         best = r.fitness;
@@ -96,9 +103,15 @@ int main(int argc, char** argv) {
     }
     std::sort(all_ms.begin(), all_ms.end());
     const auto bv = best_genes.to_array();
-    std::printf("%-10s %8d %12.2f %12.2f %12.2f %10zu %10d  %.3f:", s.name.c_str(), samples,
+    const double total =
+        std::max(1e-12, phases.descent_s + phases.hold_s + phases.lift_s + phases.pull_s);
+    char shares[64];
+    std::snprintf(shares, sizeof shares, "%.0f/%.0f/%.0f/%.0f", 100 * phases.descent_s / total,
+                  100 * phases.hold_s / total, 100 * phases.lift_s / total,
+                  100 * phases.pull_s / total);
+    std::printf("%-10s %8d %10.2f %10.2f %8.2f %9zu %5d %23s  %.3f:", s.name.c_str(), samples,
                 median(all_ms), median(simulated_ms), all_ms[all_ms.size() * 9 / 10],
-                simulated_ms.size(), ok, best);
+                simulated_ms.size(), ok, shares, best);
     for (double x : bv) std::printf(" %.2f", x);
     std::printf("\n");
     if (convergence) {

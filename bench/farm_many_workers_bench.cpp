@@ -32,20 +32,32 @@ namespace {
 using gripfarm::bench::spawn_gripfarm;
 
 /// Runs one scenario on 200 slots; returns the run directory.
-std::filesystem::path run_on_200_slots(const std::filesystem::path& dir, const std::string& algorithm) {
+std::filesystem::path run_on_200_slots(const std::filesystem::path& dir,
+                                       const std::string& algorithm) {
   const nlohmann::json scenario{
-      {"name", "200 slots"}, {"objective", "synthetic"}, {"dimension", 8}, {"seed", 5}, {"timeout_s", 10},
+      {"name", "200 slots"},
+      {"objective", "synthetic"},
+      {"dimension", 8},
+      {"seed", 5},
+      {"timeout_s", 10},
       {"synthetic", {{"function", "sphere"}, {"mean_sleep_s", 0.1}, {"distribution", "constant"}}},
-      {"ga", {{"algorithm", algorithm}, {"population_size", 200}, {"generations", 12}, {"max_evaluations", 4000},
-              {"fitness_limit", -1e300}, {"stall_generations", 1000000}}}};
+      {"ga",
+       {{"algorithm", algorithm},
+        {"population_size", 200},
+        {"generations", 12},
+        {"max_evaluations", 4000},
+        {"fitness_limit", -1e300},
+        {"stall_generations", 1000000}}}};
   const auto file = dir / (algorithm + ".json");
   std::ofstream(file) << scenario.dump();
   const std::string endpoint = "ipc://" + (dir / (algorithm + ".sock")).string();
   // Workers first: they keep trying the endpoint, so all slots are there from the start.
   std::vector<pid_t> workers;
-  for (int i = 0; i < 10; ++i) workers.push_back(spawn_gripfarm({"worker", "--connect", endpoint, "--slots", "20"}));
-  const pid_t coordinator = spawn_gripfarm({"coordinator", "--scenario", file.string(), "--bind", endpoint,
-                                            "--run-dir", (dir / algorithm).string(), "--quiet"});
+  for (int i = 0; i < 10; ++i)
+    workers.push_back(spawn_gripfarm({"worker", "--connect", endpoint, "--slots", "20"}));
+  const pid_t coordinator =
+      spawn_gripfarm({"coordinator", "--scenario", file.string(), "--bind", endpoint, "--run-dir",
+                      (dir / algorithm).string(), "--quiet"});
   waitpid(coordinator, nullptr, 0);
   for (pid_t w : workers) kill(w, SIGTERM);
   for (pid_t w : workers) waitpid(w, nullptr, 0);
@@ -70,22 +82,27 @@ int main() {
     const auto run = run_on_200_slots(dir, "steady_state");
     nlohmann::json result;
     std::ifstream(run / "result.json") >> result;
-    const double whole = result.at("simulated").get<double>() / result.at("wall_time_s").get<double>();
+    const double whole =
+        result.at("simulated").get<double>() / result.at("wall_time_s").get<double>();
     const auto history = lines_of(run / "history.jsonl");
     const auto& first = history.front();
     const auto& last = history.back();
     const double span = last.at("elapsed_s").get<double>() - first.at("elapsed_s").get<double>();
-    const double simulated = last.at("simulated").get<double>() - first.at("simulated").get<double>();
+    const double simulated =
+        last.at("simulated").get<double>() - first.at("simulated").get<double>();
     const double rate = simulated / span;
-    std::printf("steady_state, 200 slots x 100 ms: %.0f simulated in %.3f s after all slots were busy = %.0f evaluations/s "
-                "(ideal 2000) = %.1f%% of ideal; whole run incl. start-up: %lld in %.2f s = %.1f%%\n",
-                simulated, span, rate, 100 * rate / 2000, result.at("simulated").get<long long>(),
-                result.at("wall_time_s").get<double>(), 100 * whole / 2000);
+    std::printf(
+        "steady_state, 200 slots x 100 ms: %.0f simulated in %.3f s after all slots were busy = "
+        "%.0f evaluations/s "
+        "(ideal 2000) = %.1f%% of ideal; whole run incl. start-up: %lld in %.2f s = %.1f%%\n",
+        simulated, span, rate, 100 * rate / 2000, result.at("simulated").get<long long>(),
+        result.at("wall_time_s").get<double>(), 100 * whole / 2000);
   }
   {
     const auto run = run_on_200_slots(dir, "ga");
     const auto history = lines_of(run / "history.jsonl");
-    const double per_generation = (history.back().at("elapsed_s").get<double>() - history.front().at("elapsed_s").get<double>()) /
+    const double per_generation = (history.back().at("elapsed_s").get<double>() -
+                                   history.front().at("elapsed_s").get<double>()) /
                                   static_cast<double>(history.size() - 1);
     // Generations in the journal: all results of a generation come before any dispatch of the
     // next (the barrier; this scenario has no crashes to retry), so a dispatch line after a
@@ -110,10 +127,12 @@ int main() {
       floor += slowest[slowest.size() - 1 - k];
     }
     floor /= static_cast<double>(std::max<std::size_t>(counted, 1));
-    std::printf("generational, population 200: %.1f ms per generation = %.1f%% of the nominal 100 ms; "
-                "mean slowest sleep per generation %.1f ms, so %.1f%% of the honest floor (farm overhead %.1f ms per generation)\n",
-                per_generation * 1000, 100 * 0.1 / per_generation, floor * 1000, 100 * floor / per_generation,
-                (per_generation - floor) * 1000);
+    std::printf(
+        "generational, population 200: %.1f ms per generation = %.1f%% of the nominal 100 ms; "
+        "mean slowest sleep per generation %.1f ms, so %.1f%% of the honest floor (farm overhead "
+        "%.1f ms per generation)\n",
+        per_generation * 1000, 100 * 0.1 / per_generation, floor * 1000,
+        100 * floor / per_generation, (per_generation - floor) * 1000);
   }
   std::filesystem::remove_all(dir);
   return 0;

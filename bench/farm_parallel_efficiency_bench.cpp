@@ -53,11 +53,13 @@ Figures median_figures(const std::filesystem::path& dir, int workers) {
   for (int i = 0; i < 3; ++i) {
     const auto run_dir = dir / ("w" + std::to_string(workers) + "-" + std::to_string(i));
     const auto start = std::chrono::steady_clock::now();
-    const int code = run_gripfarm({"run", "--scenario", std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinder.json",
-                                   "--workers", std::to_string(workers), "--run-dir", run_dir.string(), "--quiet",
-                                   "--set", "ga.population_size=40", "--set", "ga.generations=25", "--set",
-                                   "ga.fitness_limit=-1", "--set", "ga.stall_generations=1000"});
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int code = run_gripfarm(
+        {"run", "--scenario", std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinder.json",
+         "--workers", std::to_string(workers), "--run-dir", run_dir.string(), "--quiet", "--set",
+         "ga.population_size=40", "--set", "ga.generations=25", "--set", "ga.fitness_limit=-1",
+         "--set", "ga.stall_generations=1000"});
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (code != 0) {
       std::fprintf(stderr, "gripfarm run failed (%d)\n", code);
       std::exit(1);
@@ -67,11 +69,14 @@ Figures median_figures(const std::filesystem::path& dir, int workers) {
     const double simulated = result.at("simulated").get<double>();
     const auto [eval_s, n] = evaluation_time(run_dir / "journal.jsonl");
     runs.push_back({simulated / wall, eval_s / (workers * wall), eval_s / std::max(n, 1)});
-    std::printf("%d worker(s), run %d: %.0f simulations in %.2f s = %.1f /s, utilisation %.1f %%, %.2f ms each\n",
-                workers, i + 1, simulated, wall, simulated / wall, 100 * runs.back().utilisation,
-                1e3 * runs.back().mean_eval_s);
+    std::printf(
+        "%d worker(s), run %d: %.0f simulations in %.2f s = %.1f /s, utilisation %.1f %%, %.2f ms "
+        "each\n",
+        workers, i + 1, simulated, wall, simulated / wall, 100 * runs.back().utilisation,
+        1e3 * runs.back().mean_eval_s);
   }
-  std::sort(runs.begin(), runs.end(), [](const Figures& a, const Figures& b) { return a.rate < b.rate; });
+  std::sort(runs.begin(), runs.end(),
+            [](const Figures& a, const Figures& b) { return a.rate < b.rate; });
   return runs[1];
 }
 
@@ -84,12 +89,16 @@ int main() {
   const int cores = std::max(2L, sysconf(_SC_NPROCESSORS_ONLN));
   const Figures one = median_figures(dir, 1);
   const Figures many = median_figures(dir, cores);
-  std::printf("median rate: 1 worker %.1f /s, %d workers %.1f /s: parallel efficiency %.1f %% (target >= 90 %%)\n",
-              one.rate, cores, many.rate, 100 * many.rate / (cores * one.rate));
+  std::printf(
+      "median rate: 1 worker %.1f /s, %d workers %.1f /s: parallel efficiency %.1f %% (target >= "
+      "90 %%)\n",
+      one.rate, cores, many.rate, 100 * many.rate / (cores * one.rate));
   std::printf("  farm utilisation: %.1f %% with 1 worker, %.1f %% with %d\n", 100 * one.utilisation,
               100 * many.utilisation, cores);
-  std::printf("  hardware scaling: one simulation takes %.2f ms alone, %.2f ms with %d running (%.1f %%)\n",
-              1e3 * one.mean_eval_s, 1e3 * many.mean_eval_s, cores, 100 * one.mean_eval_s / many.mean_eval_s);
+  std::printf(
+      "  hardware scaling: one simulation takes %.2f ms alone, %.2f ms with %d running (%.1f %%)\n",
+      1e3 * one.mean_eval_s, 1e3 * many.mean_eval_s, cores,
+      100 * one.mean_eval_s / many.mean_eval_s);
   std::filesystem::remove_all(dir);
   return 0;
 }

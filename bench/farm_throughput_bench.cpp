@@ -22,17 +22,25 @@ int main() {
   const auto dir = std::filesystem::temp_directory_path() / "gripfarm-throughput-bench";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
-  const nlohmann::json scenario{
-      {"name", "throughput"}, {"objective", "rastrigin"}, {"dimension", 8}, {"seed", 1}, {"timeout_s", 10},
-      {"ga", {{"population_size", 200}, {"generations", 100}, {"fitness_limit", -1e300}, {"stall_generations", 1000000}}}};
+  const nlohmann::json scenario{{"name", "throughput"},
+                                {"objective", "rastrigin"},
+                                {"dimension", 8},
+                                {"seed", 1},
+                                {"timeout_s", 10},
+                                {"ga",
+                                 {{"population_size", 200},
+                                  {"generations", 100},
+                                  {"fitness_limit", -1e300},
+                                  {"stall_generations", 1000000}}}};
   std::ofstream(dir / "scenario.json") << scenario.dump();
   std::vector<double> rates;
   for (int i = 0; i < 3; ++i) {
     const auto run_dir = dir / ("run" + std::to_string(i));
     const auto start = std::chrono::steady_clock::now();
-    const int code = run_gripfarm({"run", "--scenario", (dir / "scenario.json").string(), "--workers", "2",
-                                   "--run-dir", run_dir.string(), "--quiet"});
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int code = run_gripfarm({"run", "--scenario", (dir / "scenario.json").string(),
+                                   "--workers", "2", "--run-dir", run_dir.string(), "--quiet"});
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (code != 0) {
       std::fprintf(stderr, "gripfarm run failed (%d)\n", code);
       return 1;
@@ -41,8 +49,9 @@ int main() {
     std::ifstream(run_dir / "result.json") >> result;
     const double evaluations = result.at("evaluations").get<double>();
     rates.push_back(evaluations / wall);
-    std::printf("run %d: %.0f evaluations (%lld simulated) in %.3f s whole process = %.0f evaluations/s\n", i + 1,
-                evaluations, result.at("simulated").get<long long>(), wall, evaluations / wall);
+    std::printf(
+        "run %d: %.0f evaluations (%lld simulated) in %.3f s whole process = %.0f evaluations/s\n",
+        i + 1, evaluations, result.at("simulated").get<long long>(), wall, evaluations / wall);
   }
   std::sort(rates.begin(), rates.end());
   std::printf("median: %.0f evaluations/s (target >= 50000)\n", rates[1]);

@@ -48,8 +48,8 @@ Row run_ours(const std::string& name, const std::string& settings, const GaOptio
   Row row{name, settings, {}, {}};
   for (int seed = 1; seed <= kSeeds; ++seed) {
     auto optimizer = make_optimizer(options, cube, static_cast<std::uint64_t>(seed));
-    row.evaluations.push_back(
-        drive(*optimizer, [](std::span<const double> x) { return rastrigin(x); }, workers));
+    row.evaluations.push_back(drive(
+        *optimizer, [](std::span<const double> x) { return rastrigin(x); }, workers));
     row.best.push_back(optimizer->best_fitness());
   }
   return row;
@@ -116,13 +116,12 @@ int main() {
 #endif
 
   std::printf("8-D Rastrigin, bounds +-5.12, best fitness over seeds 1-%d\n\n", kSeeds);
-  std::printf("%-13s %-42s %10s %10s %10s %11s\n", "algorithm", "settings", "median", "min",
-              "max", "evals(med)");
+  std::printf("%-13s %-42s %10s %10s %10s %11s\n", "algorithm", "settings", "median", "min", "max",
+              "evals(med)");
   for (const Row& row : rows) {
     std::vector<double> evals(row.evaluations.begin(), row.evaluations.end());
-    std::printf("%-13s %-42s %10.3g %10.3g %10.3g %11.0f\n", row.name.c_str(),
-                row.settings.c_str(), median(row.best),
-                *std::min_element(row.best.begin(), row.best.end()),
+    std::printf("%-13s %-42s %10.3g %10.3g %10.3g %11.0f\n", row.name.c_str(), row.settings.c_str(),
+                median(row.best), *std::min_element(row.best.begin(), row.best.end()),
                 *std::max_element(row.best.begin(), row.best.end()), median(evals));
   }
   return 0;

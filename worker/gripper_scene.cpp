@@ -10,6 +10,9 @@ namespace {
 /// some contact sets ("LCP internal error, s <= 0", forces dropped for that step); 1e-7 softens
 /// the hinges' hard rows by 1e-5 m/N at a 10 ms step, a micrometre at the loads that occur.
 constexpr double kPulloutCfm = 1e-7;
+/// Until the pull starts the released object keeps this share of its weight: negligible for the
+/// holding force, but it keeps the object resting on the table (see ObjectBody).
+constexpr double kRestWeightShare = 0.01;
 }  // namespace
 
 GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symmetric,
@@ -18,6 +21,8 @@ GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symm
       middle_weight_n_(middle_weight_n),
       scene_limit_m_(10 * s.environment.pos_ground_mm * kMetresPerMm),
       mu_table_(s.object.mu),
+      margin_m_(s.contact.margin_mm * kMetresPerMm),
+      gravity_(s.environment.gravity_m_s2),
       contact_k_(s.contact.stiffness_n_m),
       contact_b_(s.contact.damping_n_s_m) {
   dWorldSetGravity(world_.id(), 0, -s.environment.gravity_m_s2, 0);
@@ -44,7 +49,8 @@ void GripperScene::set_joint_damping(double damping) {
 void GripperScene::step(double root_vy, double mu, bool table) {
   for (auto& half : halves_) half->prepare_step(root_vy, mu, table);
   if (object_.released() && table)
-    object_.add_table_contacts(world_.contacts(), table_soft_, mu_table_);
+    object_.add_table_contacts(world_.contacts(), table_soft_, margin_m_, mu_table_);
+  object_.apply_rest_weight();
   dWorldStep(world_.id(), h_);
   for (auto& half : halves_) half->after_step(h_);
   dJointGroupEmpty(world_.contacts());
@@ -78,7 +84,8 @@ Vec2 GripperScene::drive_force() const {
 
 void GripperScene::release_object(double mass_kg) {
   dWorldSetCFM(world_.id(), kPulloutCfm);
-  object_.release(symmetric() ? mass_kg / 2 : mass_kg, symmetric());
+  const double mass = symmetric() ? mass_kg / 2 : mass_kg;
+  object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
 }
 
 Vec2 GripperScene::load_on_object() const {

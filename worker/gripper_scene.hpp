@@ -68,6 +68,8 @@ class GripperScene {
   double middle_weight_n_;
   double scene_limit_m_;
   double mu_table_;
+  double margin_m_;
+  double gravity_;
   double contact_k_, contact_b_;
   SoftConstraint table_soft_;
   double h_{0};

@@ -32,7 +32,8 @@ SurfacePoint ObjectBody::query(const Vec2& p) const {
   return q;
 }
 
-void ObjectBody::release(double mass_kg, bool vertical_only) {
+void ObjectBody::release(double mass_kg, bool vertical_only, double rest_weight_n) {
+  rest_weight_n_ = rest_weight_n;
   body_ = dBodyCreate(world_);
   dBodySetPosition(body_, centroid_.x(), centroid_.y(), 0);
   dMass m;
@@ -51,6 +52,7 @@ void ObjectBody::release(double mass_kg, bool vertical_only) {
 }
 
 void ObjectBody::pull_down(double speed_m_s) {
+  rest_weight_n_ = 0;  // the pull is in the air: no weight at all
   if (motor_ == nullptr) {
     motor_ = dJointCreateLMotor(world_, nullptr);
     dJointAttach(motor_, body_, nullptr);
@@ -61,16 +63,18 @@ void ObjectBody::pull_down(double speed_m_s) {
   dJointSetLMotorParam(motor_, dParamVel, -speed_m_s);
 }
 
-void ObjectBody::add_table_contacts(dJointGroupID group, const SoftConstraint& soft, double mu) {
+void ObjectBody::add_table_contacts(dJointGroupID group, const SoftConstraint& soft,
+                                    double margin_m, double mu) {
+  // Like the tips' contacts, these start within the margin so that a resting object keeps its
+  // rows from step to step (without them, a cap pressing the released object down moved it
+  // 8 mm into the table in one step). The object's small weight on the table (see release)
+  // keeps such a resting row from being a degenerate pair with no force and no velocity.
   // On the slider the object cannot slide sideways at all; free, one friction row suffices:
   // rows along x at points of one body on y = 0 are identical, and ODE's LCP turns singular.
   bool friction = mu > 0 && !vertical_only_;
-  // Unlike the tips' contacts, these get no margin: ODE clamps a negative depth to 0, and a row
-  // at depth 0 on a weightless object at rest is a degenerate complementarity pair (no force, no
-  // velocity) on which ODE's LCP fails ("s <= 0") every step.
   for (const Vec2& rest : outline_) {
     const Vec2 p = to_world(rest);
-    if (p.y() >= 0) continue;
+    if (p.y() >= margin_m) continue;
     dContact c{};
     c.surface.mode = dContactSoftERP | dContactSoftCFM;
     if (friction) {
@@ -88,6 +92,10 @@ void ObjectBody::add_table_contacts(dJointGroupID group, const SoftConstraint& s
     c.geom.depth = -p.y();
     dJointAttach(dJointCreateContact(world_, group, &c), body_, nullptr);
   }
+}
+
+void ObjectBody::apply_rest_weight() {
+  if (released_ && rest_weight_n_ > 0) dBodyAddForce(body_, 0, -rest_weight_n_, 0);
 }
 
 Vec2 ObjectBody::displacement() const {

@@ -30,15 +30,19 @@ class ObjectBody {
   bool released() const { return released_; }
 
   /// Makes the object a free rigid body of `mass_kg` with its in-plane inertia from its shape and
-  /// its weight off. `vertical_only`: on a vertical slider (the mirror-symmetric half model).
-  void release(double mass_kg, bool vertical_only);
+  /// its weight off except `rest_weight_n` (N, a small share of it, applied until the pull starts
+  /// by apply_rest_weight). `vertical_only`: on a vertical slider (the mirror-symmetric half).
+  void release(double mass_kg, bool vertical_only, double rest_weight_n);
+  /// Adds this step's rest weight (call before each step).
+  void apply_rest_weight();
 
   /// From now on the object's vertical velocity is held at -speed (m/s, may be changed every
   /// step), with unlimited force; horizontal motion and rotation stay free.
   void pull_down(double speed_m_s);
 
   /// Adds this step's contacts between the object's contour and the table (y = 0).
-  void add_table_contacts(dJointGroupID group, const SoftConstraint& soft, double mu);
+  void add_table_contacts(dJointGroupID group, const SoftConstraint& soft, double margin_m,
+                          double mu);
 
   /// Displacement of the reference point (the centroid) from its rest position, m.
   Vec2 displacement() const;
@@ -62,6 +66,7 @@ class ObjectBody {
   dJointID motor_{nullptr};
   bool released_{false};
   bool vertical_only_{false};
+  double rest_weight_n_{0};
 };
 
 }  // namespace gripfarm

@@ -207,8 +207,10 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   } else if (r.f_hold_n * s.penalties.no_grip <= r.f_weight_n) {
     // Holds nothing (or less than 1/no_grip of the weight): penalised, and graded by how low
     // the tips reached around the object so that the optimiser still sees a slope.
-    const double lowest_tip = std::min(left.tip_end_mm.y(), right.tip_end_mm.y());
-    r.pullout.grade = std::clamp(lowest_tip / object_mm.top_y(), 0.0, 0.999);
+    // y / (y + top) rises with the tip's height everywhere, so tips above the object still see
+    // a slope down towards it.
+    const double lowest_tip = std::max(0.0, std::min(left.tip_end_mm.y(), right.tip_end_mm.y()));
+    r.pullout.grade = lowest_tip / (lowest_tip + object_mm.top_y());
     r.penalised = true;
     r.reason = Reason::kNoGrip;
     r.fitness = s.penalties.no_grip + r.pullout.grade;
