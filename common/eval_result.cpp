@@ -116,6 +116,7 @@ nlohmann::json to_json(const EvalResult& r) {
       {"beam_ends_mm",
        {{"left", point(r.beam_end_left_mm)}, {"right", point(r.beam_end_right_mm)}}},
       {"drive_force_n", point(r.drive_force_n)},
+      {"peak_push_n", r.peak_push_n},
       {"ground_force_n", r.ground_force_n},
       {"steps", r.steps},
       {"solver_warnings", r.solver_warnings},
@@ -197,6 +198,7 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
   if (j.contains("drive_force_n"))
     r.drive_force_n = read_point(j["drive_force_n"], "result.drive_force_n");
   r.ground_force_n = j.value("ground_force_n", 0.0);
+  r.peak_push_n = j.value("peak_push_n", 0.0);
   r.steps = j.value("steps", 0LL);
   r.solver_warnings = j.value("solver_warnings", 0LL);
   r.sim_time_s = j.value("sim_time_s", 0.0);

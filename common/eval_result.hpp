@@ -85,6 +85,7 @@ struct EvalResult {
   Point2 tip_left_mm{}, tip_right_mm{};            ///< tip ends
   Point2 beam_end_left_mm{}, beam_end_right_mm{};  ///< bottom ends of the vertical beams
   Point2 drive_force_n{};    ///< force the robot exerts on the gripper at E, final state
+  double peak_push_n{0};     ///< largest downward push of the robot during the descent
   double ground_force_n{0};  ///< upward force of the table on the tips, final state
   long long steps{0};
   long long solver_warnings{0};  ///< steps whose LCP ODE reported degenerate (docs/model.md)

@@ -46,6 +46,10 @@ void GripperScene::set_joint_damping(double damping) {
   for (auto& half : halves_) half->set_joint_damping(damping);
 }
 
+void GripperScene::set_speculative_margin(double margin_m) {
+  for (auto& half : halves_) half->set_speculative_margin(margin_m);
+}
+
 void GripperScene::step(double root_vy, double mu, bool table) {
   for (auto& half : halves_) half->prepare_step(root_vy, mu, table);
   if (object_.released() && table)
@@ -57,7 +61,7 @@ void GripperScene::step(double root_vy, double mu, bool table) {
 }
 
 double GripperScene::max_speed() const {
-  double v = 0;
+  double v = object_.speed();
   for (const auto& half : halves_) v = std::max(v, half->max_speed());
   return v;
 }
@@ -86,6 +90,7 @@ void GripperScene::release_object(double mass_kg) {
   dWorldSetCFM(world_.id(), kPulloutCfm);
   const double mass = symmetric() ? mass_kg / 2 : mass_kg;
   object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
+  object_.set_damped(true);
 }
 
 Vec2 GripperScene::load_on_object() const {

@@ -24,6 +24,8 @@ class GripperScene {
 
   void set_time_step(double h);
   void set_joint_damping(double damping);
+  /// See HalfModel::set_speculative_margin.
+  void set_speculative_margin(double margin_m);
 
   /// One step of h (s) with E moving at root_vy (m/s); object contacts with friction `mu`
   /// (0: frictionless), the table present or not.
@@ -45,6 +47,9 @@ class GripperScene {
   // The pull-out (docs/model.md).
   /// Frees the object (weight off); under symmetry it carries half the mass on a vertical slider.
   void release_object(double mass_kg);
+  /// Pulls the object down at speed_m_s from now on (without its rest weight). Its sideways
+  /// motion and rotation stay free and damped: the pull is quasi-static, the object's inertia
+  /// plays no part in what the gripper holds.
   void pull_object(double speed_m_s) { object_.pull_down(speed_m_s); }
   /// Force of the whole gripper on the whole object during the last step (N).
   Vec2 load_on_object() const;

@@ -56,6 +56,7 @@ void HalfModel::set_time_step(double h) {
 }
 
 void HalfModel::prepare_step(double root_vy, double mu, bool table) {
+  mu_ = mu;
   dBodySetLinearVel(root_, 0, root_vy, 0);
   contacts_.clear();
   for (std::size_t k = 0; k < samples_.size(); ++k) {
@@ -94,7 +95,15 @@ void HalfModel::reset_slip() { std::fill(slip_m_.begin(), slip_m_.end(), 0.0); }
 Vec2 HalfModel::force_on_object() const {
   Vec2 f(0, 0);
   for (const ActiveContact& ac : contacts_) {
-    if (!ac.ground) f -= Vec2(ac.feedback.f1[0], ac.feedback.f1[1]);
+    if (ac.ground) continue;
+    // Split into normal and friction parts; the friction row's bound lagged one step, so
+    // friction is counted only up to mu times this step's own normal force (Coulomb's law).
+    const Vec2 on_tip(ac.feedback.f1[0], ac.feedback.f1[1]);
+    const Vec2 tangent(-ac.normal.y(), ac.normal.x());
+    const double fn = on_tip.dot(ac.normal);
+    const double limit = mu_ * std::max(0.0, fn);
+    const double ft = std::clamp(on_tip.dot(tangent), -limit, limit);
+    f -= fn * ac.normal + ft * tangent;
   }
   return f;
 }
@@ -141,7 +150,9 @@ double HalfModel::max_speed() const {
 
 void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q,
                             double mu) {
-  if (q.distance >= tip_radius_m_ + margin_m_) return;
+  const double gap = q.distance - tip_radius_m_;
+  const bool speculative = !ground && speculative_margin_m_ > 0;
+  if (gap >= (speculative ? speculative_margin_m_ : margin_m_)) return;
   const TipSample& ts = samples_[sample];
   dContact c{};
   c.surface.mode = dContactSoftERP | dContactSoftCFM;
@@ -159,6 +170,12 @@ void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, cons
     c.surface.slip1 = kFrictionSlip;
     c.fdir1[0] = -q.normal.y();
     c.fdir1[1] = q.normal.x();
+  }
+  if (speculative && gap > 0) {
+    // A speculative contact: the surfaces may close the gap within this step but not more
+    // (ODE treats a row at negative depth as touching, which would hold the tip off early).
+    c.surface.mode |= dContactMotionN;
+    c.surface.motionN = -gap / h_;
   }
   c.surface.soft_erp = contact_soft_.erp;
   c.surface.soft_cfm = contact_soft_.cfm;

@@ -47,6 +47,10 @@ class HalfModel {
 
   /// Re-derives the joints' and contacts' ERP/CFM for step h (s).
   void set_time_step(double h);
+  /// From now on, object contacts are made `margin_m` before touching and let the surfaces
+  /// close that gap within a step (speculative contacts): for the pull-out, whose object moves
+  /// far more per step than the descent's contact margin.
+  void set_speculative_margin(double margin_m) { speculative_margin_m_ = margin_m; }
   /// Changes the joints' damping (N·m·s/rad) from the next set_time_step on.
   void set_joint_damping(double damping) { chain_->set_damping(damping); }
 
@@ -63,7 +67,8 @@ class HalfModel {
   double max_slip() const;
   void reset_slip();
 
-  /// Force the gripper exerted on the object during the last step (N, world frame).
+  /// Force the gripper exerted on the object during the last step (N, world frame), each
+  /// contact's friction counted up to mu times its own normal force of that step.
   Vec2 force_on_object() const;
   /// Sum of the normal forces between this half's tips and the object in the last step (N).
   double normal_force_on_object() const;
@@ -127,6 +132,8 @@ class HalfModel {
   std::vector<double> slip_m_;         ///< per sample
   std::vector<double> last_normal_n_;  ///< per sample: object contact's normal force, last step
   double margin_m_{0};
+  double speculative_margin_m_{0};
+  double mu_{0};  ///< friction coefficient of the latest step
   double root_half_length_m_{0};
   double tip_radius_m_{0}, contact_k_{0}, contact_b_{0}, h_{0};
   SoftConstraint contact_soft_;

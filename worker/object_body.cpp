@@ -4,6 +4,11 @@
 
 namespace gripfarm {
 
+namespace {
+/// Share of the released object's velocity removed each step until the pull (see set_damped).
+constexpr double kReleaseDamping = 0.5;
+}  // namespace
+
 ObjectBody::ObjectBody(dWorldID world, const ObjectShape& shape_m)
     : world_(world), shape_(shape_m) {
   const ObjectShape::AreaMoments m = shape_.area_moments();
@@ -92,6 +97,21 @@ void ObjectBody::add_table_contacts(dJointGroupID group, const SoftConstraint& s
     c.geom.depth = -p.y();
     dJointAttach(dJointCreateContact(world_, group, &c), body_, nullptr);
   }
+}
+
+void ObjectBody::set_damped(bool on) {
+  if (!released_) return;
+  dBodySetLinearDamping(body_, on ? kReleaseDamping : 0.0);
+  dBodySetAngularDamping(body_, on ? kReleaseDamping : 0.0);
+  // ODE damps only above a speed threshold (0.01 m/s by default): damp every motion.
+  dBodySetLinearDampingThreshold(body_, 0);
+  dBodySetAngularDampingThreshold(body_, 0);
+}
+
+double ObjectBody::speed() const {
+  if (!released_) return 0;
+  const dReal* v = dBodyGetLinearVel(body_);
+  return std::hypot(v[0], v[1]);
 }
 
 void ObjectBody::apply_rest_weight() {

@@ -35,6 +35,11 @@ class ObjectBody {
   void release(double mass_kg, bool vertical_only, double rest_weight_n);
   /// Adds this step's rest weight (call before each step).
   void apply_rest_weight();
+  /// While on, the object's velocity is damped a little every step (ODE body damping), so that a
+  /// weightless object set free by a squeezing gripper drifts instead of being shot away.
+  void set_damped(bool on);
+  /// Speed of the object's centroid (m/s; 0 while fixed).
+  double speed() const;
 
   /// From now on the object's vertical velocity is held at -speed (m/s, may be changed every
   /// step), with unlimited force; horizontal motion and rotation stay free.

@@ -23,10 +23,15 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   out.report.done = true;
 
   // Quasi-static from here on: the joints keep their springs, but their damping (a numerical
-  // device of the descent) would add b·ω to every load the gripper takes (docs/model.md).
+  // device of the descent) would add b·ω to every load the gripper takes and make it creep for
+  // seconds (docs/model.md). The released object's own motion is damped until the pull instead.
   scene.set_joint_damping(po.joint_damping);
   scene.set_time_step(h);
   scene.release_object(s.object.mass_g * 1e-3);
+  // The object moves up to a speed times h per step relative to the tips; contacts are made
+  // three times that far ahead so that none is missed between steps.
+  scene.set_speculative_margin(3 * std::max(po.speed_mm_s, po.pull_speed_mm_s) * kMetresPerMm * h +
+                               s.contact.margin_mm * kMetresPerMm);
 
   // 1. The lift: E rises lift_mm with a cosine velocity profile peaking at speed_mm_s, from rest
   //    to rest, so the object (standing on the table) is not jerked: it comes along only if the
@@ -49,8 +54,26 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
     }
     if (observe) observe("lift", out.sim_time_s);
   }
+  // ... and held there until at rest, like the hold after the descent.
+  const double h_settle = h * s.simulation.settle_step_factor;
+  scene.set_time_step(h_settle);
+  const double rest_speed = s.simulation.rest_speed_mm_s * kMetresPerMm;
+  const long long max_settle_steps =
+      static_cast<long long>(std::ceil(s.simulation.settle_s / h_settle));
+  for (long long k = 0; k < max_settle_steps; ++k) {
+    scene.step(0.0, mu, true);
+    ++out.steps;
+    out.sim_time_s += h_settle;
+    if (!scene.sane()) {
+      out.unstable = true;
+      return out;
+    }
+    if (observe) observe("lift", out.sim_time_s);
+    if (scene.max_speed() < rest_speed) break;
+  }
   out.report.lifted = scene.object().displacement().y() >= lift_m / 2;
   out.lift_wall_s = seconds_since(t0);
+  scene.set_time_step(h);
 
   // 2. The pull: in the air (no table), the object is pulled straight down at pull_speed with
   //    its sideways motion and rotation free, as a tensile tester would; the upward force the

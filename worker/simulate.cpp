@@ -108,13 +108,16 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   // 1. The descent, at the scenario's time step. A force-limited robot stops where it would
   //    push harder than max_push_n.
   auto phase_start = Clock::now();
+  double peak_push = 0;
   for (long long k = 0; k < descent_steps; ++k) {
     scene.step(vy, 0.0, true);
     ++steps;
     time_s += h;
     if (k % 16 == 15 && !scene.sane()) return unstable_result();
     if (steps % trace_every == 0) record("descent");
-    if (-scene.drive_force().y() > s.environment.max_push_n) break;
+    const double push = -scene.drive_force().y();
+    peak_push = std::max(peak_push, push);
+    if (push > s.environment.max_push_n) break;
   }
   wall.descent_s = since(phase_start);
   // 2. Held at the lowest position until at rest. The springs and contacts are implicit, so a
@@ -152,6 +155,7 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   }
   const Vec2 drive = scene.drive_force();
   r.drive_force_n = {drive.x(), drive.y()};
+  r.peak_push_n = peak_push;
   r.ground_force_n = left.ground_force_n + right.ground_force_n;
   r.tip_left_mm = {left.tip_end_mm.x(), left.tip_end_mm.y()};
   r.tip_right_mm = {right.tip_end_mm.x(), right.tip_end_mm.y()};
