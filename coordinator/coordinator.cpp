@@ -292,6 +292,17 @@ class Coordinator::Impl {
         {"wall_time_s", std::chrono::duration<double>(Clock::now() - start_).count()},
         {"stop_reason", optimizer_->stop_reason()},
     };
+    if (scenario_.is_gripper()) {
+      doc["fitness_kind"] = to_string(scenario_.fitness_kind);
+      if (hit != cache_.end() && hit->second.simulated) {
+        // What the best design holds, whichever fitness the run minimised (docs/model.md).
+        const EvalResult& r = hit->second;
+        doc["f_hold_n"] = r.f_hold_n;
+        doc["safety_factor"] = r.safety_factor;
+        doc["holds_2d"] = r.holds_2d;
+        doc["thesis_fitness"] = r.thesis_fitness;
+      }
+    }
     return doc;
   }
 
