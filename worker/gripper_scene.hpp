@@ -2,6 +2,7 @@
 // The simulated scene: one ODE world holding the gripper's simulated halves (the right one only
 // when the mirror image stands for the left), the object and the table, stepped together.
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -30,6 +31,13 @@ class GripperScene {
   /// One step of h (s) with E moving at root_vy (m/s); object contacts with friction `mu`
   /// (0: frictionless), the table present or not.
   void step(double root_vy, double mu, bool table);
+
+  /// Holds E still until at rest, stepped at time_step_s × settle_step_factor (the implicit
+  /// springs allow it: a larger step only speeds up the approach to the same static equilibrium),
+  /// at most settle_s; then restores the step `h`. `after_step` is called after each step.
+  /// Returns false if the scene became insane. Adds to `steps` and `time_s`.
+  bool settle(const SimulationSpec& sim, double h, double mu, long long& steps, double& time_s,
+              const std::function<void()>& after_step);
 
   bool symmetric() const { return halves_.size() == 1; }
   const HalfModel& right() const { return *halves_.front(); }

@@ -55,25 +55,14 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
     if (observe) observe("lift", out.sim_time_s);
   }
   // ... and held there until at rest, like the hold after the descent.
-  const double h_settle = h * s.simulation.settle_step_factor;
-  scene.set_time_step(h_settle);
-  const double rest_speed = s.simulation.rest_speed_mm_s * kMetresPerMm;
-  const long long max_settle_steps =
-      static_cast<long long>(std::ceil(s.simulation.settle_s / h_settle));
-  for (long long k = 0; k < max_settle_steps; ++k) {
-    scene.step(0.0, mu, true);
-    ++out.steps;
-    out.sim_time_s += h_settle;
-    if (!scene.sane()) {
-      out.unstable = true;
-      return out;
-    }
-    if (observe) observe("lift", out.sim_time_s);
-    if (scene.max_speed() < rest_speed) break;
+  if (!scene.settle(s.simulation, h, mu, out.steps, out.sim_time_s, [&] {
+        if (observe) observe("lift", out.sim_time_s);
+      })) {
+    out.unstable = true;
+    return out;
   }
   out.report.lifted = scene.object().displacement().y() >= lift_m / 2;
   out.lift_wall_s = seconds_since(t0);
-  scene.set_time_step(h);
 
   // 2. The pull: in the air (no table), the object is pulled straight down at pull_speed with
   //    its sideways motion and rotation free, as a tensile tester would; the upward force the

@@ -120,22 +120,12 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
     if (push > s.environment.max_push_n) break;
   }
   wall.descent_s = since(phase_start);
-  // 2. Held at the lowest position until at rest. The springs and contacts are implicit, so a
-  //    larger step only speeds up the approach to the same static equilibrium.
+  // 2. Held at the lowest position until at rest (the static equilibrium; docs/model.md).
   phase_start = Clock::now();
-  const double h_settle = h * s.simulation.settle_step_factor;
-  scene.set_time_step(h_settle);
-  const double rest_speed = s.simulation.rest_speed_mm_s * kMetresPerMm;
-  const long long max_settle_steps =
-      static_cast<long long>(std::ceil(s.simulation.settle_s / h_settle));
-  for (long long k = 0; k < max_settle_steps; ++k) {
-    scene.step(0.0, 0.0, true);
-    ++steps;
-    time_s += h_settle;
-    if (!scene.sane()) return unstable_result();
-    if (steps % trace_every == 0) record("hold");
-    if (scene.max_speed() < rest_speed) break;
-  }
+  if (!scene.settle(s.simulation, h, 0.0, steps, time_s, [&] {
+        if (steps % trace_every == 0) record("hold");
+      }))
+    return unstable_result();
   record("hold");
   wall.hold_s = since(phase_start);
   if (!scene.valid_final_state()) return unstable_result();

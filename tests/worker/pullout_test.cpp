@@ -1,7 +1,7 @@
 // The pull-out test against hand calculation: Coulomb friction on a pinch, a hook explained by
 // beam theory, a cap that holds nothing, and the properties F_hold must have (independent of the
-// object's mass, never lowered by friction, deterministic, converged in step and pull speed,
-// the same as one mirrored half and as the full model).
+// object's mass, never lowered by friction, converged in step and pull speed, the same as one
+// mirrored half and as the full model). Bit-identical output, pull-out included: simulate_test.
 
 #include <gtest/gtest.h>
 
@@ -174,16 +174,6 @@ TEST(Pullout, MoreFrictionNeverLowersTheHoldingForce) {
       EXPECT_GE(r.f_hold_n, previous * (1 - 1e-3)) << name << " mu " << mu;
       previous = r.f_hold_n;
     }
-  }
-}
-
-TEST(Pullout, SameInputGivesBitIdenticalOutput) {
-  for (const char* name : {"cylinder", "polygon"}) {
-    EvalResult a = simulate_example(name);
-    EvalResult b = simulate_example(name);
-    a.wall_time_s = b.wall_time_s = 0;
-    a.phase_wall = b.phase_wall = PhaseTimes{};
-    EXPECT_EQ(to_json(a).dump(), to_json(b).dump()) << name;
   }
 }
 
