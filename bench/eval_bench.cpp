@@ -1,7 +1,8 @@
 // Median wall time of one gripper evaluation per bundled scenario, over random genes drawn
 // uniformly inside each scenario's bounds. Also prints the share of designs that were simulated
 // (not rejected by the pre-check), the share of the wall time each phase takes (descent, hold,
-// lift, pull), and the best design seen.
+// lift, pull), how many designs had steps whose LCP ODE reported degenerate (solver warnings),
+// and the best design seen.
 //
 //   build/bench/eval_bench [samples=200] [--convergence] [scenario.json ...]
 //
@@ -53,8 +54,8 @@ int main(int argc, char** argv) {
       files.push_back(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json");
     }
   }
-  std::printf("%-10s %8s %10s %10s %8s %9s %5s %23s  %s\n", "scenario", "samples", "median_ms",
-              "sim_med_ms", "p90_ms", "simulated", "ok", "descent/hold/lift/pull %",
+  std::printf("%-10s %8s %10s %10s %8s %9s %5s %23s %7s  %s\n", "scenario", "samples", "median_ms",
+              "sim_med_ms", "p90_ms", "simulated", "ok", "descent/hold/lift/pull %", "warned",
               "best (fitness: genes)");
   for (const std::string& file : files) {
     const gripfarm::Scenario s = gripfarm::load_scenario(file);
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
     int ok = 0;
     double best = 1e300;
     gripfarm::PhaseTimes phases;
+    int warned = 0;
     Genes best_genes;
     for (int k = 0; k < samples; ++k) {
       std::array<double, kGeneCount> v{};
@@ -91,6 +93,7 @@ int main(int argc, char** argv) {
         }
       }
       if (r.simulated) simulated_ms.push_back(ms);
+      warned += r.solver_warnings > 0;
       phases.descent_s += r.phase_wall.descent_s;
       phases.hold_s += r.phase_wall.hold_s;
       phases.lift_s += r.phase_wall.lift_s;
@@ -109,9 +112,9 @@ int main(int argc, char** argv) {
     std::snprintf(shares, sizeof shares, "%.0f/%.0f/%.0f/%.0f", 100 * phases.descent_s / total,
                   100 * phases.hold_s / total, 100 * phases.lift_s / total,
                   100 * phases.pull_s / total);
-    std::printf("%-10s %8d %10.2f %10.2f %8.2f %9zu %5d %23s  %.3f:", s.name.c_str(), samples,
+    std::printf("%-10s %8d %10.2f %10.2f %8.2f %9zu %5d %23s %7d  %.3f:", s.name.c_str(), samples,
                 median(all_ms), median(simulated_ms), all_ms[all_ms.size() * 9 / 10],
-                simulated_ms.size(), ok, shares, best);
+                simulated_ms.size(), ok, shares, warned, best);
     for (double x : bv) std::printf(" %.2f", x);
     std::printf("\n");
     if (convergence) {

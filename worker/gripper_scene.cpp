@@ -7,10 +7,6 @@
 namespace gripfarm {
 
 namespace {
-/// World CFM of the pull-out. With friction on, ODE's default (1e-10) left the LCP singular for
-/// some contact sets ("LCP internal error, s <= 0", forces dropped for that step); 1e-7 softens
-/// the hinges' hard rows by 1e-5 m/N at a 10 ms step, a micrometre at the loads that occur.
-constexpr double kPulloutCfm = 1e-7;
 /// Until the pull starts the released object keeps this share of its weight: negligible for the
 /// holding force, but it keeps the object resting on the table (see ObjectBody).
 constexpr double kRestWeightShare = 0.01;
@@ -106,7 +102,6 @@ Vec2 GripperScene::drive_force() const {
 }
 
 void GripperScene::release_object(double mass_kg) {
-  dWorldSetCFM(world_.id(), kPulloutCfm);
   const double mass = symmetric() ? mass_kg / 2 : mass_kg;
   object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
   object_.set_damped(true);
