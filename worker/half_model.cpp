@@ -131,14 +131,6 @@ bool HalfModel::touches_object() const {
   return false;
 }
 
-double HalfModel::ground_force() const {
-  double f = 0;
-  for (const ActiveContact& ac : contacts_) {
-    if (ac.ground) f += ac.normal_force();
-  }
-  return f;
-}
-
 double HalfModel::max_speed() const {
   double v = 0;
   for (std::size_t i = 0; i < chain_->size(); ++i) {

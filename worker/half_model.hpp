@@ -76,8 +76,6 @@ class HalfModel {
   double normal_lift_on_object() const;
   /// True when some tip sample pressed on the object during the last step.
   bool touches_object() const;
-  /// Upward force of the table on the tips during the last step (N).
-  double ground_force() const;
 
   /// Largest speed of any element's centre (m/s), to tell when the gripper has come to rest.
   double max_speed() const;
