@@ -271,8 +271,9 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
   ConfigReader r(doc, "");
   Scenario s;
   s.name = r.text("name", s.name);
-  s.objective = r.choice("objective", s.objective,
-                         {"gripper", "sphere", "rastrigin", "rosenbrock", "synthetic"});
+  s.objective =
+      r.choice("objective", s.objective,
+               {"gripper", "sphere", "rastrigin", "rosenbrock", "rotated_ellipsoid", "synthetic"});
   s.seed =
       static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   s.timeout_s = r.number("timeout_s", s.timeout_s, 0.0, 86400.0, true);
