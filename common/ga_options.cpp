@@ -25,7 +25,8 @@ std::vector<double> read_vector(ConfigReader& r, const std::string& key, std::si
 
 GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   GaOptions o;
-  o.algorithm = r.choice("algorithm", o.algorithm, {"ga", "ivakpour", "random", "steady_state"});
+  o.algorithm =
+      r.choice("algorithm", o.algorithm, {"ga", "ivakpour", "random", "steady_state", "cmaes"});
   o.population_size = static_cast<int>(r.integer("population_size", o.population_size, 2, 1000000));
   const long long five_percent = (o.population_size + 19) / 20;
   o.elite_count = static_cast<int>(r.integer("elite_count", five_percent, 0, 1000000));
@@ -59,6 +60,15 @@ GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   }
   o.max_evaluations =
       r.integer("max_evaluations", o.max_evaluations, 0, std::numeric_limits<long long>::max());
+  o.sigma0 = r.number("sigma0", o.sigma0, 0.0, 1.0, true);
+  o.lambda = static_cast<int>(r.integer("lambda", o.lambda, 0, 1000000));
+  if (o.lambda == 1) r.fail("lambda", "must be 0 (default) or >= 2");
+  o.restarts = static_cast<int>(r.integer("restarts", o.restarts, 0, 30));
+  o.tol_x = r.number("tol_x", o.tol_x, 0.0);
+  o.tol_fun = r.number("tol_fun", o.tol_fun, 0.0);
+  o.max_condition = r.number("max_condition", o.max_condition, 1.0, std::nullopt, true);
+  o.stagnation_generations =
+      static_cast<int>(r.integer("stagnation_generations", o.stagnation_generations, 0, 100000000));
   o.batch_size = static_cast<int>(r.integer("batch_size", o.batch_size, 1, 100000));
   r.reject_unknown();
   return o;

@@ -12,7 +12,8 @@ class ConfigReader;
 
 struct GaOptions {
   /// "ga" (generational, MATLAB-like), "ivakpour" (thesis' real-coded GA), "random" (baseline),
-  /// "steady_state" (asynchronous: breeds one child whenever a result returns).
+  /// "steady_state" (asynchronous: breeds one child whenever a result returns), "cmaes"
+  /// (CMA-ES with IPOP restarts).
   std::string algorithm{"ga"};
   int population_size{14};
   /// Scenario default: 5 % of population_size, rounded up (MATLAB's default).
@@ -42,6 +43,19 @@ struct GaOptions {
   std::vector<double> init_upper;
   /// Evaluation budget for random search and steady-state (0: population_size * generations).
   long long max_evaluations{0};
+  /// CMA-ES ("cmaes"): initial step size as a share of each gene's bound width.
+  double sigma0{0.3};
+  /// CMA-ES: offspring per generation of the first run; 0 = 4 + floor(3 ln n). IPOP doubles it.
+  int lambda{0};
+  /// CMA-ES: IPOP restarts (each with twice the previous population) allowed after the first run.
+  int restarts{9};
+  /// CMA-ES restart criteria: step below tol_x (share of the width) on every axis, fitness range
+  /// below tol_fun over the recent generations, condition number of C above max_condition, or no
+  /// improvement of the run's best for stagnation_generations (0 = 120 + ceil(30 n / lambda)).
+  double tol_x{1e-11};
+  double tol_fun{1e-12};
+  double max_condition{1e14};
+  int stagnation_generations{0};
   /// Individuals per job message when evaluations are quick (farm batching).
   int batch_size{1};
 };

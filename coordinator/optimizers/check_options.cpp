@@ -21,8 +21,8 @@ void require(bool ok, const char* key, T value, const std::string& rule) {
 
 void check_ga_options(const GaOptions& o) {
   require(o.algorithm == "ga" || o.algorithm == "ivakpour" || o.algorithm == "random" ||
-              o.algorithm == "steady_state",
-          "algorithm", o.algorithm, "must be one of ga, ivakpour, random, steady_state");
+              o.algorithm == "steady_state" || o.algorithm == "cmaes",
+          "algorithm", o.algorithm, "must be one of ga, ivakpour, random, steady_state, cmaes");
   require(o.population_size >= 2, "population_size", o.population_size, "must be >= 2");
   require(o.elite_count >= 0 && o.elite_count < o.population_size, "elite_count", o.elite_count,
           "must be >= 0 and < ga.population_size (" + std::to_string(o.population_size) + ")");
@@ -42,6 +42,17 @@ void check_ga_options(const GaOptions& o) {
           o.mutation_scale, "must be finite and >= 0");
   require(o.mutation_shrink >= 0 && o.mutation_shrink <= 1, "mutation_shrink", o.mutation_shrink,
           "must be in [0, 1]");
+  require(o.sigma0 > 0 && o.sigma0 <= 1, "sigma0", o.sigma0,
+          "must be in (0, 1] (a share of each gene's bound width)");
+  require(o.lambda == 0 || o.lambda >= 2, "lambda", o.lambda, "must be 0 (default) or >= 2");
+  require(o.restarts >= 0 && o.restarts <= 30, "restarts", o.restarts, "must be in [0, 30]");
+  require(o.tol_x >= 0 && std::isfinite(o.tol_x), "tol_x", o.tol_x, "must be finite and >= 0");
+  require(o.tol_fun >= 0 && std::isfinite(o.tol_fun), "tol_fun", o.tol_fun,
+          "must be finite and >= 0");
+  require(o.max_condition > 1 && !std::isnan(o.max_condition), "max_condition", o.max_condition,
+          "must be > 1");
+  require(o.stagnation_generations >= 0, "stagnation_generations", o.stagnation_generations,
+          "must be >= 0 (0: 120 + ceil(30 n / lambda))");
   require(o.max_evaluations >= 0, "max_evaluations", o.max_evaluations, "must be >= 0");
 }
 

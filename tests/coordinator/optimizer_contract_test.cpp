@@ -26,6 +26,7 @@ GaOptions small_run(const std::string& algorithm) {
   o.population_size = 12;
   o.elite_count = 2;
   o.generations = 25;
+  o.lambda = 12;  // cmaes: generations of 12 like the others
   o.fitness_limit = -std::numeric_limits<double>::infinity();
   return o;
 }
@@ -74,8 +75,8 @@ TEST_P(OptimizerContract, EveryGeneStaysInsideTheBoundsEvenWithAnInitRangeReachi
     for (std::size_t i = 0; i < 8; ++i) {
       ASSERT_GE(all[k].genes[i], -1.0) << "individual " << all[k].id;
       ASSERT_LE(all[k].genes[i], 5.12) << "individual " << all[k].id;
-      // The first population comes from the clipped init range [-1, 2].
-      if (k < 12) {
+      // The first population comes from the clipped init range [-1, 2] (cmaes: only its mean).
+      if (k < 12 && GetParam() != "cmaes") {
         ASSERT_LE(all[k].genes[i], 2.0);
       }
     }
@@ -144,7 +145,7 @@ TEST_P(OptimizerContract, ARunningOptimiserReportsNoStopReason) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllAlgorithms, OptimizerContract,
-                         ::testing::Values("ga", "ivakpour", "random", "steady_state"));
+                         ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes"));
 
 // Generational runs breed only once a whole generation is told, by id: the order results
 // arrive in cannot matter.
@@ -178,7 +179,7 @@ TEST_P(GenerationalContract, NothingNewIsHandedOutUntilTheWholeGenerationIsTold)
 }
 
 INSTANTIATE_TEST_SUITE_P(GenerationalAlgorithms, GenerationalContract,
-                         ::testing::Values("ga", "ivakpour", "random"));
+                         ::testing::Values("ga", "ivakpour", "random", "cmaes"));
 
 }  // namespace
 }  // namespace gripfarm

@@ -1,0 +1,203 @@
+#include "coordinator/optimizers/cmaes.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "coordinator/optimizers/check_options.hpp"
+#include "coordinator/optimizers/gene_bounds.hpp"
+
+namespace gripfarm {
+
+CmaesParameters CmaesParameters::make(int n, int lambda) {
+  CmaesParameters p;
+  const double dn = n;
+  p.lambda = lambda > 0 ? lambda : 4 + static_cast<int>(std::floor(3 * std::log(dn)));
+  p.mu = p.lambda / 2;
+  double sum = 0;
+  for (int i = 1; i <= p.mu; ++i) {
+    p.weights.push_back(std::log((p.lambda + 1) / 2.0) - std::log(static_cast<double>(i)));
+    sum += p.weights.back();
+  }
+  double sum_sq = 0;
+  for (double& w : p.weights) {
+    w /= sum;
+    sum_sq += w * w;
+  }
+  p.mu_eff = 1 / sum_sq;
+  p.c_sigma = (p.mu_eff + 2) / (dn + p.mu_eff + 5);
+  p.d_sigma = 1 + 2 * std::max(0.0, std::sqrt((p.mu_eff - 1) / (dn + 1)) - 1) + p.c_sigma;
+  p.c_c = (4 + p.mu_eff / dn) / (dn + 4 + 2 * p.mu_eff / dn);
+  p.c_1 = 2 / ((dn + 1.3) * (dn + 1.3) + p.mu_eff);
+  p.c_mu =
+      std::min(1 - p.c_1, 2 * (p.mu_eff - 2 + 1 / p.mu_eff) / ((dn + 2) * (dn + 2) + p.mu_eff));
+  p.chi_n = std::sqrt(dn) * (1 - 1 / (4 * dn) + 1 / (21 * dn * dn));
+  return p;
+}
+
+Cmaes::Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed)
+    : options_(options),
+      bounds_(bounds),
+      budget_(options.max_evaluations > 0
+                  ? options.max_evaluations
+                  : static_cast<long long>(options.population_size) * options.generations),
+      engine_(seed),
+      n_(static_cast<int>(bounds.lower.size())) {
+  check_ga_options(options);
+  check_bounds(bounds);
+  const Bounds range = initial_range(options_, bounds);
+  scale_.resize(n_);
+  lower_.resize(n_);
+  upper_.resize(n_);
+  init_lower_.resize(n_);
+  init_upper_.resize(n_);
+  for (int i = 0; i < n_; ++i) {
+    const double width = bounds.upper[i] - bounds.lower[i];
+    scale_[i] = width > 0 ? width : 1;
+    lower_[i] = bounds.lower[i] / scale_[i];
+    upper_[i] = bounds.upper[i] / scale_[i];
+    init_lower_[i] = range.lower[i] / scale_[i];
+    init_upper_[i] = range.upper[i] / scale_[i];
+  }
+  start_run(options_.lambda);
+}
+
+GeneVector Cmaes::to_genes(const Eigen::VectorXd& u) const {
+  GeneVector genes(n_);
+  for (int i = 0; i < n_; ++i) {
+    genes[i] = scale_[i] * u[i];
+  }
+  clip_into(genes, bounds_);  // rounding only: u is inside the scaled bounds
+  return genes;
+}
+
+GeneVector Cmaes::mean() const { return to_genes(mean_); }
+
+void Cmaes::start_run(int lambda) {
+  p_ = CmaesParameters::make(n_, lambda);
+  mean_.resize(n_);
+  for (int i = 0; i < n_; ++i) mean_[i] = uniform(engine_, init_lower_[i], init_upper_[i]);
+  sigma_ = options_.sigma0;
+  c_ = Eigen::MatrixXd::Identity(n_, n_);
+  b_ = Eigen::MatrixXd::Identity(n_, n_);
+  d_ = Eigen::VectorXd::Ones(n_);
+  p_sigma_ = Eigen::VectorXd::Zero(n_);
+  p_c_ = Eigen::VectorXd::Zero(n_);
+  generation_ = 0;
+  recent_best_.clear();
+  run_best_ = std::numeric_limits<double>::infinity();
+  run_best_generation_ = 0;
+  sample_generation();
+}
+
+void Cmaes::sample_generation() {
+  const long long size = std::min<long long>(p_.lambda, budget_ - evaluations());
+  samples_.clear();
+  std::vector<GeneVector> fresh;
+  Eigen::VectorXd z(n_);
+  for (long long k = 0; k < size; ++k) {
+    Eigen::VectorXd u;
+    for (int attempt = 0; attempt <= kResamples; ++attempt) {
+      for (int i = 0; i < n_; ++i) z[i] = standard_normal(engine_);
+      u = mean_ + sigma_ * (b_ * d_.cwiseProduct(z));
+      if ((u.array() >= lower_.array()).all() && (u.array() <= upper_.array()).all()) break;
+    }
+    u = u.cwiseMax(lower_).cwiseMin(upper_);  // repair after kResamples redraws: clip onto them
+    fresh.push_back(to_genes(u));
+    samples_.push_back(std::move(u));
+  }
+  begin_generation({}, std::move(fresh));
+}
+
+void Cmaes::update(const std::vector<Scored>& population) {
+  const int lambda = static_cast<int>(population.size());
+  std::vector<int> order(lambda);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return population[a].fitness < population[b].fitness; });
+
+  std::vector<Eigen::VectorXd> y(p_.mu);
+  Eigen::VectorXd y_w = Eigen::VectorXd::Zero(n_);
+  for (int i = 0; i < p_.mu; ++i) {
+    y[i] = (samples_[order[i]] - mean_) / sigma_;
+    y_w += p_.weights[i] * y[i];
+  }
+  mean_ += sigma_ * y_w;  // c_m = 1
+
+  const Eigen::MatrixXd c_inv_sqrt = b_ * d_.cwiseInverse().asDiagonal() * b_.transpose();
+  p_sigma_ = (1 - p_.c_sigma) * p_sigma_ +
+             std::sqrt(p_.c_sigma * (2 - p_.c_sigma) * p_.mu_eff) * (c_inv_sqrt * y_w);
+  const double ps_norm = p_sigma_.norm();
+  const double n = n_;
+  const double h_sigma =
+      ps_norm / std::sqrt(1 - std::pow(1 - p_.c_sigma, 2.0 * (generation_ + 1))) <
+              (1.4 + 2 / (n + 1)) * p_.chi_n
+          ? 1.0
+          : 0.0;
+  p_c_ = (1 - p_.c_c) * p_c_ + h_sigma * std::sqrt(p_.c_c * (2 - p_.c_c) * p_.mu_eff) * y_w;
+  const double delta_h = (1 - h_sigma) * p_.c_c * (2 - p_.c_c);
+
+  Eigen::MatrixXd rank_mu = Eigen::MatrixXd::Zero(n_, n_);
+  for (int i = 0; i < p_.mu; ++i) rank_mu += p_.weights[i] * y[i] * y[i].transpose();
+  c_ = (1 + p_.c_1 * delta_h - p_.c_1 - p_.c_mu) * c_ + p_.c_1 * p_c_ * p_c_.transpose() +
+       p_.c_mu * rank_mu;
+  sigma_ *= std::exp((p_.c_sigma / p_.d_sigma) * (ps_norm / p_.chi_n - 1));
+
+  c_ = (c_ + c_.transpose()) / 2;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(c_);
+  b_ = eigen.eigenvectors();
+  d_ = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+}
+
+std::string Cmaes::restart_criterion(const std::vector<Scored>& population) const {
+  const double n = n_;
+  if (!std::isfinite(sigma_) || !d_.allFinite() || d_.minCoeff() <= 0) return "condition";
+  bool small = true;
+  for (int i = 0; i < n_; ++i) {
+    small = small && sigma_ * std::max(std::abs(p_c_[i]), std::sqrt(c_(i, i))) < options_.tol_x;
+  }
+  if (small) return "tol_x";
+  const auto history = static_cast<std::size_t>(10 + std::ceil(30 * n / p_.lambda));
+  if (recent_best_.size() >= history) {
+    auto [lo, hi] =
+        std::minmax_element(recent_best_.end() - static_cast<long>(history), recent_best_.end());
+    double low = *lo, high = *hi;
+    for (const Scored& s : population) {
+      low = std::min(low, s.fitness);
+      high = std::max(high, s.fitness);
+    }
+    if (high - low < options_.tol_fun) return "tol_fun";
+  }
+  const double ratio = d_.maxCoeff() / d_.minCoeff();
+  if (ratio * ratio > options_.max_condition) return "condition";
+  const int stagnation = options_.stagnation_generations > 0
+                             ? options_.stagnation_generations
+                             : 120 + static_cast<int>(std::ceil(30 * n / p_.lambda));
+  if (generation_ - run_best_generation_ >= stagnation) return "stagnation";
+  return "";
+}
+
+void Cmaes::complete_generation(std::vector<Scored> population) {
+  if (history().back().best_so_far <= options_.fitness_limit) return stop("fitness_limit");
+  if (evaluations() >= budget_) return stop("max_evaluations");
+
+  update(population);
+  ++generation_;
+  const double best = history().back().best_fitness;
+  recent_best_.push_back(best);
+  if (best < run_best_) {
+    run_best_ = best;
+    run_best_generation_ = generation_;
+  }
+  if (const std::string reason = restart_criterion(population); !reason.empty()) {
+    last_restart_reason_ = reason;
+    if (restarts_done_ >= options_.restarts) return stop("stall");
+    ++restarts_done_;
+    return start_run(2 * p_.lambda);
+  }
+  sample_generation();
+}
+
+}  // namespace gripfarm
