@@ -8,10 +8,12 @@ foreach(source ${GRIPFARM_BENCH_SOURCES})
     GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
 endforeach()
 
-# --- optimizer_bench: pagmo2's sga beside our optimisers when libpagmo-dev is installed -------
+# --- optimizer_bench, cmaes_bench: pagmo2 beside our optimisers when libpagmo-dev is installed -------
 find_package(Pagmo QUIET)
-if(Pagmo_FOUND AND TARGET optimizer_bench)
-  target_link_libraries(optimizer_bench PRIVATE Pagmo::pagmo)
-  target_compile_definitions(optimizer_bench PRIVATE GRIPFARM_HAVE_PAGMO)
-endif()
+foreach(bench optimizer_bench cmaes_bench)
+  if(Pagmo_FOUND AND TARGET ${bench})
+    target_link_libraries(${bench} PRIVATE Pagmo::pagmo)
+    target_compile_definitions(${bench} PRIVATE GRIPFARM_HAVE_PAGMO)
+  endif()
+endforeach()
 # --- end optimizer_bench -----------------------------------------------------------------------

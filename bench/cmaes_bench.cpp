@@ -1,0 +1,401 @@
+// Every GripFarm optimiser against pagmo2's cmaes and sga at equal evaluation budgets, seeds
+// 1-10, median (min, max) of the best fitness:
+//   analytic (default): 8-D Rastrigin (±5.12), Rosenbrock (±2.048) and the rotated ellipsoid of
+//     condition 1e6 (±5.12), about 20,000 evaluations each; then the checks of
+//     docs/optimizers.md (PASS/FAIL lines).
+//   --gripper [evals=1500] [seeds=10] [scenario ...]: the bundled gripper scenarios (all but
+//   sphere, the
+//     cylinder's twin, and prism45, which nothing holds), simulated in-process in two forked
+//     processes; best fitness and the best design's F_hold.
+//   build/bench/cmaes_bench            build/bench/cmaes_bench --gripper 500 10 box polygon
+// Without pagmo2 at configure time its rows are left out.
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/objectives.hpp"
+#include "common/scenario.hpp"
+#include "coordinator/optimizer.hpp"
+#include "coordinator/optimizers/drive.hpp"
+#include "worker/simulate.hpp"
+
+#ifdef GRIPFARM_HAVE_PAGMO
+#include <pagmo/algorithms/cmaes.hpp>
+#include <pagmo/algorithms/sga.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
+#endif
+
+namespace {
+
+using namespace gripfarm;
+
+struct Problem {
+  std::string name;
+  Bounds bounds;
+  Objective objective;
+  long long budget;
+  const Scenario* scenario{nullptr};  ///< gripper problems: for F_hold of the best design
+};
+
+struct Outcome {
+  double best{0};
+  long long evaluations{0};
+  GeneVector genes;
+};
+
+struct Algorithm {
+  std::string name;
+  std::string settings;
+  std::function<Outcome(const Problem&, int seed)> run;
+  bool analytic_only{false};  ///< extra settings not run on the (costly) gripper scenarios
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+constexpr double kNoLimit = -std::numeric_limits<double>::infinity();
+
+// Ours: `configure` sets the options for the problem's budget; steady_state gets 4 workers.
+Algorithm ours(std::string name, std::string settings,
+               std::function<GaOptions(const Problem&)> configure) {
+  return {name, settings, [name, configure](const Problem& p, int seed) {
+            const GaOptions o = configure(p);
+            auto optimizer = make_optimizer(o, p.bounds, static_cast<std::uint64_t>(seed));
+            Outcome out;
+            out.evaluations =
+                drive(*optimizer, p.objective, o.algorithm == "steady_state" ? 4 : SIZE_MAX);
+            out.best = optimizer->best_fitness();
+            out.genes = optimizer->best_genes();
+            return out;
+          }};
+}
+
+#ifdef GRIPFARM_HAVE_PAGMO
+struct Udp {
+  Objective objective;
+  Bounds bounds;
+  pagmo::vector_double fitness(const pagmo::vector_double& x) const { return {objective(x)}; }
+  std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
+    return {bounds.lower, bounds.upper};
+  }
+};
+
+Outcome pagmo_run(const Problem& p, unsigned pop, const pagmo::algorithm& algorithm,
+                  unsigned seed) {
+  pagmo::problem problem{Udp{p.objective, p.bounds}};
+  pagmo::population population{problem, pop, seed};
+  population = algorithm.evolve(population);
+  return {population.champion_f()[0], static_cast<long long>(population.get_problem().get_fevals()),
+          population.champion_x()};
+}
+#endif
+
+std::vector<Algorithm> algorithms() {
+  std::vector<Algorithm> a;
+  // ga: the analytic bench's 200-population setting; on the gripper the scenario's own ga block.
+  a.push_back(ours("ga", "analytic: pop 200, elite 10, cf 0.6; gripper: scenario's ga block",
+                   [](const Problem& p) {
+                     GaOptions o = p.scenario ? p.scenario->ga : GaOptions{};
+                     o.algorithm = "ga";
+                     if (!p.scenario) {
+                       o.population_size = 200;
+                       o.elite_count = 10;
+                       o.crossover_fraction = 0.6;
+                     }
+                     o.fitness_limit = kNoLimit;
+                     o.stall_generations = 1000000;  // run the whole budget
+                     const long long fresh = o.population_size - o.elite_count;
+                     o.generations = static_cast<int>(1 + (p.budget - o.population_size) / fresh);
+                     return o;
+                   }));
+  a.push_back(ours("ivakpour", "pop 200 (gripper: 30), stall rule kept", [](const Problem& p) {
+    GaOptions o;
+    o.algorithm = "ivakpour";
+    o.population_size = p.scenario ? 30 : 200;
+    o.fitness_limit = kNoLimit;
+    o.generations = static_cast<int>(1 + (p.budget - o.population_size) / (o.population_size - 2));
+    return o;
+  }));
+  a.push_back(ours("random", "batches of 200", [](const Problem& p) {
+    GaOptions o;
+    o.algorithm = "random";
+    o.population_size = 200;
+    o.fitness_limit = kNoLimit;
+    o.max_evaluations = p.budget;
+    return o;
+  }));
+  a.push_back(
+      ours("steady_state", "pop 200 (gripper: 30), cf 0.6, 4 workers", [](const Problem& p) {
+        GaOptions o;
+        o.algorithm = "steady_state";
+        o.population_size = p.scenario ? 30 : 200;
+        o.fitness_limit = kNoLimit;
+        o.max_evaluations = p.budget;
+        return o;
+      }));
+  a.push_back(
+      ours("cmaes", "defaults: sigma0 0.3, lambda 10, IPOP <= 9 restarts", [](const Problem& p) {
+        GaOptions o;
+        o.algorithm = "cmaes";
+        o.fitness_limit = kNoLimit;
+        o.max_evaluations = p.budget;
+        return o;
+      }));
+  a.push_back(ours("cmaes", "sigma0 0.5, lambda 160 (multimodal setting)", [](const Problem& p) {
+    GaOptions o;
+    o.algorithm = "cmaes";
+    o.fitness_limit = kNoLimit;
+    o.max_evaluations = p.budget;
+    o.sigma0 = 0.5;
+    o.lambda = 160;
+    return o;
+  }));
+  a.back().analytic_only = true;
+  a.push_back(ours("cmaes", "defaults but tol_x = tol_fun = 0 (as pagmo's row below)",
+                   [](const Problem& p) {
+                     GaOptions o;
+                     o.algorithm = "cmaes";
+                     o.fitness_limit = kNoLimit;
+                     o.max_evaluations = p.budget;
+                     o.tol_x = 0;
+                     o.tol_fun = 0;
+                     return o;
+                   }));
+  a.back().analytic_only = true;
+#ifdef GRIPFARM_HAVE_PAGMO
+  a.push_back({"pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 1e-6, no restarts",
+               [](const Problem& p, int seed) {
+                 const auto gens = static_cast<unsigned>((p.budget - 10) / 10);
+                 return pagmo_run(
+                     p, 10,
+                     pagmo::algorithm{pagmo::cmaes{gens, -1, -1, -1, -1, 0.5, 1e-6, 1e-6, false,
+                                                   true, static_cast<unsigned>(seed)}},
+                     static_cast<unsigned>(seed));
+               }});
+  a.push_back({"pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 0, no restarts",
+               [](const Problem& p, int seed) {
+                 const auto gens = static_cast<unsigned>((p.budget - 10) / 10);
+                 return pagmo_run(
+                     p, 10,
+                     pagmo::algorithm{pagmo::cmaes{gens, -1, -1, -1, -1, 0.5, 0, 0, false, true,
+                                                   static_cast<unsigned>(seed)}},
+                     static_cast<unsigned>(seed));
+               }});
+  a.back().analytic_only = true;
+  a.push_back({"pagmo2 sga", "pop 200 (gripper: 30), defaults", [](const Problem& p, int seed) {
+                 const unsigned pop = p.scenario ? 30 : 200;
+                 const auto gens = static_cast<unsigned>((p.budget - pop) / pop);
+                 return pagmo_run(p, pop,
+                                  pagmo::algorithm{pagmo::sga{
+                                      gens, .9, 1., .02, 1., 2u, "exponential", "polynomial",
+                                      "tournament", static_cast<unsigned>(seed)}},
+                                  static_cast<unsigned>(seed));
+               }});
+#endif
+  return a;
+}
+
+struct Cell {
+  std::vector<double> best, f_hold;
+  std::vector<double> evaluations;
+};
+
+void print_table(const std::vector<Problem>& problems, const std::vector<Algorithm>& algos,
+                 std::map<std::pair<int, int>, Cell>& cells, bool gripper) {
+  for (std::size_t p = 0; p < problems.size(); ++p) {
+    std::printf("\n%s (budget %lld)\n", problems[p].name.c_str(), problems[p].budget);
+    std::printf("| algorithm | settings | median | min | max |%s evals (median) |\n",
+                gripper ? " F_hold median (N) |" : "");
+    std::printf("|---|---|---|---|---|%s---|\n", gripper ? "---|" : "");
+    for (std::size_t a = 0; a < algos.size(); ++a) {
+      Cell& c = cells[{static_cast<int>(a), static_cast<int>(p)}];
+      std::printf("| %s | %s | %.3g | %.3g | %.3g |", algos[a].name.c_str(),
+                  algos[a].settings.c_str(), median(c.best),
+                  *std::min_element(c.best.begin(), c.best.end()),
+                  *std::max_element(c.best.begin(), c.best.end()));
+      if (gripper) std::printf(" %.4g |", median(c.f_hold));
+      std::printf(" %.0f |\n", median(c.evaluations));
+    }
+  }
+}
+
+double med(std::map<std::pair<int, int>, Cell>& cells, int a, int p) {
+  return median(cells[{a, p}].best);
+}
+
+int find(const std::vector<Algorithm>& algos, const std::string& name,
+         const std::string& settings) {
+  for (std::size_t i = 0; i < algos.size(); ++i) {
+    if (algos[i].name == name && algos[i].settings.starts_with(settings)) {
+      return static_cast<int>(i);
+    }
+  }
+  throw std::logic_error("no row " + name + " " + settings);
+}
+
+void check(bool ok, const std::string& what) {
+  std::printf("%s %s\n", ok ? "PASS" : "FAIL", what.c_str());
+}
+
+int analytic() {
+  const Bounds cube{GeneVector(8, -5.12), GeneVector(8, 5.12)};
+  const Bounds narrow{GeneVector(8, -2.048), GeneVector(8, 2.048)};
+  const std::vector<Problem> problems{
+      {"Rastrigin-8", cube, [](std::span<const double> x) { return rastrigin(x); }, 20000},
+      {"Rosenbrock-8", narrow, [](std::span<const double> x) { return rosenbrock(x); }, 20000},
+      {"rotated ellipsoid-8 (condition 1e6)", cube,
+       [](std::span<const double> x) { return rotated_ellipsoid(x); }, 20000}};
+  const std::vector<Algorithm> algos = algorithms();
+  std::map<std::pair<int, int>, Cell> cells;
+  for (std::size_t a = 0; a < algos.size(); ++a) {
+    for (std::size_t p = 0; p < problems.size(); ++p) {
+      Cell& c = cells[{static_cast<int>(a), static_cast<int>(p)}];
+      for (int seed = 1; seed <= 10; ++seed) {
+        const Outcome o = algos[a].run(problems[p], seed);
+        c.best.push_back(o.best);
+        c.evaluations.push_back(static_cast<double>(o.evaluations));
+      }
+    }
+  }
+  std::printf("Best fitness over seeds 1-10\n");
+  print_table(problems, algos, cells, false);
+
+  std::printf("\n");
+  const int cm = find(algos, "cmaes", "defaults:");
+  const int cm_multi = find(algos, "cmaes", "sigma0 0.5, lambda 160");
+  check(med(cells, cm, 0) <= 0.1, "cmaes (defaults) median <= 0.1 on Rastrigin-8");
+  check(med(cells, cm_multi, 0) <= 0.1,
+        "cmaes (lambda 160, sigma0 0.5) median <= 0.1 on Rastrigin-8");
+#ifdef GRIPFARM_HAVE_PAGMO
+  const int cm_tol0 = find(algos, "cmaes", "defaults but tol_x = tol_fun = 0");
+  const int pc = find(algos, "pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 1e-6");
+  const int pc_tol0 = find(algos, "pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 0");
+  for (int p : {1, 2}) {
+    check(
+        med(cells, cm, p) <= med(cells, pc, p),
+        "cmaes (defaults) median <= pagmo2 cmaes' (its default tolerances) on " + problems[p].name);
+    check(med(cells, cm_tol0, p) <= med(cells, pc_tol0, p),
+          "cmaes (tolerances 0) median <= pagmo2 cmaes' (tolerances 0) on " + problems[p].name);
+  }
+  for (int p = 0; p < 3; ++p) {
+    double best_ours = std::numeric_limits<double>::infinity(), best_pagmo = best_ours;
+    for (std::size_t a = 0; a < algos.size(); ++a) {
+      double& best = algos[a].name.starts_with("pagmo2") ? best_pagmo : best_ours;
+      best = std::min(best, med(cells, static_cast<int>(a), p));
+    }
+    check(best_ours < best_pagmo, "our best median < pagmo2's best on " + problems[p].name);
+  }
+#endif
+  return 0;
+}
+
+int gripper(long long budget, int seeds, std::vector<std::string> names) {
+  if (names.empty()) names = {"cylinder", "prism30", "prism15", "box", "polygon"};
+  std::vector<Scenario> scenarios;
+  for (const auto& n : names) {
+    scenarios.push_back(
+        load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + n + ".json"));
+  }
+  std::vector<Problem> problems;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const Scenario* s = &scenarios[i];
+    problems.push_back({names[i], s->bounds,
+                        [s](std::span<const double> x) {
+                          std::array<double, kGeneCount> a{};
+                          std::copy(x.begin(), x.end(), a.begin());
+                          return simulate_gripper(*s, Genes::from_array(a)).fitness;
+                        },
+                        budget, s});
+  }
+  std::vector<Algorithm> algos = algorithms();
+  std::erase_if(algos, [](const Algorithm& a) { return a.analytic_only; });
+  struct Task {
+    int a, p, seed;
+  };
+  std::vector<Task> tasks;
+  for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
+    for (int a = 0; a < static_cast<int>(algos.size()); ++a) {
+      for (int seed = 1; seed <= seeds; ++seed) tasks.push_back({a, p, seed});
+    }
+  }
+  constexpr int kProcesses = 2;
+  const std::string dir = "/tmp/cmaes_bench." + std::to_string(getpid());
+  std::system(("mkdir -p " + dir).c_str());
+  std::vector<pid_t> children;
+  for (int k = 0; k < kProcesses; ++k) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      std::ofstream out(dir + "/" + std::to_string(k));
+      for (std::size_t t = k; t < tasks.size(); t += kProcesses) {
+        const Task& task = tasks[t];
+        const Outcome o = algos[task.a].run(problems[task.p], task.seed);
+        std::array<double, kGeneCount> g{};
+        std::copy(o.genes.begin(), o.genes.end(), g.begin());
+        const double f_hold = simulate_gripper(scenarios[task.p], Genes::from_array(g)).f_hold_n;
+        out << task.a << ' ' << task.p << ' ' << task.seed << ' ' << std::hexfloat << o.best << ' '
+            << f_hold << ' ' << std::dec << o.evaluations << '\n'
+            << std::flush;
+      }
+      std::_Exit(0);
+    }
+    children.push_back(pid);
+  }
+  for (pid_t pid : children) waitpid(pid, nullptr, 0);
+  std::map<std::pair<int, int>, Cell> cells;
+  for (int k = 0; k < kProcesses; ++k) {
+    std::ifstream in(dir + "/" + std::to_string(k));
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream l(line);
+      int a = 0, p = 0, seed = 0;
+      std::string best, hold;
+      long long evals = 0;
+      l >> a >> p >> seed >> best >> hold >> evals;
+      Cell& c = cells[{a, p}];
+      c.best.push_back(std::strtod(best.c_str(), nullptr));
+      c.f_hold.push_back(std::strtod(hold.c_str(), nullptr));
+      c.evaluations.push_back(static_cast<double>(evals));
+    }
+  }
+  std::printf("Gripper scenarios, best fitness (F_weight / F_hold, minimised) over seeds 1-%d\n",
+              seeds);
+  print_table(problems, algos, cells, true);
+  std::printf("\nbest median per scenario:");
+  for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
+    int best = 0;
+    for (int a = 1; a < static_cast<int>(algos.size()); ++a) {
+      if (med(cells, a, p) < med(cells, best, p)) best = a;
+    }
+    std::printf(" %s: %s (%s);", problems[p].name.c_str(), algos[best].name.c_str(),
+                algos[best].settings.c_str());
+  }
+  std::printf("\n");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--gripper") {
+    return gripper(argc > 2 ? std::atoll(argv[2]) : 1500, argc > 3 ? std::atoi(argv[3]) : 10,
+                   std::vector<std::string>(argv + std::min(argc, 4), argv + argc));
+  }
+  return analytic();
+}
