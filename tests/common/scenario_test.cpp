@@ -141,5 +141,19 @@ TEST(Scenario, AnalyticObjectivesNeedNoObjectAndHaveTheirOwnBounds) {
   EXPECT_EQ(s.bounds.lower[0], -5.12);
 }
 
+TEST(Scenario, CmaesKeysAreReadAndCheckedWithTheirRule) {
+  const Scenario s = parse_scenario(
+      {{"objective", "rotated_ellipsoid"},
+       {"ga", {{"algorithm", "cmaes"}, {"sigma0", 0.2}, {"lambda", 20}, {"restarts", 3}}}});
+  EXPECT_EQ(s.ga.algorithm, "cmaes");
+  EXPECT_EQ(s.ga.sigma0, 0.2);
+  EXPECT_EQ(s.ga.lambda, 20);
+  EXPECT_EQ(s.ga.restarts, 3);
+  EXPECT_EQ(s.bounds.upper[0], 5.12);
+  EXPECT_NE(error_of(minimal(), {"ga.sigma0=0"}).find("ga.sigma0"), std::string::npos);
+  EXPECT_EQ(error_of(minimal(), {"ga.lambda=1"}), "ga.lambda = 1: must be 0 (default) or >= 2");
+  EXPECT_NE(error_of(minimal(), {"ga.tol_x=-1"}).find("ga.tol_x"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace gripfarm
