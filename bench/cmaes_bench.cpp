@@ -6,7 +6,8 @@
 //   --gripper [evals=1500] [seeds=10] [scenario ...]: the bundled gripper scenarios (all but
 //   sphere, the
 //     cylinder's twin, and prism45, which nothing holds), simulated in-process in two forked
-//     processes; best fitness and the best design's F_hold.
+//     processes; best fitness and the best design's F_hold. GRIPFARM_BENCH_ALGOS="ga,cmaes"
+//     keeps only the rows of those names.
 //   build/bench/cmaes_bench            build/bench/cmaes_bench --gripper 500 10 box polygon
 // Without pagmo2 at configure time its rows are left out.
 
@@ -326,6 +327,12 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
   }
   std::vector<Algorithm> algos = algorithms();
   std::erase_if(algos, [](const Algorithm& a) { return a.analytic_only; });
+  if (const char* only = std::getenv("GRIPFARM_BENCH_ALGOS")) {  // e.g. "ga,cmaes,pagmo2 cmaes"
+    const std::string list = std::string(",") + only + ",";
+    std::erase_if(algos, [&](const Algorithm& a) {
+      return list.find("," + a.name + ",") == std::string::npos;
+    });
+  }
   struct Task {
     int a, p, seed;
   };
