@@ -92,8 +92,11 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   const double t0 = skipped_mm / s.environment.speed_mm_s;
   double time_s = t0;
   long long steps = 0;
+  double last_recorded = -1;  // a phase's closing frame must not repeat its last step's
   auto record = [&](const char* phase) {
-    if (trace) trace(scene.frame(time_s, phase, genes.l1_mm, genes.w1_mm));
+    if (!trace || time_s == last_recorded) return;
+    last_recorded = time_s;
+    trace(scene.frame(time_s, phase, genes.l1_mm, genes.w1_mm));
   };
   auto unstable_result = [&] {
     EvalResult r = penalty_result(Reason::kUnstable, s.penalties.unstable, s.lift_threshold);

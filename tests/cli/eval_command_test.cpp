@@ -109,15 +109,26 @@ TEST(EvalCommand, TraceWritesTheElementPosesOverTime) {
   std::string line;
   int frames = 0;
   double last_time = -1;
+  std::vector<std::string> phases;
+  double pull_start_dy = 0, pull_end_dy = 0;
   while (std::getline(in, line)) {
     const auto frame = nlohmann::json::parse(line);
     EXPECT_GT(frame["time_s"].get<double>(), last_time);
     last_time = frame["time_s"];
     // The middle element plus one half of 10 elements (symmetric object).
     EXPECT_EQ(frame["elements"].size(), 11u);
+    const std::string phase = frame["phase"];
+    if (phases.empty() || phases.back() != phase) {
+      phases.push_back(phase);
+      if (phase == "pull") pull_start_dy = frame["object"]["dy_mm"];
+    }
+    if (phase == "pull") pull_end_dy = frame["object"]["dy_mm"];
     ++frames;
   }
   EXPECT_GT(frames, 10);
+  // Descent, hold, then the pull-out; the object moves down during the pull.
+  EXPECT_EQ(phases, (std::vector<std::string>{"descent", "hold", "lift", "pull"}));
+  EXPECT_LT(pull_end_dy, pull_start_dy - 1.0);
 }
 
 }  // namespace
