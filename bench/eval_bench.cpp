@@ -1,8 +1,8 @@
 // Median wall time of one gripper evaluation per bundled scenario, over random genes drawn
 // uniformly inside each scenario's bounds. Also prints the share of designs that were simulated
 // (not rejected by the pre-check), the share of the wall time each phase takes (descent, hold,
-// lift, pull), how many designs had steps whose LCP ODE reported degenerate (solver warnings),
-// and the best design seen.
+// lift, pull), the median over the designs that went through the whole pull-out, how many designs
+// had steps whose LCP ODE reported degenerate (solver warnings), and the best design seen.
 //
 //   build/bench/eval_bench [samples=200] [--convergence] [scenario.json ...]
 //
@@ -54,9 +54,9 @@ int main(int argc, char** argv) {
       files.push_back(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json");
     }
   }
-  std::printf("%-10s %8s %10s %10s %8s %9s %5s %23s %7s  %s\n", "scenario", "samples", "median_ms",
-              "sim_med_ms", "p90_ms", "simulated", "ok", "descent/hold/lift/pull %", "warned",
-              "best (fitness: genes)");
+  std::printf("%-10s %8s %10s %10s %11s %8s %9s %7s %5s %23s %7s  %s\n", "scenario", "samples",
+              "median_ms", "sim_med_ms", "pulled_med", "p90_ms", "simulated", "pulled", "ok",
+              "descent/hold/lift/pull %", "warned", "best (fitness: genes)");
   for (const std::string& file : files) {
     const gripfarm::Scenario s = gripfarm::load_scenario(file);
     const gripfarm::Scenario half_step = gripfarm::load_scenario(
@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
     int compared = 0, status_changed = 0, over_2_percent = 0;
     double worst_change = 0;
     std::mt19937_64 rng(12345);
-    std::vector<double> all_ms, simulated_ms;
+    std::vector<double> all_ms, simulated_ms, pulled_ms;
     int ok = 0;
     double best = 1e300;
     gripfarm::PhaseTimes phases;
@@ -93,6 +93,7 @@ int main(int argc, char** argv) {
         }
       }
       if (r.simulated) simulated_ms.push_back(ms);
+      if (r.pullout.done) pulled_ms.push_back(ms);  // a full evaluation: descent to pull-out
       warned += r.solver_warnings > 0;
       phases.descent_s += r.phase_wall.descent_s;
       phases.hold_s += r.phase_wall.hold_s;
@@ -112,9 +113,10 @@ int main(int argc, char** argv) {
     std::snprintf(shares, sizeof shares, "%.0f/%.0f/%.0f/%.0f", 100 * phases.descent_s / total,
                   100 * phases.hold_s / total, 100 * phases.lift_s / total,
                   100 * phases.pull_s / total);
-    std::printf("%-10s %8d %10.2f %10.2f %8.2f %9zu %5d %23s %7d  %.3f:", s.name.c_str(), samples,
-                median(all_ms), median(simulated_ms), all_ms[all_ms.size() * 9 / 10],
-                simulated_ms.size(), ok, shares, warned, best);
+    std::printf("%-10s %8d %10.2f %10.2f %11.2f %8.2f %9zu %7zu %5d %23s %7d  %.3f:",
+                s.name.c_str(), samples, median(all_ms), median(simulated_ms), median(pulled_ms),
+                all_ms[all_ms.size() * 9 / 10], simulated_ms.size(), pulled_ms.size(), ok, shares,
+                warned, best);
     for (double x : bv) std::printf(" %.2f", x);
     std::printf("\n");
     if (convergence) {

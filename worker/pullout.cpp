@@ -25,13 +25,16 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   // Quasi-static from here on: the joints keep their springs, but their damping (a numerical
   // device of the descent) would add b·ω to every load the gripper takes and make it creep for
   // seconds (docs/model.md). The released object's own motion is damped until the pull instead.
+  // Without damping the springs reach each equilibrium within a step or two, so the lift is
+  // stepped like the hold, at time_step_s × settle_step_factor.
+  const double h_lift = h * s.simulation.settle_step_factor;
   scene.set_joint_damping(po.joint_damping);
-  scene.set_time_step(h);
+  scene.set_time_step(h_lift);
   scene.release_object(s.object.mass_g * 1e-3);
-  // The object moves up to a speed times h per step relative to the tips; contacts are made
-  // three times that far ahead so that none is missed between steps.
-  scene.set_speculative_margin(3 * std::max(po.speed_mm_s, po.pull_speed_mm_s) * kMetresPerMm * h +
-                               s.contact.margin_mm * kMetresPerMm);
+  // The object moves up to a speed times the step per step relative to the tips; contacts are
+  // made three times that far ahead so that none is missed between steps.
+  const double reach = std::max(po.speed_mm_s * h_lift, po.pull_speed_mm_s * h) * kMetresPerMm;
+  scene.set_speculative_margin(3 * reach + s.contact.margin_mm * kMetresPerMm);
 
   // 1. The lift: E rises lift_mm with a cosine velocity profile peaking at speed_mm_s, from rest
   //    to rest, so the object (standing on the table) is not jerked: it comes along only if the
@@ -40,14 +43,14 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   const double lift_m = po.lift_mm * kMetresPerMm;
   const double peak_speed = po.speed_mm_s * kMetresPerMm;
   const long long lift_steps =
-      std::max(2LL, static_cast<long long>(std::ceil(2 * lift_m / peak_speed / h)));
+      std::max(2LL, static_cast<long long>(std::ceil(2 * lift_m / peak_speed / h_lift)));
   for (long long k = 0; k < lift_steps; ++k) {
     // The mean of (1 - cos)/2 over the step, scaled so that the steps add up to lift_mm exactly.
     const double phase = 2 * std::numbers::pi * (k + 0.5) / lift_steps;
-    const double vy = (1 - std::cos(phase)) * lift_m / (lift_steps * h);
+    const double vy = (1 - std::cos(phase)) * lift_m / (lift_steps * h_lift);
     scene.step(vy, mu, true);
     ++out.steps;
-    out.sim_time_s += h;
+    out.sim_time_s += h_lift;
     if (!scene.sane()) {
       out.unstable = true;
       return out;

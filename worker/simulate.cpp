@@ -182,9 +182,12 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   // 3. The pull-out: how much load the gripper really holds.
   const double pull_t0 = time_s;
   long long pull_step = 0;
+  std::string traced_phase;
   const PulloutOutcome pull = run_pullout(scene, s, [&](const char* phase, double since_pull) {
     time_s = pull_t0 + since_pull;
-    if (++pull_step % trace_every == 0) record(phase);
+    // Every phase's first step is traced, so a coarse --trace-every still shows each phase.
+    if (++pull_step % trace_every == 0 || traced_phase != phase) record(phase);
+    traced_phase = phase;
   });
   steps += pull.steps;
   time_s = pull_t0 + pull.sim_time_s;
