@@ -51,7 +51,8 @@ struct PulloutReport {
   bool done{false};    ///< false when the design never reached the pull-out
   bool lifted{false};  ///< the object left the table with the gripper during the lift
   /// How the pull ended: "slip" (pulled slip_mm on without the load rising), "contact_lost",
-  /// or "travel" (travel_mm reached).
+  /// "beam_inside" (a beam reached into the object, which only the tips can touch), or "travel"
+  /// (travel_mm reached).
   std::string end;
   double travel_mm{0};       ///< how far the object was pulled
   double peak_travel_mm{0};  ///< where the load peaked (F_hold)

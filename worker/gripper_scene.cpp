@@ -47,6 +47,10 @@ void GripperScene::set_speculative_margin(double margin_m) {
   for (auto& half : halves_) half->set_speculative_margin(margin_m);
 }
 
+void GripperScene::enable_beam_contacts() {
+  for (auto& half : halves_) half->enable_beam_contacts();
+}
+
 void GripperScene::step(double root_vy, double mu, bool table) {
   for (auto& half : halves_) half->prepare_step(root_vy, mu, table);
   if (object_.released() && table)
@@ -125,6 +129,13 @@ double GripperScene::normal_lift_on_object() const {
 bool GripperScene::touches_object() const {
   for (const auto& half : halves_) {
     if (half->touches_object()) return true;
+  }
+  return false;
+}
+
+bool GripperScene::beams_inside_object() const {
+  for (const auto& half : halves_) {
+    if (half->beams_inside_object()) return true;
   }
   return false;
 }

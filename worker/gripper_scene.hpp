@@ -27,6 +27,8 @@ class GripperScene {
   void set_joint_damping(double damping);
   /// See HalfModel::set_speculative_margin.
   void set_speculative_margin(double margin_m);
+  /// See HalfModel::enable_beam_contacts.
+  void enable_beam_contacts();
 
   /// One step of h (s) with E moving at root_vy (m/s); object contacts with friction `mu`
   /// (0: frictionless), the table present or not.
@@ -66,6 +68,8 @@ class GripperScene {
   /// Their upward component on the object (N).
   double normal_lift_on_object() const;
   bool touches_object() const;
+  /// See HalfModel::beams_inside_object.
+  bool beams_inside_object() const;
   /// Largest slide of any touching contact since the last reset (m).
   double max_slip() const;
   void reset_slip();

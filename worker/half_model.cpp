@@ -38,9 +38,19 @@ HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
   for (int j = 0; j < points; ++j) {
     const double arc = (j + 1.0) / points * n_tip * l3;
     const int k = std::min(static_cast<int>(arc / l3), n_tip - 1);
-    samples_.push_back(TipSample{static_cast<std::size_t>(tip_begin_ + k), arc - k * l3 - l3 / 2});
+    samples_.push_back(TipSample{static_cast<std::size_t>(tip_begin_ + k), arc - k * l3 - l3 / 2,
+                                 layout.elements.back().width_mm * kMetresPerMm / 2});
   }
+  tip_samples_ = samples_.size();
   tip_radius_m_ = layout.elements.back().width_mm * kMetresPerMm / 2;
+  // The beams' samples (used in the pull-out only): at the centre and a third from each end.
+  for (int i = 0; i < tip_begin_; ++i) {
+    const double l = layout.elements[i].length_mm() * kMetresPerMm;
+    for (double at : {-l / 3, 0.0, l / 3}) {
+      samples_.push_back(TipSample{static_cast<std::size_t>(i), at,
+                                   layout.elements[i].width_mm * kMetresPerMm / 2});
+    }
+  }
   contacts_.reserve(2 * samples_.size());
   slip_m_.assign(samples_.size(), 0.0);
   last_normal_n_.assign(samples_.size(), 0.0);
@@ -59,12 +69,13 @@ void HalfModel::prepare_step(double root_vy, double mu, bool table) {
   mu_ = mu;
   dBodySetLinearVel(root_, 0, root_vy, 0);
   contacts_.clear();
-  for (std::size_t k = 0; k < samples_.size(); ++k) {
+  const std::size_t active = beam_contacts_ ? samples_.size() : tip_samples_;
+  for (std::size_t k = 0; k < active; ++k) {
     const TipSample& ts = samples_[k];
     const Vec2 p = chain_->point(ts.element, ts.offset_m);
     add_contact(k, false, p, object_.query(p), mu);
     // The object stands on a table: tips cannot pass through the ground (y = 0) either.
-    if (table) add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)}, 0.0);
+    if (table && k < tip_samples_) add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)}, 0.0);
   }
 }
 
@@ -142,10 +153,10 @@ double HalfModel::max_speed() const {
 
 void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q,
                             double mu) {
-  const double gap = q.distance - tip_radius_m_;
+  const TipSample& ts = samples_[sample];
+  const double gap = q.distance - ts.radius_m;
   const bool speculative = !ground && speculative_margin_m_ > 0;
   if (gap >= (speculative ? speculative_margin_m_ : margin_m_)) return;
-  const TipSample& ts = samples_[sample];
   dContact c{};
   c.surface.mode = dContactSoftERP | dContactSoftCFM;
   c.surface.mu = 0;  // friction is off during the descent and the hold (thesis)
@@ -176,7 +187,7 @@ void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, cons
   c.geom.pos[1] = at.y();
   c.geom.normal[0] = q.normal.x();
   c.geom.normal[1] = q.normal.y();
-  c.geom.depth = tip_radius_m_ - q.distance;
+  c.geom.depth = -gap;
   dJointID j = dJointCreateContact(world_, group_, &c);
   dJointAttach(j, chain_->body(ts.element), ground ? nullptr : object_.body());
   // contacts_ holds at most two per sample (reserved), so the feedback addresses stay put.
@@ -199,7 +210,8 @@ bool HalfModel::valid_final_state() const {
     const Vec2 joint = i == 0 ? anchor : chain_->end(i - 1);
     if ((chain_->start(i) - joint).norm() > 0.05 * chain_->length(i)) return false;
   }
-  for (const TipSample& ts : samples_) {
+  for (std::size_t k = 0; k < tip_samples_; ++k) {
+    const TipSample& ts = samples_[k];
     if (object_.query(chain_->point(ts.element, ts.offset_m)).distance < 0) return false;
   }
   // The forces are read from the last step's contacts: their depths (before that step) must be
@@ -233,13 +245,18 @@ HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
   out.beam_end_mm = chain_->end(tip_begin_ - 1) / kMetresPerMm;
   out.tip_end_mm = chain_->end(chain_->size() - 1) / kMetresPerMm;
   out.root_force_n = chain_->root_force();
-  for (int i = 0; i < tip_begin_ && !out.penetrates; ++i) {
+  out.penetrates = beams_inside_object();
+  return out;
+}
+
+bool HalfModel::beams_inside_object() const {
+  for (int i = 0; i < tip_begin_; ++i) {
     for (int j = 0; j <= 4; ++j) {
       const double s = (j / 4.0 - 0.5) * chain_->length(i);
-      if (object_.query(chain_->point(i, s)).distance < 0) out.penetrates = true;
+      if (object_.query(chain_->point(i, s)).distance < 0) return true;
     }
   }
-  return out;
+  return false;
 }
 
 void HalfModel::append_trace(TraceFrame& frame, const std::string& side_name) const {

@@ -22,10 +22,12 @@ namespace gripfarm {
 
 inline constexpr double kMetresPerMm = 1e-3;
 
-/// A sampled point on a tip: element index in the chain and offset from its centre (m).
+/// A sampled contact point: element index in the chain, offset from its centre (m), and the
+/// radius of its disc (half the element's width).
 struct TipSample {
   std::size_t element{0};
   double offset_m{0};
+  double radius_m{0};
 };
 
 /// What one half reports at the final state (world frame, mm and N).
@@ -51,6 +53,10 @@ class HalfModel {
   /// close that gap within a step (speculative contacts): for the pull-out, whose object moves
   /// far more per step than the descent's contact margin.
   void set_speculative_margin(double margin_m) { speculative_margin_m_ = margin_m; }
+  /// From now on the top and vertical beams touch the object too (three discs per element), as
+  /// the tips always do: for the pull-out, in which loaded tips pull the beams against the object.
+  /// The descent keeps the thesis' model, in which only the tips touch.
+  void enable_beam_contacts() { beam_contacts_ = true; }
   /// Changes the joints' damping (N·m·s/rad) from the next set_time_step on.
   void set_joint_damping(double damping) { chain_->set_damping(damping); }
 
@@ -89,6 +95,10 @@ class HalfModel {
   /// gripper into the object.
   bool valid_final_state() const;
 
+  /// True when a top or vertical beam's centre line (five points per element) lies inside the
+  /// object: beams have no contacts, so nothing else stops them passing through it.
+  bool beams_inside_object() const;
+
   /// Contacts, forces and end positions of the final state (the last step's contacts).
   HalfOutcome outcome(double mu, const std::string& side_name) const;
 
@@ -115,7 +125,9 @@ class HalfModel {
   int tip_begin_;
   dBodyID root_{nullptr};
   std::unique_ptr<BeamChain> chain_;
-  std::vector<TipSample> samples_;
+  std::vector<TipSample> samples_;  ///< the tips' samples, then the beams' (see tip_samples_)
+  std::size_t tip_samples_{0};
+  bool beam_contacts_{false};
   struct ActiveContact {
     std::size_t sample;
     bool ground;

@@ -31,6 +31,8 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   scene.set_joint_damping(po.joint_damping);
   scene.set_time_step(h_lift);
   scene.release_object(s.object.mass_g * 1e-3);
+  // Loaded tips pull the beams towards the object: from now on the beams touch it too.
+  scene.enable_beam_contacts();
   // The object moves up to a speed times the step per step relative to the tips; contacts are
   // made three times that far ahead so that none is missed between steps.
   const double reach = std::max(po.speed_mm_s * h_lift, po.pull_speed_mm_s * h) * kMetresPerMm;
@@ -100,6 +102,12 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
       return out;
     }
     if (observe) observe("pull", out.sim_time_s);
+    // A beam's centre line inside the object means its contacts were overrun (a jam): what
+    // follows is not a physical state, so the pull ends with the peak held until then.
+    if (scene.beams_inside_object()) {
+      out.report.end = "beam_inside";
+      break;
+    }
     const double load = scene.load_on_object().y();
     if (load > peak) {
       peak = load;

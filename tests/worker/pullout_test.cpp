@@ -193,10 +193,11 @@ TEST(Pullout, HalvingTheTimeStepOrThePullSpeedChangesEachExampleByUnderThreePerc
 
 TEST(Pullout, OneMirroredHalfGivesTheSameHoldingForceAsTheFullModel) {
   // In the full model the object may also move sideways and turn; for these symmetric designs
-  // it stays within 1e-11 mm and 1e-9 deg. What differs is rounding in the larger constraint
-  // system, which the cylinder's undamped hook carries to 1.5e-5 of F_hold (docs/model.md).
+  // it stays within 1e-8 mm and 1e-8 deg. What differs is rounding in the larger constraint
+  // system, which the cylinder's undamped hook (its beams pressed on the cylinder) carries to
+  // 1.1e-4 of F_hold (docs/model.md).
   for (const auto& [name, tolerance] : std::vector<std::pair<std::string, double>>{
-           {"box", 1e-6}, {"prism15", 1e-6}, {"cylinder", 3e-5}}) {
+           {"box", 1e-6}, {"prism15", 1e-6}, {"cylinder", 2e-4}}) {
     const EvalResult half = simulate_example(name);
     const EvalResult full = simulate_example(name, {"simulation.use_symmetry=false"});
     ASSERT_GT(half.f_hold_n, 0) << name;
