@@ -92,8 +92,11 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   const double t0 = skipped_mm / s.environment.speed_mm_s;
   double time_s = t0;
   long long steps = 0;
+  double last_recorded = -1;  // a phase's closing frame must not repeat its last step's
   auto record = [&](const char* phase) {
-    if (trace) trace(scene.frame(time_s, phase, genes.l1_mm, genes.w1_mm));
+    if (!trace || time_s == last_recorded) return;
+    last_recorded = time_s;
+    trace(scene.frame(time_s, phase, genes.l1_mm, genes.w1_mm));
   };
   auto unstable_result = [&] {
     EvalResult r = penalty_result(Reason::kUnstable, s.penalties.unstable, s.lift_threshold);
@@ -179,9 +182,12 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   // 3. The pull-out: how much load the gripper really holds.
   const double pull_t0 = time_s;
   long long pull_step = 0;
+  std::string traced_phase;
   const PulloutOutcome pull = run_pullout(scene, s, [&](const char* phase, double since_pull) {
     time_s = pull_t0 + since_pull;
-    if (++pull_step % trace_every == 0) record(phase);
+    // Every phase's first step is traced, so a coarse --trace-every still shows each phase.
+    if (++pull_step % trace_every == 0 || traced_phase != phase) record(phase);
+    traced_phase = phase;
   });
   steps += pull.steps;
   time_s = pull_t0 + pull.sim_time_s;
