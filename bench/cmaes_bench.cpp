@@ -159,6 +159,14 @@ std::vector<Algorithm> algorithms() {
         o.max_evaluations = p.budget;
         return o;
       }));
+  a.push_back(ours("cmaes", "sigma0 0.5, otherwise defaults", [](const Problem& p) {
+    GaOptions o;
+    o.algorithm = "cmaes";
+    o.fitness_limit = kNoLimit;
+    o.max_evaluations = p.budget;
+    o.sigma0 = 0.5;
+    return o;
+  }));
   a.push_back(ours("cmaes", "sigma0 0.5, lambda 160 (multimodal setting)", [](const Problem& p) {
     GaOptions o;
     o.algorithm = "cmaes";
