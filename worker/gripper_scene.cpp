@@ -1,15 +1,12 @@
 #include "worker/gripper_scene.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 
 namespace gripfarm {
 
 namespace {
-/// World CFM of the pull-out. With friction on, ODE's default (1e-10) left the LCP singular for
-/// some contact sets ("LCP internal error, s <= 0", forces dropped for that step); 1e-7 softens
-/// the hinges' hard rows by 1e-5 m/N at a 10 ms step, a micrometre at the loads that occur.
-constexpr double kPulloutCfm = 1e-7;
 /// Until the pull starts the released object keeps this share of its weight: negligible for the
 /// holding force, but it keeps the object resting on the table (see ObjectBody).
 constexpr double kRestWeightShare = 0.01;
@@ -60,6 +57,24 @@ void GripperScene::step(double root_vy, double mu, bool table) {
   dJointGroupEmpty(world_.contacts());
 }
 
+bool GripperScene::settle(const SimulationSpec& sim, double h, double mu, long long& steps,
+                          double& time_s, const std::function<void()>& after_step) {
+  const double h_settle = h * sim.settle_step_factor;
+  set_time_step(h_settle);
+  const double rest_speed = sim.rest_speed_mm_s * kMetresPerMm;
+  const long long max_steps = static_cast<long long>(std::ceil(sim.settle_s / h_settle));
+  for (long long k = 0; k < max_steps; ++k) {
+    step(0.0, mu, true);
+    ++steps;
+    time_s += h_settle;
+    if (!sane()) return false;
+    if (after_step) after_step();
+    if (max_speed() < rest_speed) break;
+  }
+  set_time_step(h);
+  return true;
+}
+
 double GripperScene::max_speed() const {
   double v = object_.speed();
   for (const auto& half : halves_) v = std::max(v, half->max_speed());
@@ -87,7 +102,6 @@ Vec2 GripperScene::drive_force() const {
 }
 
 void GripperScene::release_object(double mass_kg) {
-  dWorldSetCFM(world_.id(), kPulloutCfm);
   const double mass = symmetric() ? mass_kg / 2 : mass_kg;
   object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
   object_.set_damped(true);
