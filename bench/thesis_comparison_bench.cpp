@@ -7,8 +7,8 @@
 // penalised), the median best fitness, how many runs end with a design that lifts (fitness <=
 // lift_threshold) and how many with one whose 2D slice holds the weight (F_hold >= F_weight; in
 // brackets those whose lift did not bring the object along: pull-out artefacts), the share of
-// pairs (this run, a random-search run) whose best F_hold is larger, the median wall time and
-// distinct designs per run; then when each algorithm stops by itself and what it had by then.
+// pairs (this run, a random-search run) whose best F_hold is larger, the median CPU and wall time
+// and distinct designs per run; then when each algorithm stops by itself and what it had by then.
 //
 // How the budget is spent. ga and ivakpour are generational and do not read max_evaluations: the
 // bench asks them for at most the evaluations left, so the last generation is cut at the budget,
@@ -41,6 +41,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <limits>
 #include <map>
@@ -50,7 +51,10 @@
 #include <unordered_map>
 #include <vector>
 
+#include <csignal>
+
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -116,6 +120,7 @@ struct RunResult {
   int restarts{0};
   long long simulations{0};  ///< distinct designs simulated
   double wall_s{0};
+  double cpu_s{0};  ///< this process's CPU time during the run (one run at a time per process)
 };
 
 /// The scenario's ga.* settings with the algorithm replaced and the budget fixed.
@@ -137,6 +142,7 @@ GaOptions options_for(const Scenario& s, const std::string& algorithm, long long
 RunResult run_one(const Scenario& s, const std::string& algorithm, std::uint64_t seed,
                   long long budget) {
   const auto start = Clock::now();
+  const std::clock_t cpu_start = std::clock();
   const GaOptions options = options_for(s, algorithm, budget);
   std::unordered_map<GeneKey, EvalResult, GeneKeyHash> cache;
   RunResult run;
@@ -168,6 +174,7 @@ RunResult run_one(const Scenario& s, const std::string& algorithm, std::uint64_t
     }
   }
   run.wall_s = seconds_since(start);
+  run.cpu_s = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   return run;
 }
 
@@ -192,6 +199,7 @@ bool in_children(int processes, const char* what, const Work& work) {
     const pid_t pid = ::fork();
     if (pid < 0) throw std::runtime_error("fork failed");
     if (pid == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // do not outlive an interrupted bench
       int code = 0;
       try {
         work(p);
@@ -409,8 +417,9 @@ int main(int argc, char** argv) {
       const auto& [name, scenario] = scenarios[job.scenario];
       results[i] = run_one(scenario, kAlgorithms[job.algorithm],
                            static_cast<std::uint64_t>(job.seed), budget);
-      std::fprintf(stderr, "[%zu/%zu] %s %s seed %d: %.1f s\n", counters[1].fetch_add(1) + 1,
-                   jobs.size(), name.c_str(), kAlgorithms[job.algorithm].c_str(), job.seed,
+      std::fprintf(stderr, "[%zu/%zu] %s %s seed %d: %.1f s CPU, %.1f s wall\n",
+                   counters[1].fetch_add(1) + 1, jobs.size(), name.c_str(),
+                   kAlgorithms[job.algorithm].c_str(), job.seed, results[i].cpu_s,
                    results[i].wall_s);
     }
   });
@@ -462,7 +471,7 @@ int main(int argc, char** argv) {
               with_commas(budget).c_str(), seeds, workers);
   std::printf(
       "| scenario (F_weight) | algorithm | best F_hold, N: median | min | max | best fitness: "
-      "median | runs that lift | hold F_weight in 2D (suspect) | beats random | wall s/run | "
+      "median | runs that lift | hold F_weight in 2D (suspect) | beats random | CPU (wall) s/run | "
       "distinct designs/run |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (std::size_t s = 0; s < scenarios.size(); ++s) {
     const Scenario& scenario = scenarios[s].second;
@@ -471,10 +480,11 @@ int main(int argc, char** argv) {
     for (std::size_t a = 0; a < kAlgorithms.size(); ++a) {
       const auto runs = cell(s, a);
       const std::vector<double> holds = f_holds(runs, false);
-      std::vector<double> fitness, wall, simulated;
+      std::vector<double> fitness, cpu, wall, simulated;
       int lifts = 0, holds_weight = 0, suspect = 0;
       for (const RunResult* r : runs) {
         fitness.push_back(r->best.fitness);
+        cpu.push_back(r->cpu_s);
         wall.push_back(r->wall_s);
         simulated.push_back(static_cast<double>(r->simulations));
         lifts += r->best.lift;
@@ -487,11 +497,12 @@ int main(int argc, char** argv) {
       char versus[16] = "-";
       if (a != random_index)
         std::snprintf(versus, sizeof versus, "%.2f", beats(holds, random_holds));
-      std::printf("| %s | %s | %.4f | %.4f | %.4f | %.4g | %d/%zu | %d (%d) | %s | %.1f | %.0f |\n",
-                  label, kAlgorithms[a].c_str(), median(holds),
-                  *std::min_element(holds.begin(), holds.end()),
-                  *std::max_element(holds.begin(), holds.end()), median(fitness), lifts,
-                  runs.size(), holds_weight, suspect, versus, median(wall), median(simulated));
+      std::printf(
+          "| %s | %s | %.4f | %.4f | %.4f | %.4g | %d/%zu | %d (%d) | %s | %.1f (%.1f) | %.0f |\n",
+          label, kAlgorithms[a].c_str(), median(holds),
+          *std::min_element(holds.begin(), holds.end()),
+          *std::max_element(holds.begin(), holds.end()), median(fitness), lifts, runs.size(),
+          holds_weight, suspect, versus, median(cpu), median(wall), median(simulated));
     }
   }
 
@@ -528,7 +539,12 @@ int main(int argc, char** argv) {
           why.c_str(), median(f_holds(runs, true)), lifts, runs.size(), median(restarts));
     }
   }
-  std::printf("\nWhole bench: %.0f s wall with %d worker processes.\n", bench_wall, workers);
+  double cpu_total = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) cpu_total += results[i].cpu_s;
+  std::printf(
+      "\nWhole bench: %.0f s wall with %d worker processes; the runs took %.0f s CPU in all "
+      "(%.1f min on %d idle cores).\n",
+      bench_wall, workers, cpu_total, cpu_total / workers / 60, workers);
   if (!processes_agree) {
     std::printf("CONCURRENCY CHECK FAILED: results differ between one and two processes.\n");
     return 1;
