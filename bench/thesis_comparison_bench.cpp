@@ -6,7 +6,7 @@
 // min and max of the best F_hold found (the F_hold of the run's best design; 0 when that design is
 // penalised), the median best fitness, how many runs end with a design that lifts (fitness <=
 // lift_threshold) and how many with one whose 2D slice holds the weight (F_hold >= F_weight; in
-// brackets those whose lift did not bring the object along: pull-out artefacts), the share of
+// brackets those whose lift did not bring the object along: worth a look), the share of
 // pairs (this run, a random-search run) whose best F_hold is larger, the median CPU and wall time
 // and distinct designs per run; then when each algorithm stops by itself and what it had by then.
 //
@@ -31,7 +31,8 @@
 //
 // --runs also prints one line per run (best design, its genes, how its pull-out ended), in a
 // fixed order, so that two invocations can be diffed (e.g. --workers 1 against --workers 2).
-// Progress goes to stderr. About 12 minutes on the 2-core dev box with nothing else running.
+// Progress goes to stderr. The defaults take about 1,160 s of CPU: 10 minutes on the 2-core dev
+// box with nothing else running (19 minutes beside another developer's builds and tests).
 
 #include <algorithm>
 #include <array>
@@ -94,9 +95,9 @@ struct Best {
   char reason[32]{};    ///< "" when not penalised
   char pull_end[16]{};  ///< how its pull-out ended ("" without one)
   double peak_travel_mm{0};
-  /// F_hold ≥ F_weight, yet the lift (1 % of the weight on) did not bring the object along: a
-  /// pull-out artefact, not a grip.
-  bool suspect{false};
+  /// F_hold ≥ F_weight, yet the lift (1 % of the weight on) did not bring the object along: the
+  /// object is caught only after it has moved, or the pull disagrees with the lift.
+  bool not_lifted{false};
   std::array<double, kGeneCount> genes{};
 };
 
@@ -108,7 +109,7 @@ void consider(Best& best, const EvalResult& r, const std::vector<double>& genes)
   set_text(best.reason, reason_code(r.reason));
   set_text(best.pull_end, r.pullout.done ? r.pullout.end : "");
   best.peak_travel_mm = r.pullout.peak_travel_mm;
-  best.suspect = !r.penalised && r.holds_2d && !r.pullout.lifted;
+  best.not_lifted = !r.penalised && r.holds_2d && !r.pullout.lifted;
   std::copy_n(genes.begin(), kGeneCount, best.genes.begin());
 }
 
@@ -471,7 +472,8 @@ int main(int argc, char** argv) {
               with_commas(budget).c_str(), seeds, workers);
   std::printf(
       "| scenario (F_weight) | algorithm | best F_hold, N: median | min | max | best fitness: "
-      "median | runs that lift | hold F_weight in 2D (suspect) | beats random | CPU (wall) s/run | "
+      "median | runs that lift | hold F_weight in 2D (not lifted) | beats random | CPU (wall) "
+      "s/run | "
       "distinct designs/run |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (std::size_t s = 0; s < scenarios.size(); ++s) {
     const Scenario& scenario = scenarios[s].second;
@@ -481,7 +483,7 @@ int main(int argc, char** argv) {
       const auto runs = cell(s, a);
       const std::vector<double> holds = f_holds(runs, false);
       std::vector<double> fitness, cpu, wall, simulated;
-      int lifts = 0, holds_weight = 0, suspect = 0;
+      int lifts = 0, holds_weight = 0, not_lifted = 0;
       for (const RunResult* r : runs) {
         fitness.push_back(r->best.fitness);
         cpu.push_back(r->cpu_s);
@@ -489,7 +491,7 @@ int main(int argc, char** argv) {
         simulated.push_back(static_cast<double>(r->simulations));
         lifts += r->best.lift;
         holds_weight += r->best.f_hold_n >= weight;
-        suspect += r->best.suspect;
+        not_lifted += r->best.not_lifted;
       }
       char label[64] = "";
       if (a == 0)
@@ -502,7 +504,7 @@ int main(int argc, char** argv) {
           label, kAlgorithms[a].c_str(), median(holds),
           *std::min_element(holds.begin(), holds.end()),
           *std::max_element(holds.begin(), holds.end()), median(fitness), lifts, runs.size(),
-          holds_weight, suspect, versus, median(cpu), median(wall), median(simulated));
+          holds_weight, not_lifted, versus, median(cpu), median(wall), median(simulated));
     }
   }
 
