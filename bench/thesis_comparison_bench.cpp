@@ -391,9 +391,15 @@ int main(int argc, char** argv) {
   if (names.empty()) names = {"cylinder", "prism45", "prism30", "prism15", "box", "polygon"};
 
   std::vector<std::pair<std::string, Scenario>> scenarios;
-  for (const std::string& name : names)
-    scenarios.emplace_back(
-        name, load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json"));
+  for (const std::string& name : names) {
+    try {
+      scenarios.emplace_back(
+          name, load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json"));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s\n", e.what());
+      return 2;
+    }
+  }
 
   const auto bench_start = Clock::now();
   const bool processes_agree = concurrency_check(scenarios);
