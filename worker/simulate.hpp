@@ -1,6 +1,7 @@
 #pragma once
-// The gripper simulation: pre-checks, the ODE descent over the object, and the force-closure
-// fitness with post-checks (docs/model.md).
+// The gripper simulation: pre-checks, the ODE descent over the object and the hold, the
+// post-checks and the thesis' force-closure figure, then the pull-out and the fitness of the
+// scenario's kind (docs/model.md).
 
 #include <functional>
 #include <string>
