@@ -11,26 +11,15 @@
 
 #include "common/gripper_geometry.hpp"
 #include "common/scenario.hpp"
+#include "tests/worker/bundled_designs.hpp"
 #include "worker/simulate.hpp"
 
 namespace gripfarm {
 namespace {
 
-Scenario bundled(const std::string& name, const std::vector<std::string>& overrides = {}) {
-  return load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json",
-                       overrides);
-}
-
-EvalResult simulate_example(const std::string& name,
-                            const std::vector<std::string>& overrides = {}) {
-  const Scenario s = bundled(name, overrides);
-  return simulate_gripper(s, *s.example_genes);
-}
-
-EvalResult simulate_genes(const std::string& scenario, const std::string& genes,
-                          const std::vector<std::string>& overrides = {}) {
-  return simulate_gripper(bundled(scenario, overrides), Genes::parse_csv(genes));
-}
+using test::bundled;
+using test::simulate_example;
+using test::simulate_genes;
 
 /// Every bundled scenario whose example holds (prism45 cannot be held: docs/model.md).
 const std::vector<std::string> kHolding{"cylinder", "sphere", "prism30",

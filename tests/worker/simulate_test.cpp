@@ -7,21 +7,15 @@
 #include <cmath>
 
 #include "common/scenario.hpp"
+#include "tests/worker/bundled_designs.hpp"
 #include "worker/simulate.hpp"
 
 namespace gripfarm {
 namespace {
 
-Scenario bundled(const std::string& name, const std::vector<std::string>& overrides = {}) {
-  return load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json",
-                       overrides);
-}
-
-EvalResult simulate_example(const std::string& name,
-                            const std::vector<std::string>& overrides = {}) {
-  const Scenario s = bundled(name, overrides);
-  return simulate_gripper(s, *s.example_genes);
-}
+using test::bundled;
+using test::simulate_example;
+using test::simulate_genes;
 
 double gripper_weight_n(const Scenario& s, const Genes& g) {
   const auto& n = s.elements;
@@ -151,11 +145,6 @@ TEST(Simulate, SkippingTheFreeDescentDoesNotChangeTheResult) {
 }
 
 // Penalty paths, each reached with crafted genes.
-
-EvalResult simulate_genes(const std::string& scenario, const std::string& genes,
-                          const std::vector<std::string>& overrides = {}) {
-  return simulate_gripper(bundled(scenario, overrides), Genes::parse_csv(genes));
-}
 
 TEST(Penalties, TipCrossingIsDecidedWithoutSimulating) {
   // c - a = 3*6 - 0 >= 5*2/2: the straight tips reach past the centre line.
