@@ -2,6 +2,8 @@
 
 #include <cstdarg>
 #include <mutex>
+
+#include <ode/threading_impl.h>
 #include <stdexcept>
 
 namespace gripfarm {
@@ -29,11 +31,18 @@ OdeWorld::OdeWorld() {
   ensure_ode_initialised();
   world_ = dWorldCreate();
   contacts_ = dJointGroupCreate(0);
+  // Every world gets its own single-threaded stepping implementation: by default ODE 0.16 shares
+  // one, unlocked, among all worlds, and two threads stepping worlds at once crashed.
+  threading_ = dThreadingAllocateSelfThreadedImplementation();
+  dWorldSetStepThreadingImplementation(world_, dThreadingImplementationGetFunctions(threading_),
+                                       threading_);
 }
 
 OdeWorld::~OdeWorld() {
   dJointGroupDestroy(contacts_);
   dWorldDestroy(world_);  // also destroys the world's bodies and joints
+  dThreadingImplementationShutdownProcessing(threading_);
+  dThreadingFreeImplementation(threading_);
 }
 
 }  // namespace gripfarm

@@ -23,6 +23,7 @@ class OdeWorld {
  private:
   dWorldID world_{nullptr};
   dJointGroupID contacts_{nullptr};
+  dThreadingImplementationID threading_{nullptr};
 };
 
 }  // namespace gripfarm
