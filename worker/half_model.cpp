@@ -88,6 +88,7 @@ void HalfModel::after_step(double h) {
   for (const ActiveContact& ac : contacts_) {
     if (!ac.ground) last_normal_n_[ac.sample] = ac.normal_force();
   }
+  if (!object_.released()) return;  // slip is measured in the pull-out only (reset_slip)
   for (const ActiveContact& ac : contacts_) {
     if (ac.ground || ac.normal_force() <= 0) continue;
     const TipSample& ts = samples_[ac.sample];

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 namespace gripfarm {
 
 namespace {
@@ -19,21 +21,14 @@ ObjectBody::ObjectBody(dWorldID world, const ObjectShape& shape_m)
 
 Vec2 ObjectBody::to_world(const Vec2& rest) const {
   if (!released_) return rest;
-  const double a = angle();
-  const Vec2 r = rest - centroid_;
-  return centroid_ + displacement() +
-         Vec2(std::cos(a) * r.x() - std::sin(a) * r.y(), std::sin(a) * r.x() + std::cos(a) * r.y());
+  return centroid_ + displacement() + Eigen::Rotation2Dd(angle()) * (rest - centroid_);
 }
 
 SurfacePoint ObjectBody::query(const Vec2& p) const {
   if (!released_) return shape_.query(p);
-  const double a = angle();
-  const Vec2 d = p - centroid_ - displacement();
-  const Vec2 rest = centroid_ + Vec2(std::cos(a) * d.x() + std::sin(a) * d.y(),
-                                     -std::sin(a) * d.x() + std::cos(a) * d.y());
-  SurfacePoint q = shape_.query(rest);
-  q.normal = Vec2(std::cos(a) * q.normal.x() - std::sin(a) * q.normal.y(),
-                  std::sin(a) * q.normal.x() + std::cos(a) * q.normal.y());
+  const Eigen::Rotation2Dd turn(angle());
+  SurfacePoint q = shape_.query(centroid_ + turn.inverse() * (p - centroid_ - displacement()));
+  q.normal = turn * q.normal;
   return q;
 }
 

@@ -38,6 +38,17 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   const double reach = std::max(po.speed_mm_s * h_lift, po.pull_speed_mm_s * h) * kMetresPerMm;
   scene.set_speculative_margin(3 * reach + s.contact.margin_mm * kMetresPerMm);
 
+  // One step of dt with E moving at root_vy; false (and the outcome unstable) once a body left
+  // the scene or turned non-finite.
+  auto advance = [&](double root_vy, bool table, double dt, const char* phase) {
+    scene.step(root_vy, mu, table);
+    ++out.steps;
+    out.sim_time_s += dt;
+    out.unstable = !scene.sane();
+    if (!out.unstable && observe) observe(phase, out.sim_time_s);
+    return !out.unstable;
+  };
+
   // 1. The lift: E rises lift_mm with a cosine velocity profile peaking at speed_mm_s, from rest
   //    to rest, so the object (standing on the table) is not jerked: it comes along only if the
   //    gripper holds it, and its inertia hardly matters (F_hold must not depend on its mass).
@@ -50,14 +61,7 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
     // The mean of (1 - cos)/2 over the step, scaled so that the steps add up to lift_mm exactly.
     const double phase = 2 * std::numbers::pi * (k + 0.5) / lift_steps;
     const double vy = (1 - std::cos(phase)) * lift_m / (lift_steps * h_lift);
-    scene.step(vy, mu, true);
-    ++out.steps;
-    out.sim_time_s += h_lift;
-    if (!scene.sane()) {
-      out.unstable = true;
-      return out;
-    }
-    if (observe) observe("lift", out.sim_time_s);
+    if (!advance(vy, true, h_lift, "lift")) return out;
   }
   // ... and held there until at rest, like the hold after the descent.
   if (!scene.settle(s.simulation, h, mu, out.steps, out.sim_time_s, [&] {
@@ -92,16 +96,9 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
                          ? speed * (1 - std::cos(std::numbers::pi * (t + h / 2) / ramp_s)) / 2
                          : speed;
     scene.pull_object(v);
-    scene.step(0.0, mu, false);
+    if (!advance(0.0, false, h, "pull")) return out;
     t += h;
     travel += v * h;
-    ++out.steps;
-    out.sim_time_s += h;
-    if (!scene.sane()) {
-      out.unstable = true;
-      return out;
-    }
-    if (observe) observe("pull", out.sim_time_s);
     // A beam's centre line inside the object means its contacts were overrun (a jam): what
     // follows is not a physical state, so the pull ends with the peak held until then.
     if (scene.beams_inside_object()) {
