@@ -108,6 +108,15 @@ Outcome pagmo_run(const Problem& p, unsigned pop, const pagmo::algorithm& algori
 }
 #endif
 
+/// CMA-ES with its defaults over the problem's whole budget; the rows below vary one option.
+GaOptions cmaes_options(const Problem& p) {
+  GaOptions o;
+  o.algorithm = "cmaes";
+  o.fitness_limit = kNoLimit;
+  o.max_evaluations = p.budget;
+  return o;
+}
+
 std::vector<Algorithm> algorithms() {
   std::vector<Algorithm> a;
   // ga: the analytic bench's 200-population setting; on the gripper the scenario's own ga block.
@@ -151,27 +160,14 @@ std::vector<Algorithm> algorithms() {
         o.max_evaluations = p.budget;
         return o;
       }));
-  a.push_back(
-      ours("cmaes", "defaults: sigma0 0.3, lambda 10, IPOP <= 9 restarts", [](const Problem& p) {
-        GaOptions o;
-        o.algorithm = "cmaes";
-        o.fitness_limit = kNoLimit;
-        o.max_evaluations = p.budget;
-        return o;
-      }));
+  a.push_back(ours("cmaes", "defaults: sigma0 0.3, lambda 10, IPOP <= 9 restarts", cmaes_options));
   a.push_back(ours("cmaes", "sigma0 0.5, otherwise defaults", [](const Problem& p) {
-    GaOptions o;
-    o.algorithm = "cmaes";
-    o.fitness_limit = kNoLimit;
-    o.max_evaluations = p.budget;
+    GaOptions o = cmaes_options(p);
     o.sigma0 = 0.5;
     return o;
   }));
   a.push_back(ours("cmaes", "sigma0 0.5, lambda 160 (multimodal setting)", [](const Problem& p) {
-    GaOptions o;
-    o.algorithm = "cmaes";
-    o.fitness_limit = kNoLimit;
-    o.max_evaluations = p.budget;
+    GaOptions o = cmaes_options(p);
     o.sigma0 = 0.5;
     o.lambda = 160;
     return o;
@@ -179,10 +175,7 @@ std::vector<Algorithm> algorithms() {
   a.back().analytic_only = true;
   a.push_back(ours("cmaes", "defaults but tol_x = tol_fun = 0 (as pagmo's row below)",
                    [](const Problem& p) {
-                     GaOptions o;
-                     o.algorithm = "cmaes";
-                     o.fitness_limit = kNoLimit;
-                     o.max_evaluations = p.budget;
+                     GaOptions o = cmaes_options(p);
                      o.tol_x = 0;
                      o.tol_fun = 0;
                      return o;
