@@ -19,15 +19,17 @@ namespace {
 
 using test::kCube;
 using test::kNoLimit;
-using test::sphere_of;
 using test::rastrigin_of;
+using test::sphere_of;
 
 // The settings of the Rastrigin benchmark (docs/optimizers.md): only the budget is given, read
 // like a scenario's ga section; everything else is the scenario default (elite 5 % = 10,
 // crossover fraction 0.6, stochastic uniform on rank scaling, scattered crossover,
-// adaptive-feasible mutation). Fitness limit -1 is never reached. 200 + 104·190 = 19,960 evaluations.
+// adaptive-feasible mutation). Fitness limit -1 is never reached. 200 + 104·190 = 19,960
+// evaluations.
 GaOptions rastrigin_settings() {
-  ConfigReader r(nlohmann::json{{"population_size", 200}, {"generations", 105}, {"fitness_limit", -1}}, "ga");
+  ConfigReader r(
+      nlohmann::json{{"population_size", 200}, {"generations", 105}, {"fitness_limit", -1}}, "ga");
   GaOptions o = read_ga_options(r, 8);
   EXPECT_EQ(o.elite_count, 10);
   EXPECT_EQ(o.crossover_fraction, 0.6);
@@ -40,7 +42,10 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
 
-TEST(Ga, FindsTheOptimumOfThe8DSphereWithin1e2In4802Evaluations) {
+// The runs are deterministic (seeded, draws written out in random_draws.hpp), so the bounds below
+// sit a few times above what the GA reaches (measured: sphere 8e-6 to 9e-5 over seeds 1-5;
+// Rastrigin median 2.5e-6; at most 0.048 of random search's best): a weakened operator shows.
+TEST(Ga, FindsTheOptimumOfThe8DSphereWithin3eMinus4In4802Evaluations) {
   GaOptions o;  // default operators and crossover fraction
   o.population_size = 50;
   o.elite_count = 2;
@@ -49,18 +54,18 @@ TEST(Ga, FindsTheOptimumOfThe8DSphereWithin1e2In4802Evaluations) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     auto ga = make_optimizer(o, kCube, seed);
     EXPECT_EQ(drive(*ga, sphere_of), 50 + 99 * 48);
-    EXPECT_LT(ga->best_fitness(), 1e-2) << "seed " << seed;
+    EXPECT_LT(ga->best_fitness(), 3e-4) << "seed " << seed;
   }
 }
 
-TEST(Ga, DefaultOperatorsReachAMedianBestOfAtMost0point3On8DRastriginWith20000Evaluations) {
+TEST(Ga, DefaultOperatorsReachAMedianBestOfAtMost1eMinus5On8DRastriginWith20000Evaluations) {
   std::vector<double> best;
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
     auto ga = make_optimizer(rastrigin_settings(), kCube, seed);
     EXPECT_LE(drive(*ga, rastrigin_of), 20000);
     best.push_back(ga->best_fitness());
   }
-  EXPECT_LE(median(best), 0.3);
+  EXPECT_LE(median(best), 1e-5);
 }
 
 TEST(Ga, BeatsRandomSearchOnRastriginAtEqualBudget) {
@@ -73,7 +78,7 @@ TEST(Ga, BeatsRandomSearchOnRastriginAtEqualBudget) {
     o.max_evaluations = budget;
     auto random = make_optimizer(o, kCube, seed);
     EXPECT_EQ(drive(*random, rastrigin_of), budget);
-    EXPECT_LT(ga->best_fitness(), 0.5 * random->best_fitness()) << "seed " << seed;
+    EXPECT_LT(ga->best_fitness(), 0.1 * random->best_fitness()) << "seed " << seed;
   }
 }
 
@@ -152,11 +157,11 @@ TEST_P(GaOperators, ImprovesTheSphereManyfoldOverRandomStartsWithin2500Evaluatio
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    AllCombinations, GaOperators,
-    ::testing::Combine(::testing::Values("stochastic_uniform", "tournament", "roulette"),
-                       ::testing::Values("scattered", "intermediate", "blend"),
-                       ::testing::Values("adaptive_feasible", "gaussian")));
+INSTANTIATE_TEST_SUITE_P(AllCombinations, GaOperators,
+                         ::testing::Combine(::testing::Values("stochastic_uniform", "tournament",
+                                                              "roulette"),
+                                            ::testing::Values("scattered", "intermediate", "blend"),
+                                            ::testing::Values("adaptive_feasible", "gaussian")));
 
 }  // namespace
 }  // namespace gripfarm

@@ -83,6 +83,43 @@ TEST(Simulate, MirrorSymmetricDesignGivesMirrorSymmetricContactsWhenBothHalvesAr
   EXPECT_NEAR(r.drive_force_n[0], 0, 1e-6 * std::abs(r.drive_force_n[1]));
 }
 
+TEST(Simulate, EveryRestingContactPushesWithTheContactStiffnessTimesItsDepth) {
+  // The contact is a spring-damper (ODE's ERP/CFM from k_c and b_c): at the held, resting final
+  // state the damper carries nothing, so F_n = k_c * depth. Checked at two stiffnesses, the
+  // depth must follow.
+  int checked = 0;
+  for (const std::string& name : kScenarios) {
+    for (const double k : {1e4, 1e5}) {
+      const Scenario s = bundled(name, {"contact.stiffness_n_m=" + std::to_string(k), kThesisKind});
+      const EvalResult r = simulate_gripper(s, *s.example_genes);
+      if (r.penalised) continue;  // a stiffer contact may turn a design into a penalty
+      for (const ContactReport& c : r.contacts) {
+        if (c.depth_mm <= 0) continue;  // inside the margin, not pushing
+        EXPECT_NEAR(c.normal_force_n, k * c.depth_mm * 1e-3, 1e-4 * c.normal_force_n)
+            << name << " k " << k << " " << c.side << " sample " << c.index;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GE(checked, 2 * static_cast<int>(kScenarios.size()));  // most designs still hold
+}
+
+TEST(Simulate, AnAsymmetricObjectIsSimulatedWithBothHalvesNotAMirror) {
+  // The polygon's left and right faces differ, so the shortcut (one half mirrored) must not be
+  // taken even though use_symmetry is on: the two halves' contacts differ.
+  const Scenario s = bundled("polygon", {kThesisKind});
+  ASSERT_TRUE(s.simulation.use_symmetry);
+  const EvalResult r = simulate_gripper(s, *s.example_genes);
+  ASSERT_FALSE(r.penalised);
+  double left_n = 0, right_n = 0;
+  for (const ContactReport& c : r.contacts)
+    (c.side == "left" ? left_n : right_n) += c.normal_force_n;
+  ASSERT_GT(left_n, 0);
+  ASSERT_GT(right_n, 0);
+  EXPECT_GT(std::abs(left_n - right_n), 0.1 * right_n) << left_n << " vs " << right_n;
+  EXPECT_GT(std::abs(r.tip_left_mm[0] + r.tip_right_mm[0]), 0.01);
+}
+
 TEST(Simulate, SymmetryShortcutAgreesWithTheFullModel) {
   const EvalResult half = simulate_example("cylinder", {kThesisKind});
   const EvalResult full =
