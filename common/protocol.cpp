@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <initializer_list>
 #include <limits>
 #include <optional>
@@ -84,7 +85,15 @@ std::vector<double> genes_of(const json& v, const std::string& where) {
   return out;
 }
 
-json envelope(const char* type) { return json{{"type", type}, {"protocol", kProtocolVersion}}; }
+void check_version(int version) {
+  if (version < kOldestProtocolVersion || version > kProtocolVersion) {
+    fail("protocol", "version " + std::to_string(version) + " not supported (this build speaks " +
+                         std::to_string(kOldestProtocolVersion) + " to " +
+                         std::to_string(kProtocolVersion) + ")");
+  }
+}
+
+json envelope(const char* type, int version) { return json{{"type", type}, {"protocol", version}}; }
 
 // ---- fast paths for the two hot messages --------------------------------------------------
 // `results` and `jobs` exactly as this implementation writes them (compact, fields in our
@@ -101,6 +110,15 @@ class FastReader {
     return true;
   }
   bool at_end() const { return pos_ == s_.size(); }
+  /// A supported protocol version, written as one digit.
+  bool version(int& out) {
+    if (pos_ >= s_.size()) return false;
+    const int v = s_[pos_] - '0';
+    if (v < kOldestProtocolVersion || v > kProtocolVersion) return false;
+    ++pos_;
+    out = v;
+    return true;
+  }
   bool peek(char c) const { return pos_ < s_.size() && s_[pos_] == c; }
   /// A JSON string without escapes or control/non-ASCII bytes.
   bool plain_string(std::string& out) {
@@ -165,9 +183,12 @@ class FastReader {
   std::size_t pos_{0};
 };
 
-std::optional<ResultsMsg> fast_results(std::string_view payload) {
+std::optional<ResultsMsg> fast_results(std::string_view payload, int& version) {
   FastReader r(payload);
-  if (!r.lit(R"({"type":"results","protocol":1,"results":[)")) return std::nullopt;
+  if (!r.lit(R"({"type":"results","protocol":)") || !r.version(version) ||
+      !r.lit(R"(,"results":[)")) {
+    return std::nullopt;
+  }
   ResultsMsg m;
   std::string reason;
   do {
@@ -195,11 +216,13 @@ std::optional<ResultsMsg> fast_results(std::string_view payload) {
   return m;
 }
 
-std::optional<JobsMsg> fast_jobs(std::string_view payload) {
+std::optional<JobsMsg> fast_jobs(std::string_view payload, int& version) {
   FastReader r(payload);
   JobsMsg m;
-  if (!r.lit(R"({"type":"jobs","protocol":1,"run_id":)") || !r.plain_string(m.run_id))
+  if (!r.lit(R"({"type":"jobs","protocol":)") || !r.version(version) || !r.lit(R"(,"run_id":)") ||
+      !r.plain_string(m.run_id)) {
     return std::nullopt;
+  }
   if (!r.lit(R"(,"scenario_hash":)") || !r.plain_string(m.scenario_hash) ||
       m.scenario_hash.empty()) {
     return std::nullopt;
@@ -224,9 +247,9 @@ std::optional<JobsMsg> fast_jobs(std::string_view payload) {
 }  // namespace
 
 /// Results without diagnostics, written directly (same fields and order as job_result_to_json).
-static std::string encode_plain_results(const ResultsMsg& m) {
+static std::string encode_plain_results(const ResultsMsg& m, int version) {
   std::string out =
-      R"({"type":"results","protocol":)" + std::to_string(kProtocolVersion) + R"(,"results":[)";
+      R"({"type":"results","protocol":)" + std::to_string(version) + R"(,"results":[)";
   for (std::size_t i = 0; i < m.results.size(); ++i) {
     const JobResult& r = m.results[i];
     check_job_id(r.job_id);
@@ -334,6 +357,23 @@ JobResult job_result_from_json(const json& j) {
   return out;
 }
 
+std::string fnv1a64_hex(std::string_view text, std::uint64_t basis) {
+  std::uint64_t h = basis;
+  for (const char c : text) {
+    h ^= static_cast<unsigned char>(c);
+    h *= kFnv1a64Prime;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+std::string scenario_hash_for_protocol(const Scenario& scenario, int version) {
+  check_version(version);
+  return version == 1 ? fnv1a64_hex(scenario.source.dump(), kProtocol1HashBasis)
+                      : scenario_hash(scenario);
+}
+
 std::string json_number_text(double value) {
   if (!std::isfinite(value)) fail("number", "must be finite");
   char buf[32];
@@ -355,10 +395,11 @@ std::string genes_to_json_text(const std::vector<double>& genes) {
 }
 
 std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
-                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs) {
-  std::string out = R"({"type":"jobs","protocol":)" + std::to_string(kProtocolVersion) +
-                    R"(,"run_id":)" + json(run_id).dump() + R"(,"scenario_hash":)" +
-                    json(scenario_hash).dump();
+                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs,
+                        int version) {
+  check_version(version);
+  std::string out = R"({"type":"jobs","protocol":)" + std::to_string(version) + R"(,"run_id":)" +
+                    json(run_id).dump() + R"(,"scenario_hash":)" + json(scenario_hash).dump();
   if (scenario != nullptr) out += R"(,"scenario":)" + scenario->dump();
   out += R"(,"jobs":[)";
   for (std::size_t i = 0; i < jobs.size(); ++i) {
@@ -374,9 +415,10 @@ std::string encode_jobs(const std::string& run_id, const std::string& scenario_h
   return out;
 }
 
-std::string encode(const Message& message) {
+std::string encode(const Message& message, int version) {
+  check_version(version);
   std::string fast;
-  json j = envelope(message_type(message).c_str());
+  json j = envelope(message_type(message).c_str(), version);
   std::visit(Overloaded{
                  [&](const HelloMsg& m) {
                    if (m.slots < 1) fail("hello.slots", "must be >= 1");
@@ -408,7 +450,8 @@ std::string encode(const Message& message) {
                  [&](const ResultsMsg& m) {
                    if (std::none_of(m.results.begin(), m.results.end(),
                                     [](const JobResult& r) { return has_diagnostics(r.result); })) {
-                     fast = encode_plain_results(m);  // quick objectives: no JSON tree per result
+                     fast = encode_plain_results(
+                         m, version);  // quick objectives: no JSON tree per result
                      return;
                    }
                    json results = json::array();
@@ -428,15 +471,22 @@ std::string encode(const Message& message) {
   return fast.empty() ? j.dump() : fast;
 }
 
-Message decode(std::string_view payload, std::size_t max_bytes) {
+Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
+  int fast_version = 0;
   if (payload.size() > max_bytes) {
     fail("message", "oversized (" + std::to_string(payload.size()) + " bytes > limit " +
                         std::to_string(max_bytes) + ")");
   }
   if (payload.starts_with(R"({"type":"results",)")) {
-    if (auto m = fast_results(payload)) return std::move(*m);
+    if (auto m = fast_results(payload, fast_version)) {
+      if (version != nullptr) *version = fast_version;
+      return std::move(*m);
+    }
   } else if (payload.starts_with(R"({"type":"jobs",)")) {
-    if (auto m = fast_jobs(payload)) return std::move(*m);
+    if (auto m = fast_jobs(payload, fast_version)) {
+      if (version != nullptr) *version = fast_version;
+      return std::move(*m);
+    }
   }
   json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) fail("message", "not valid JSON");
@@ -444,11 +494,14 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
   const json& type_field = field(j, "message", "type");
   if (!type_field.is_string()) fail("message.type", "must be a string");
   const std::string type = type_field.get<std::string>();
-  const json& version = field(j, type, "protocol");
-  if (!version.is_number_integer() || version.get<long long>() != kProtocolVersion) {
-    fail(type + ".protocol", "version " + version.dump() + " not supported (expected " +
+  const json& given = field(j, type, "protocol");
+  if (!given.is_number_integer() || given.get<long long>() < kOldestProtocolVersion ||
+      given.get<long long>() > kProtocolVersion) {
+    fail(type + ".protocol", "version " + given.dump() + " not supported (expected " +
+                                 std::to_string(kOldestProtocolVersion) + " to " +
                                  std::to_string(kProtocolVersion) + ")");
   }
+  if (version != nullptr) *version = static_cast<int>(given.get<long long>());
 
   if (type == "hello") {
     only_keys(j, type, {"type", "protocol", "host", "pid", "slots"});

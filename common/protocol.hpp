@@ -14,12 +14,22 @@
 #include <nlohmann/json.hpp>
 
 #include "common/eval_result.hpp"
+#include "common/scenario.hpp"
 
 namespace gripfarm {
 
-/// Version every message carries in its "protocol" field; a message with another version is
+/// Version every message carries in its "protocol" field (docs/protocol.md). Version 2 fixed the
+/// scenario hash's FNV-1a offset basis; version 1 had a digit missing from it.
+inline constexpr int kProtocolVersion = 2;
+/// Oldest version still decoded and spoken: the coordinator answers a version-1 `hello` in
+/// version 1 with the version-1 scenario hash (scenario_hash_for_protocol). Other versions are
 /// dropped.
-inline constexpr int kProtocolVersion = 1;
+inline constexpr int kOldestProtocolVersion = 1;
+/// FNV-1a 64's offset basis and prime (the standard ones).
+inline constexpr std::uint64_t kFnv1a64OffsetBasis = 14695981039346656037ULL;
+inline constexpr std::uint64_t kFnv1a64Prime = 1099511628211ULL;
+/// The offset basis protocol version 1 used by mistake (the standard one without its last digit).
+inline constexpr std::uint64_t kProtocol1HashBasis = 1469598103934665603ULL;
 /// Default largest accepted message payload, bytes (both sides; configurable).
 inline constexpr std::size_t kDefaultMaxMessageBytes = 16u << 20;
 /// Job ids are integers in [1, kMaxJobId] so that any JSON implementation holds them exactly.
@@ -108,13 +118,24 @@ using Message = std::variant<HelloMsg, WelcomeMsg, HeartbeatMsg, JobsMsg, Result
 /// The "type" field of a message, e.g. "jobs".
 std::string message_type(const Message& message);
 
-/// Serialises to the wire form (compact JSON text). Throws ProtocolError for a message that
-/// would not validate (non-finite genes or fitness, job id out of range, slots < 1).
-std::string encode(const Message& message);
+/// Serialises to the wire form (compact JSON text) of protocol `version` (kOldestProtocolVersion
+/// to kProtocolVersion; the messages' fields are the same in both). Throws ProtocolError for a
+/// message that would not validate (non-finite genes or fitness, job id out of range, slots < 1)
+/// or an unsupported version.
+std::string encode(const Message& message, int version = kProtocolVersion);
 
-/// Parses and strictly validates one payload of at most `max_bytes`. Throws ProtocolError naming
-/// the first problem (size, JSON syntax, type, version, field).
-Message decode(std::string_view payload, std::size_t max_bytes = kDefaultMaxMessageBytes);
+/// Parses and strictly validates one payload of at most `max_bytes`, of any supported version;
+/// stores the payload's version in `*version` when given. Throws ProtocolError naming the first
+/// problem (size, JSON syntax, type, version, field).
+Message decode(std::string_view payload, std::size_t max_bytes = kDefaultMaxMessageBytes,
+               int* version = nullptr);
+
+/// FNV-1a 64 of `text`'s bytes with offset basis `basis`, as 16 lower-case hex digits.
+std::string fnv1a64_hex(std::string_view text, std::uint64_t basis = kFnv1a64OffsetBasis);
+/// The scenario hash a peer of protocol `version` expects in `jobs.scenario_hash`: FNV-1a 64 of
+/// the scenario document's compact dump (keys sorted), i.e. scenario_hash() for version 2; with
+/// the basis kProtocol1HashBasis for version 1. Throws ProtocolError for another version.
+std::string scenario_hash_for_protocol(const Scenario& scenario, int version);
 
 /// The wire object of one result, {"job_id", "status", "reason", "fitness", "wall_time_s",
 /// "diagnostics"?}; diagnostics are left out for a result with no simulation data.
@@ -137,6 +158,7 @@ struct PreparedJob {
 };
 /// The same wire text as encode(JobsMsg{...}) up to number formatting, built without a JSON tree.
 std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
-                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs);
+                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs,
+                        int version = kProtocolVersion);
 
 }  // namespace gripfarm

@@ -423,7 +423,7 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
 }
 
 std::string scenario_hash(const Scenario& scenario) {
-  std::uint64_t h = 1469598103934665603ULL;
+  std::uint64_t h = 14695981039346656037ULL;  // FNV-1a 64 offset basis (protocol version 2)
   for (unsigned char c : scenario.source.dump()) {
     h ^= c;
     h *= 1099511628211ULL;

@@ -46,6 +46,7 @@ struct WorkerState {
   std::string identity;
   std::string name;  ///< host:pid, for logs and the journal
   int slots{1};
+  int protocol{kProtocolVersion};  ///< the version of its hello: it is answered in that version
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
   bool disabled{false};
@@ -79,7 +80,8 @@ class Coordinator::Impl {
         options_(std::move(options)),
         optimizer_(std::move(optimizer)),
         paths_{options_.run_dir},
-        hash_(scenario_hash(scenario_)) {
+        hash_(scenario_hash(scenario_)),
+        hash_v1_(scenario_hash_for_protocol(scenario_, 1)) {
     if (options_.run_dir.empty()) throw std::runtime_error("--run-dir: required");
     if (!optimizer_) throw std::invalid_argument("coordinator: no optimiser");
     // Bound before the run directory is touched, so a bad endpoint leaves nothing behind.
@@ -428,7 +430,9 @@ class Coordinator::Impl {
     if (msg_jobs.empty()) return 0;
     journal_->append(lines);  // on disk before the worker can answer
     const std::size_t sent = msg_jobs.size();
-    const std::string payload = encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
+    const std::string payload =
+        encode_jobs(run_id_, w.protocol == 1 ? hash_v1_ : hash_,
+                    w.knows_scenario ? nullptr : &scenario_.source, msg_jobs, w.protocol);
     if (!send_payload(w.identity, payload)) return 0;
     w.knows_scenario = true;
     return sent;
@@ -437,7 +441,13 @@ class Coordinator::Impl {
   // ---- messaging --------------------------------------------------------------------------
 
   /// False (and the worker removed) when the peer is gone.
-  bool send_to(const std::string& identity, const Message& message) { return send_payload(identity, encode(message)); }
+  bool send_to(const std::string& identity, const Message& message, int version = 0) {
+    if (version == 0) {
+      const auto w = workers_.find(identity);
+      version = w == workers_.end() ? kProtocolVersion : w->second.protocol;
+    }
+    return send_payload(identity, encode(message, version));
+  }
 
   bool send_payload(const std::string& identity, const std::string& payload) {
     try {
@@ -491,21 +501,22 @@ class Coordinator::Impl {
 
   void handle(const std::string& identity, std::string_view payload) {
     Message message;
+    int version = kProtocolVersion;
     try {
-      message = decode(payload, options_.max_message_bytes);
+      message = decode(payload, options_.max_message_bytes, &version);
     } catch (const ProtocolError& e) {
       log("dropped message from " + worker_name(identity) + ": " + e.what());
       return;
     }
     const auto now = Clock::now();
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
-      register_worker(identity, *hello, now);
+      register_worker(identity, *hello, now, version);
       return;
     }
     const auto it = workers_.find(identity);
     if (it == workers_.end()) {
       log("message (" + message_type(message) + ") from " + worker_name(identity) + "; asking it to say hello");
-      send_to(identity, ReconnectMsg{});
+      send_to(identity, ReconnectMsg{}, version);
       return;
     }
     WorkerState& w = it->second;
@@ -522,17 +533,23 @@ class Coordinator::Impl {
     }
   }
 
-  void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now) {
+  void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now,
+                       int version) {
     if (workers_.contains(identity)) remove_worker(identity);  // it restarted: its jobs are gone
     WorkerState w;
     w.identity = identity;
     w.name = hello.host + ":" + std::to_string(hello.pid);
     w.slots = hello.slots;
+    w.protocol = version;
     w.last_heard = now;
     workers_.emplace(identity, std::move(w));
     lru_.push_front(identity);
     log(workers_.at(identity).name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
-        std::to_string(workers_.size()) + " worker(s)");
+        std::to_string(workers_.size()) + " worker(s)" +
+        (version == kProtocolVersion
+             ? std::string()
+             : "; it speaks protocol " + std::to_string(version) + " (scenario hash " +
+                   scenario_hash_for_protocol(scenario_, version) + ")"));
     send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()), options_.liveness,
                                  options_.max_message_bytes});
   }
@@ -677,6 +694,7 @@ class Coordinator::Impl {
   std::unique_ptr<Optimizer> optimizer_;
   RunPaths paths_;
   std::string hash_;
+  std::string hash_v1_;  ///< what protocol-1 workers expect (docs/protocol.md, "Version 1 peers")
   std::string run_id_;
   std::unique_ptr<Journal> journal_;
   std::unique_ptr<HistoryWriter> history_;

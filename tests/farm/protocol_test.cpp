@@ -4,6 +4,7 @@
 #include "common/protocol.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -48,16 +49,21 @@ TEST(Protocol, HeartbeatByeAndReconnectRoundTrip) {
 }
 
 TEST(Protocol, JobsRoundTripWithAndWithoutTheScenario) {
-  JobsMsg jobs{"run1", "00ff", nlohmann::json{{"objective", "sphere"}}, {{1, {0.5, -0.0, 1e-300}}, {kMaxJobId, {3.0}}}};
+  JobsMsg jobs{"run1",
+               "00ff",
+               nlohmann::json{{"objective", "sphere"}},
+               {{1, {0.5, -0.0, 1e-300}}, {kMaxJobId, {3.0}}}};
   EXPECT_EQ(std::get<JobsMsg>(round_trip(jobs)), jobs);
   jobs.scenario.reset();
   const auto back = std::get<JobsMsg>(round_trip(jobs));
   EXPECT_EQ(back, jobs);
-  EXPECT_TRUE(std::signbit(back.jobs[0].genes[1])) << "-0.0 must stay -0.0 (genes are compared bit for bit)";
+  EXPECT_TRUE(std::signbit(back.jobs[0].genes[1]))
+      << "-0.0 must stay -0.0 (genes are compared bit for bit)";
 }
 
 TEST(Protocol, GenesRoundTripBitForBit) {
-  const std::vector<double> genes{0.1, 1.0 / 3.0, -2.5e-17, 5.119999999999999, std::nextafter(1.0, 2.0)};
+  const std::vector<double> genes{0.1, 1.0 / 3.0, -2.5e-17, 5.119999999999999,
+                                  std::nextafter(1.0, 2.0)};
   const auto back = std::get<JobsMsg>(round_trip(JobsMsg{"r", "h", std::nullopt, {{7, genes}}}));
   for (std::size_t i = 0; i < genes.size(); ++i) {
     EXPECT_EQ(std::memcmp(&genes[i], &back.jobs[0].genes[i], sizeof(double)), 0) << i;
@@ -99,27 +105,46 @@ TEST(Protocol, RejectRoundTrips) {
   EXPECT_EQ(std::get<RejectMsg>(round_trip(reject)), reject);
 }
 
-TEST(Protocol, RefusesGarbageBytes) { expect_refused(std::string("\xff\x00\x13garbage", 10), "not valid JSON"); }
+TEST(Protocol, RefusesGarbageBytes) {
+  expect_refused(std::string("\xff\x00\x13garbage", 10), "not valid JSON");
+}
 
-TEST(Protocol, RefusesMalformedJson) { expect_refused(R"({"type":"hello","protocol":)", "not valid JSON"); }
+TEST(Protocol, RefusesMalformedJson) {
+  expect_refused(R"({"type":"hello","protocol":)", "not valid JSON");
+}
 
 TEST(Protocol, RefusesANonObject) { expect_refused("[1,2,3]", "must be a JSON object"); }
 
-TEST(Protocol, RefusesAnUnknownType) { expect_refused(R"({"type":"gossip","protocol":1})", "unknown type"); }
+TEST(Protocol, RefusesAnUnknownType) {
+  expect_refused(R"({"type":"gossip","protocol":2})", "unknown type");
+}
 
 TEST(Protocol, RefusesAWrongProtocolVersion) {
-  expect_refused(R"({"type":"heartbeat","protocol":2})", "version 2 not supported");
+  expect_refused(R"({"type":"heartbeat","protocol":3})", "version 3 not supported");
+  expect_refused(R"({"type":"heartbeat","protocol":0})", "version 0 not supported");
+  expect_refused(R"({"type":"heartbeat","protocol":"2"})", "not supported");
   expect_refused(R"({"type":"heartbeat"})", "protocol: missing");
+  // The fast paths give up on an unsupported version and the general path names it.
+  expect_refused(
+      R"({"type":"results","protocol":3,"results":[{"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.0}]})",
+      "version 3 not supported");
+  expect_refused(
+      R"({"type":"jobs","protocol":0,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[1.0]}]})",
+      "version 0 not supported");
 }
 
 TEST(Protocol, RefusesAnOversizedPayload) {
-  expect_refused(R"({"type":"heartbeat","protocol":1,"pad":")" + std::string(5000, 'x') + "\"}", "oversized");
+  expect_refused(R"({"type":"heartbeat","protocol":2,"pad":")" + std::string(5000, 'x') + "\"}",
+                 "oversized");
 }
 
-TEST(Protocol, RefusesUnknownFields) { expect_refused(R"({"type":"heartbeat","protocol":1,"extra":1})", "unknown field"); }
+TEST(Protocol, RefusesUnknownFields) {
+  expect_refused(R"({"type":"heartbeat","protocol":2,"extra":1})", "unknown field");
+}
 
 TEST(Protocol, RefusesNaNOrMissingFitness) {
-  const std::string head = R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"ok","reason":null,)";
+  const std::string head =
+      R"({"type":"results","protocol":2,"results":[{"job_id":1,"status":"ok","reason":null,)";
   expect_refused(head + R"("fitness":NaN,"wall_time_s":0}]})", "not valid JSON");
   expect_refused(head + R"("fitness":null,"wall_time_s":0}]})", "fitness");
   expect_refused(head + R"("fitness":"1.0","wall_time_s":0}]})", "fitness");
@@ -127,40 +152,56 @@ TEST(Protocol, RefusesNaNOrMissingFitness) {
 }
 
 TEST(Protocol, RefusesResultsWithBadStatusReasonOrJobId) {
-  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"great","reason":null,"fitness":1,"wall_time_s":0}]})", "status");
-  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":1,"status":"penalty","reason":"bored","fitness":1,"wall_time_s":0}]})", "reason");
-  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":0,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})", "job_id");
-  expect_refused(R"({"type":"results","protocol":1,"results":[{"job_id":-3,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})", "job_id");
-  expect_refused(R"({"type":"results","protocol":1,"results":[]})", "non-empty");
+  expect_refused(
+      R"({"type":"results","protocol":2,"results":[{"job_id":1,"status":"great","reason":null,"fitness":1,"wall_time_s":0}]})",
+      "status");
+  expect_refused(
+      R"({"type":"results","protocol":2,"results":[{"job_id":1,"status":"penalty","reason":"bored","fitness":1,"wall_time_s":0}]})",
+      "reason");
+  expect_refused(
+      R"({"type":"results","protocol":2,"results":[{"job_id":0,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})",
+      "job_id");
+  expect_refused(
+      R"({"type":"results","protocol":2,"results":[{"job_id":-3,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})",
+      "job_id");
+  expect_refused(R"({"type":"results","protocol":2,"results":[]})", "non-empty");
 }
 
 TEST(Protocol, RefusesJobsWithoutFiniteGenes) {
-  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[1,"x"]}]})", "genes");
-  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[]}]})", "genes");
-  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1]}]})", "scenario_hash");
+  expect_refused(
+      R"({"type":"jobs","protocol":2,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[1,"x"]}]})",
+      "genes");
+  expect_refused(
+      R"({"type":"jobs","protocol":2,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[]}]})",
+      "genes");
+  expect_refused(
+      R"({"type":"jobs","protocol":2,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1]}]})",
+      "scenario_hash");
 }
 
 TEST(Protocol, RefusesAHelloWithoutSlots) {
-  expect_refused(R"({"type":"hello","protocol":1,"host":"h","pid":1})", "slots");
-  expect_refused(R"({"type":"hello","protocol":1,"host":"h","pid":1,"slots":0})", "slots");
+  expect_refused(R"({"type":"hello","protocol":2,"host":"h","pid":1})", "slots");
+  expect_refused(R"({"type":"hello","protocol":2,"host":"h","pid":1,"slots":0})", "slots");
 }
 
 TEST(Protocol, RefusesARejectWithAnUnknownError) {
-  expect_refused(R"({"type":"reject","protocol":1,"job_ids":[1],"error":"tired"})", "error");
+  expect_refused(R"({"type":"reject","protocol":2,"job_ids":[1],"error":"tired"})", "error");
 }
 
 TEST(Protocol, EncodeRefusesNonFiniteValues) {
-  EXPECT_THROW(encode(ResultsMsg{{{1, ok_result(std::numeric_limits<double>::quiet_NaN())}}}), ProtocolError);
-  EXPECT_THROW(encode(JobsMsg{"r", "h", std::nullopt, {{1, {std::numeric_limits<double>::infinity()}}}}), ProtocolError);
+  EXPECT_THROW(encode(ResultsMsg{{{1, ok_result(std::numeric_limits<double>::quiet_NaN())}}}),
+               ProtocolError);
+  EXPECT_THROW(
+      encode(JobsMsg{"r", "h", std::nullopt, {{1, {std::numeric_limits<double>::infinity()}}}}),
+      ProtocolError);
   EXPECT_THROW(encode(JobsMsg{"r", "h", std::nullopt, {{0, {1.0}}}}), ProtocolError);
 }
-
 
 // The compact forms this implementation writes are read by a fast path; the general parser reads
 // everything else. Both must agree on what they accept and on the values.
 TEST(Protocol, FastAndGeneralPathsAgreeOnResults) {
   const std::string compact =
-      R"({"type":"results","protocol":1,"results":[{"job_id":7,"status":"ok","reason":null,"fitness":0.1,"wall_time_s":0.25},)"
+      R"({"type":"results","protocol":2,"results":[{"job_id":7,"status":"ok","reason":null,"fitness":0.1,"wall_time_s":0.25},)"
       R"({"job_id":9007199254740991,"status":"penalty","reason":"timeout","fitness":-0.0,"wall_time_s":3}]})";
   std::string spaced = compact;  // same document, but not in the compact form: general path
   spaced.insert(1, " ");
@@ -181,28 +222,122 @@ TEST(Protocol, FastAndGeneralPathsAgreeOnResults) {
 }
 
 TEST(Protocol, FastPathStillRefusesBadValues) {
-  const std::string head = R"({"type":"results","protocol":1,"results":[)";
-  expect_refused(head + R"({"job_id":0,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1}]})", "job_id");
-  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":-0.1}]})", "wall_time_s");
-  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1e999,"wall_time_s":0.1}]})", "not valid JSON");  // as the general parser says
-  expect_refused(head + R"({"job_id":1,"status":"penalty","reason":"bored","fitness":1.0,"wall_time_s":0.1}]})", "reason");
-  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1,"x":1}]})", "unknown field");
-  expect_refused(head + R"({"job_id":1,"status":"ok","reason":null,"fitness":01,"wall_time_s":0.1}]})", "not valid JSON");
+  const std::string head = R"({"type":"results","protocol":2,"results":[)";
+  expect_refused(
+      head + R"({"job_id":0,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1}]})",
+      "job_id");
+  expect_refused(
+      head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":-0.1}]})",
+      "wall_time_s");
+  expect_refused(
+      head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1e999,"wall_time_s":0.1}]})",
+      "not valid JSON");  // as the general parser says
+  expect_refused(
+      head +
+          R"({"job_id":1,"status":"penalty","reason":"bored","fitness":1.0,"wall_time_s":0.1}]})",
+      "reason");
+  expect_refused(
+      head + R"({"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.1,"x":1}]})",
+      "unknown field");
+  expect_refused(
+      head + R"({"job_id":1,"status":"ok","reason":null,"fitness":01,"wall_time_s":0.1}]})",
+      "not valid JSON");
   expect_refused(head + R"(]})", "non-empty");
-  const std::string jobs = R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[)";
+  const std::string jobs =
+      R"({"type":"jobs","protocol":2,"run_id":"r","scenario_hash":"h","jobs":[)";
   expect_refused(jobs + R"({"job_id":1,"genes":[]}]})", "genes");
   expect_refused(jobs + R"({"job_id":1,"genes":[1.0,1e999]}]})", "not valid JSON");
-  expect_refused(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1.0]}]})",
-                 "scenario_hash");
+  expect_refused(
+      R"({"type":"jobs","protocol":2,"run_id":"r","scenario_hash":"","jobs":[{"job_id":1,"genes":[1.0]}]})",
+      "scenario_hash");
 }
 
 TEST(Protocol, FastPathReadsCompactJobs) {
-  const JobsMsg m{"run", "abcd", std::nullopt, {JobSpec{3, {0.1, -0.0, 1e-300, 5.0}}, JobSpec{4, {2.5}}}};
-  const auto back = std::get<JobsMsg>(decode(encode_jobs("run", "abcd", nullptr,
-                                                        {PreparedJob{3, genes_to_json_text(m.jobs[0].genes)},
-                                                         PreparedJob{4, genes_to_json_text(m.jobs[1].genes)}})));
+  const JobsMsg m{
+      "run", "abcd", std::nullopt, {JobSpec{3, {0.1, -0.0, 1e-300, 5.0}}, JobSpec{4, {2.5}}}};
+  const auto back =
+      std::get<JobsMsg>(decode(encode_jobs("run", "abcd", nullptr,
+                                           {PreparedJob{3, genes_to_json_text(m.jobs[0].genes)},
+                                            PreparedJob{4, genes_to_json_text(m.jobs[1].genes)}})));
   EXPECT_EQ(back, m);
   EXPECT_TRUE(std::signbit(back.jobs[0].genes[1]));
+}
+
+// ---- versions -----------------------------------------------------------------------------
+
+TEST(ProtocolVersion, MessagesCarryVersion2AndReportIt) {
+  EXPECT_EQ(kProtocolVersion, 2);
+  const std::vector<Message> all{HelloMsg{"h", 1, 1},
+                                 WelcomeMsg{"r", 100, 3, 4096},
+                                 HeartbeatMsg{},
+                                 JobsMsg{"r", "h", std::nullopt, {{1, {0.5}}}},
+                                 ResultsMsg{{{1, ok_result(1.5)}}},
+                                 RejectMsg{{1}, "bad_job", "d"},
+                                 ByeMsg{},
+                                 ReconnectMsg{}};
+  for (const Message& m : all) {
+    const std::string text = encode(m);
+    EXPECT_NE(text.find(R"("protocol":2)"), std::string::npos) << text;
+    int version = 0;
+    const Message back = decode(text, kDefaultMaxMessageBytes, &version);
+    EXPECT_EQ(version, 2) << text;
+    EXPECT_EQ(message_type(back), message_type(m));
+  }
+}
+
+TEST(ProtocolVersion, Version1MessagesAreReadAndWrittenForVersion1Peers) {
+  const std::vector<Message> all{HelloMsg{"h", 1, 1},
+                                 WelcomeMsg{"r", 100, 3, 4096},
+                                 HeartbeatMsg{},
+                                 JobsMsg{"r", "h", nlohmann::json{{"a", 1}}, {{1, {0.5}}}},
+                                 JobsMsg{"r", "h", std::nullopt, {{2, {0.25, -1.0}}}},  // fast path
+                                 ResultsMsg{{{1, ok_result(1.5)}}},                     // fast path
+                                 RejectMsg{{1}, "bad_job", "d"},
+                                 ByeMsg{},
+                                 ReconnectMsg{}};
+  for (const Message& m : all) {
+    const std::string text = encode(m, 1);
+    EXPECT_NE(text.find(R"("protocol":1)"), std::string::npos) << text;
+    EXPECT_EQ(text.find(R"("protocol":2)"), std::string::npos) << text;
+    int version = 0;
+    const Message back = decode(text, kDefaultMaxMessageBytes, &version);
+    EXPECT_EQ(version, 1) << text;
+    EXPECT_EQ(message_type(back), message_type(m));
+  }
+  const std::string genes = genes_to_json_text({0.5});
+  const std::string jobs = encode_jobs("r", "h", nullptr, {{3, genes}}, 1);
+  EXPECT_TRUE(jobs.starts_with(R"({"type":"jobs","protocol":1,)")) << jobs;
+  int version = 0;
+  EXPECT_EQ(std::get<JobsMsg>(decode(jobs, kDefaultMaxMessageBytes, &version)).jobs[0].job_id, 3u);
+  EXPECT_EQ(version, 1);
+}
+
+TEST(ProtocolVersion, EncodeRefusesUnsupportedVersions) {
+  EXPECT_THROW(encode(HeartbeatMsg{}, 0), ProtocolError);
+  EXPECT_THROW(encode(HeartbeatMsg{}, 3), ProtocolError);
+  EXPECT_THROW(encode_jobs("r", "h", nullptr, {}, 3), ProtocolError);
+}
+
+// ---- scenario hash --------------------------------------------------------------------------
+
+TEST(ScenarioHash, Fnv1a64MatchesThePublishedTestVectors) {
+  // Fowler/Noll/Vo's FNV-1a 64 test vectors: the empty string hashes to the offset basis.
+  EXPECT_EQ(fnv1a64_hex(""), "cbf29ce484222325");
+  EXPECT_EQ(fnv1a64_hex("a"), "af63dc4c8601ec8c");
+  EXPECT_EQ(fnv1a64_hex("foobar"), "85944171f73967e8");
+  EXPECT_EQ(kFnv1a64OffsetBasis, 0xcbf29ce484222325ULL);
+  EXPECT_EQ(kProtocol1HashBasis, kFnv1a64OffsetBasis / 10);  // version 1 lost the last digit
+}
+
+TEST(ScenarioHash, Version2IsFnv1aOfTheCompactDumpAndVersion1KeepsTheOldBasis) {
+  const Scenario s = parse_scenario(
+      nlohmann::json{{"objective", "sphere"}, {"dimension", 3}, {"name", "h\xc3\xa9"}});
+  const std::string dump = s.source.dump();
+  EXPECT_EQ(scenario_hash(s), fnv1a64_hex(dump));
+  EXPECT_EQ(scenario_hash_for_protocol(s, 2), fnv1a64_hex(dump));
+  EXPECT_EQ(scenario_hash_for_protocol(s, 1), fnv1a64_hex(dump, 1469598103934665603ULL));
+  EXPECT_NE(scenario_hash_for_protocol(s, 1), scenario_hash_for_protocol(s, 2));
+  EXPECT_THROW(scenario_hash_for_protocol(s, 3), ProtocolError);
 }
 
 }  // namespace
