@@ -6,6 +6,7 @@ packages=(
   build-essential cmake pkg-config git
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
+  python3-zmq
 )
 missing=()
 for p in "${packages[@]}"; do
