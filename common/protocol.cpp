@@ -9,6 +9,8 @@
 #include <optional>
 #include <system_error>
 
+#include "common/scenario.hpp"
+
 namespace gripfarm {
 
 namespace {
@@ -450,8 +452,8 @@ std::string encode(const Message& message, int version) {
                  [&](const ResultsMsg& m) {
                    if (std::none_of(m.results.begin(), m.results.end(),
                                     [](const JobResult& r) { return has_diagnostics(r.result); })) {
-                     fast = encode_plain_results(
-                         m, version);  // quick objectives: no JSON tree per result
+                     // Quick objectives: no JSON tree per result.
+                     fast = encode_plain_results(m, version);
                      return;
                    }
                    json results = json::array();

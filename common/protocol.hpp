@@ -14,9 +14,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/eval_result.hpp"
-#include "common/scenario.hpp"
 
 namespace gripfarm {
+
+struct Scenario;
 
 /// Version every message carries in its "protocol" field (docs/protocol.md). Version 2 fixed the
 /// scenario hash's FNV-1a offset basis; version 1 had a digit missing from it.

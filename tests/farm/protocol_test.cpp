@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/scenario.hpp"
+
 namespace gripfarm {
 namespace {
 

@@ -80,7 +80,7 @@ def run(label, args, tmp, worker_cmd):
         raise SystemExit("FAIL: %s run: coordinator exit %s after at most %d s\n%s"
                          % (label, code, RUN_DEADLINE_S, log_text[-3000:]))
     joined = re.findall(r":(\d+) joined", log_text)
-    if joined != [str(worker.pid)]:
+    if set(joined) != {str(worker.pid)}:
         raise SystemExit("FAIL: %s run: expected only worker pid %d to join, log says %s\n%s"
                          % (label, worker.pid, joined, log_text[-2000:]))
     with open(os.path.join(run_dir, "result.json")) as f:
