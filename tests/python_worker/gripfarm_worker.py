@@ -243,8 +243,10 @@ class Evaluation:
         if code != 0:
             return ("reject", "gripfarm eval exited %d: %s" % (code, stderr.strip()))
         self.output.seek(0)
+        text = self.output.read()
+        self.output.close()
         try:
-            out = json.loads(self.output.read().decode("utf-8"))
+            out = json.loads(text.decode("utf-8"))
         except ValueError as e:
             return ("reject", "gripfarm eval printed no JSON: %s" % e)
         result = {k: out[k] for k in ("status", "reason", "fitness")}
@@ -259,6 +261,7 @@ class Evaluation:
                 pass
             self.proc.wait()
             self.proc.stderr.close()
+            self.output.close()
             self.proc = None
 
 
