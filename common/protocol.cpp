@@ -8,6 +8,8 @@
 #include <optional>
 #include <system_error>
 
+#include "common/json_limits.hpp"
+
 namespace gripfarm {
 
 namespace {
@@ -438,6 +440,7 @@ Message decode(std::string_view payload, std::size_t max_bytes) {
   } else if (payload.starts_with(R"({"type":"jobs",)")) {
     if (auto m = fast_jobs(payload)) return std::move(*m);
   }
+  if (json_nests_deeper_than(payload)) fail("message", json_depth_problem());
   json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) fail("message", "not valid JSON");
   if (!j.is_object()) fail("message", "must be a JSON object");

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/config_reader.hpp"
+#include "common/json_limits.hpp"
 
 namespace gripfarm {
 
@@ -31,6 +32,9 @@ void apply_override(nlohmann::json& doc, const std::string& assignment) {
   }
   const std::string path = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  if (json_nests_deeper_than(text)) {
+    throw ConfigError("--set " + path + ": value " + json_depth_problem());
+  }
   nlohmann::json value = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (value.is_discarded()) value = text;
   nlohmann::json* node = &doc;
@@ -44,7 +48,7 @@ void apply_override(nlohmann::json& doc, const std::string& assignment) {
       throw ConfigError("--set " + path + ": '" + path.substr(0, start - 1) + "' is not an object");
     }
     if (dot == std::string::npos) {
-      (*node)[part] = value;
+      (*node)[part] = std::move(value);
       return;
     }
     node = &(*node)[part];
@@ -413,7 +417,9 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   if (!in) throw ConfigError(path + ": cannot open scenario file");
   std::stringstream buffer;
   buffer << in.rdbuf();
-  nlohmann::json doc = nlohmann::json::parse(buffer.str(), nullptr, false);
+  const std::string text = buffer.str();
+  if (json_nests_deeper_than(text)) throw ConfigError(path + ": " + json_depth_problem());
+  nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
   if (doc.is_discarded()) throw ConfigError(path + ": not valid JSON");
   try {
     return parse_scenario(doc, overrides);
