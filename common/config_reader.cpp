@@ -59,6 +59,13 @@ double ConfigReader::number(const std::string& key, std::optional<double> fallba
   return x;
 }
 
+double ConfigReader::number_in(const std::string& key, std::optional<double> fallback,
+                               const PhysicalRange& range) {
+  const double x = number(key, fallback);
+  if (has(key) && !range.contains(x)) fail(key, range_rule(range));  // defaults are trusted
+  return x;
+}
+
 long long ConfigReader::integer(const std::string& key, std::optional<long long> fallback,
                                 long long min, long long max) {
   const nlohmann::json* v = find(key);

@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/physical_range.hpp"
+
 namespace gripfarm {
 
 /// A scenario or message field that is missing, mistyped, unknown or out of range.
@@ -32,6 +34,9 @@ class ConfigReader {
   double number(const std::string& key, std::optional<double> fallback,
                 std::optional<double> min = std::nullopt, std::optional<double> max = std::nullopt,
                 bool exclusive_min = false);
+  /// A finite number within `range`; the message names the value, the range and its unit.
+  double number_in(const std::string& key, std::optional<double> fallback,
+                   const PhysicalRange& range);
   long long integer(const std::string& key, std::optional<long long> fallback, long long min,
                     long long max);
   bool boolean(const std::string& key, std::optional<bool> fallback);

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -44,6 +45,20 @@ Genes Genes::parse_csv(std::string_view text) {
     values[i] = value;
   }
   return from_array(values);
+}
+
+void check_gene_ranges(const Genes& genes, const std::string& where) {
+  const auto values = genes.to_array();
+  for (std::size_t i = 0; i < kGeneCount; ++i) {
+    const PhysicalRange& range = kGeneRanges[i];
+    if (!range.contains(values[i])) {
+      std::ostringstream value;
+      value.precision(12);
+      value << values[i];
+      throw std::invalid_argument(where + "." + std::string(kGeneNames[i]) + " = " + value.str() +
+                                  ": " + range_rule(range));
+    }
+  }
 }
 
 nlohmann::json genes_to_json(const Genes& genes) {

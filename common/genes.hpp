@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/physical_range.hpp"
+
 namespace gripfarm {
 
 inline constexpr std::size_t kGeneCount = 8;
@@ -14,6 +16,18 @@ inline constexpr std::size_t kGeneCount = 8;
 /// Gene names in order: lengths and widths in mm, angles in degrees.
 inline constexpr std::array<std::string_view, kGeneCount> kGeneNames{"l1", "w1", "l2",    "w2",
                                                                      "l3", "w3", "alpha", "beta"};
+
+/// The physical range of each gene, in gene order: what the simulation is built and tested for
+/// (docs/scenario.md). Element lengths 0.1 mm to 0.5 m, widths 0.1 to 100 mm; alpha within a
+/// quarter turn either way, beta within a half turn. Scenario bounds must lie inside these.
+inline constexpr std::array<PhysicalRange, kGeneCount> kGeneRanges{{{0.1, 500, "mm"},
+                                                                    {0.1, 100, "mm"},
+                                                                    {0.1, 500, "mm"},
+                                                                    {0.1, 100, "mm"},
+                                                                    {0.1, 500, "mm"},
+                                                                    {0.1, 100, "mm"},
+                                                                    {-90, 90, "deg"},
+                                                                    {-180, 180, "deg"}}};
 
 /// One gripper design. Lengths are per element (a beam of n elements is n·l long).
 struct Genes {
@@ -34,6 +48,10 @@ struct Genes {
 
   bool operator==(const Genes&) const = default;
 };
+
+/// Throws std::invalid_argument "<where>.l3 = 1e+29: must be in [0.1, 500] mm" for the first
+/// gene outside kGeneRanges (or not finite).
+void check_gene_ranges(const Genes& genes, const std::string& where);
 
 /// {"l1": .., ..., "beta": ..}. Strict: all eight names, finite numbers, nothing else.
 nlohmann::json genes_to_json(const Genes& genes);

@@ -1,5 +1,6 @@
 #include "common/scenario.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -15,6 +16,82 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+constexpr KeyRange kKeyRanges[] = {
+    {"timeout_s", {1e-3, 86400, "s"}},
+    {"lift_threshold", {0, 1e6, ""}},
+    {"fault.hang_probability", {0, 1, ""}},
+    {"fault.crash_probability", {0, 1, ""}},
+    {"object.mass_g", {0.01, 1e4, "g"}},
+    {"object.mu", {0, 10, ""}},
+    {"object.radius_mm", {1, 500, "mm"}},
+    {"object.height_mm", {1, 500, "mm"}},
+    {"object.half_angle_deg", {1, 89, "deg"}},
+    {"object.width_mm", {1, 1000, "mm"}},
+    {"object.edge_radius_mm", {0, 250, "mm"}},
+    {"object.points_mm", {-500, 500, "mm"}},
+    {"environment.pos_ground_mm", {1, 2000, "mm"}},
+    {"environment.descent_mm", {0.1, 1990, "mm"}},
+    {"environment.speed_mm_s", {0.01, 1000, "mm/s"}},
+    {"environment.gravity_m_s2", {0, 100, "m/s^2"}},
+    {"environment.max_push_n", {1e-3, 1e6, "N"}},
+    {"material.youngs_modulus_pa", {1e4, 1e11, "Pa"}},
+    {"material.density_kg_m3", {10, 1e5, "kg/m^3"}},
+    {"material.thickness_mm", {0.1, 100, "mm"}},
+    {"material.damping", {0, 10, "N*m*s/rad"}},
+    {"elements.upper", {1, 99, ""}},
+    {"elements.vertical", {1, 99, ""}},
+    {"elements.tip", {1, 99, ""}},
+    {"contact.stiffness_n_m", {1, 1e9, "N/m"}},
+    {"contact.damping_n_s_m", {0, 1e6, "N*s/m"}},
+    {"contact.points_per_tip", {1, 1000, ""}},
+    {"contact.margin_mm", {0, 1, "mm"}},
+    {"simulation.time_step_s", {1e-6, 0.1, "s"}},
+    {"simulation.settle_s", {0, 3600, "s"}},
+    {"simulation.settle_step_factor", {1, 1000, ""}},
+    {"simulation.rest_speed_mm_s", {1e-6, 1000, "mm/s"}},
+    {"simulation.approach_clearance_mm", {0, 1e4, "mm"}},
+    {"pullout.lift_mm", {0.01, 1000, "mm"}},
+    {"pullout.speed_mm_s", {0.01, 1e4, "mm/s"}},
+    {"pullout.pull_speed_mm_s", {0.01, 1e4, "mm/s"}},
+    {"pullout.slip_mm", {0.01, 1000, "mm"}},
+    {"pullout.travel_mm", {0.01, 1e4, "mm"}},
+    {"pullout.joint_damping", {0, 1000, "N*m*s/rad"}},
+    {"penalties.tip_crossing", {0, 1e6, ""}},
+    {"penalties.upper_edge_hit", {0, 1e6, ""}},
+    {"penalties.beam_crossing", {0, 1e6, ""}},
+    {"penalties.tips_crossing", {0, 1e6, ""}},
+    {"penalties.not_low_enough", {0, 1e6, ""}},
+    {"penalties.no_contact", {0, 1e6, ""}},
+    {"penalties.hits_ground", {0, 1e6, ""}},
+    {"penalties.ground_force_limit_n", {0, 1e6, "N"}},
+    {"penalties.timeout", {0, 1e6, ""}},
+    {"penalties.crashed", {0, 1e6, ""}},
+    {"penalties.unstable", {0, 1e6, ""}},
+    {"penalties.no_grip", {0, 1e6, ""}},
+    {"penalties.low_enough_depth_mm", {0, 1000, "mm"}},
+    {"synthetic.mean_sleep_s", {0, 3600, "s"}},
+    {"synthetic.pareto_shape", {1.01, 100, ""}},
+};
+
+const PhysicalRange& range_of(const std::string& dotted_key) {
+  for (const KeyRange& k : kKeyRanges) {
+    if (k.key == dotted_key) return k.range;
+  }
+  throw std::logic_error(dotted_key + ": no range in kKeyRanges");
+}
+
+/// Reads a number through the range table.
+double ranged(ConfigReader& r, const std::string& key, std::optional<double> fallback) {
+  return r.number_in(key, fallback, range_of(r.key_path(key)));
+}
+
+/// Reads an integer through the range table.
+int ranged_int(ConfigReader& r, const std::string& key, long long fallback) {
+  const PhysicalRange& range = range_of(r.key_path(key));
+  return static_cast<int>(r.integer(key, fallback, static_cast<long long>(range.min),
+                                    static_cast<long long>(range.max)));
+}
 
 ObjectType object_type_from(const std::string& s) {
   if (s == "cylinder") return ObjectType::kCylinder;
@@ -81,6 +158,9 @@ std::vector<std::array<double, 2>> read_polygon(ConfigReader& r) {
     }
     if (p[1].get<double>() < 0)
       r.fail("points_mm", "y is height above the ground and must be >= 0");
+    const PhysicalRange& range = range_of(r.key_path("points_mm"));
+    if (!range.contains(p[0].get<double>()) || !range.contains(p[1].get<double>()))
+      r.fail("points_mm", "every coordinate " + range_rule(range));
     out.push_back({p[0].get<double>(), p[1].get<double>()});
   }
   double area2 = 0;
@@ -104,21 +184,21 @@ ObjectSpec read_object(ConfigReader& r) {
   const std::string type =
       r.choice("type", std::nullopt, {"cylinder", "sphere", "prism", "box", "polygon"});
   o.type = object_type_from(type);
-  o.mass_g = r.number("mass_g", std::nullopt, 0.0, std::nullopt, true);
-  o.mu = r.number("mu", std::nullopt, 0.0, 10.0);
+  o.mass_g = ranged(r, "mass_g", std::nullopt);
+  o.mu = ranged(r, "mu", std::nullopt);
   switch (o.type) {
     case ObjectType::kCylinder:
     case ObjectType::kSphere:
-      o.radius_mm = r.number("radius_mm", std::nullopt, 0.0, std::nullopt, true);
+      o.radius_mm = ranged(r, "radius_mm", std::nullopt);
       break;
     case ObjectType::kPrism:
-      o.height_mm = r.number("height_mm", std::nullopt, 0.0, std::nullopt, true);
-      o.half_angle_deg = r.number("half_angle_deg", std::nullopt, 0.0, 89.0, true);
+      o.height_mm = ranged(r, "height_mm", std::nullopt);
+      o.half_angle_deg = ranged(r, "half_angle_deg", std::nullopt);
       break;
     case ObjectType::kBox:
-      o.width_mm = r.number("width_mm", std::nullopt, 0.0, std::nullopt, true);
-      o.height_mm = r.number("height_mm", std::nullopt, 0.0, std::nullopt, true);
-      o.edge_radius_mm = r.number("edge_radius_mm", 0.0, 0.0);
+      o.width_mm = ranged(r, "width_mm", std::nullopt);
+      o.height_mm = ranged(r, "height_mm", std::nullopt);
+      o.edge_radius_mm = ranged(r, "edge_radius_mm", 0.0);
       if (2 * o.edge_radius_mm > std::min(o.width_mm, o.height_mm)) {
         r.fail("edge_radius_mm", "must be <= half the smaller of width_mm and height_mm");
       }
@@ -169,19 +249,19 @@ PenaltySpec default_penalties(ObjectType type) {
 }
 
 PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
-  p.tip_crossing = r.number("tip_crossing", p.tip_crossing, 0.0);
-  p.upper_edge_hit = r.number("upper_edge_hit", p.upper_edge_hit, 0.0);
-  p.beam_crossing = r.number("beam_crossing", p.beam_crossing, 0.0);
-  p.tips_crossing = r.number("tips_crossing", p.tips_crossing, 0.0);
-  p.not_low_enough = r.number("not_low_enough", p.not_low_enough, 0.0);
-  p.no_contact = r.number("no_contact", p.no_contact, 0.0);
-  p.hits_ground = r.number("hits_ground", p.hits_ground, 0.0);
-  p.ground_force_limit_n = r.number("ground_force_limit_n", p.ground_force_limit_n, 0.0);
-  p.timeout = r.number("timeout", p.timeout, 0.0);
-  p.crashed = r.number("crashed", p.crashed, 0.0);
-  p.unstable = r.number("unstable", p.unstable, 0.0);
-  p.no_grip = r.number("no_grip", p.no_grip, 0.0);
-  p.low_enough_depth_mm = r.number("low_enough_depth_mm", p.low_enough_depth_mm, 0.0);
+  p.tip_crossing = ranged(r, "tip_crossing", p.tip_crossing);
+  p.upper_edge_hit = ranged(r, "upper_edge_hit", p.upper_edge_hit);
+  p.beam_crossing = ranged(r, "beam_crossing", p.beam_crossing);
+  p.tips_crossing = ranged(r, "tips_crossing", p.tips_crossing);
+  p.not_low_enough = ranged(r, "not_low_enough", p.not_low_enough);
+  p.no_contact = ranged(r, "no_contact", p.no_contact);
+  p.hits_ground = ranged(r, "hits_ground", p.hits_ground);
+  p.ground_force_limit_n = ranged(r, "ground_force_limit_n", p.ground_force_limit_n);
+  p.timeout = ranged(r, "timeout", p.timeout);
+  p.crashed = ranged(r, "crashed", p.crashed);
+  p.unstable = ranged(r, "unstable", p.unstable);
+  p.no_grip = ranged(r, "no_grip", p.no_grip);
+  p.low_enough_depth_mm = ranged(r, "low_enough_depth_mm", p.low_enough_depth_mm);
   r.reject_unknown();
   return p;
 }
@@ -204,6 +284,17 @@ std::vector<double> read_bound_vector(ConfigReader& r, const std::string& key, s
     out.push_back(x.get<double>());
   }
   return out;
+}
+
+/// Gene bounds of the gripper must lie within the genes' physical ranges.
+void check_physical_bound(const std::vector<double>& bound, const std::string& where) {
+  std::array<double, kGeneCount> values{};
+  std::copy(bound.begin(), bound.end(), values.begin());
+  try {
+    check_gene_ranges(Genes::from_array(values), where);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(e.what());
+  }
 }
 
 Bounds analytic_bounds(const std::string& function, int dim) {
@@ -232,6 +323,8 @@ std::string to_string(ObjectType type) {
 std::string to_string(FitnessKind kind) {
   return kind == FitnessKind::kThesis ? "thesis" : "holding";
 }
+
+std::span<const KeyRange> scenario_key_ranges() { return kKeyRanges; }
 
 Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env,
                            const ElementCounts& n) {
@@ -262,8 +355,10 @@ Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env,
       break;
     }
   }
-  for (std::size_t i = 0; i < 6; ++i)
-    lo[i] = std::max(lo[i], 0.1);  // lengths stay physical for any object
+  for (std::size_t i = 0; i < kGeneCount; ++i) {  // genes stay physical for any object
+    lo[i] = std::clamp(lo[i], kGeneRanges[i].min, kGeneRanges[i].max);
+    hi[i] = std::clamp(hi[i], kGeneRanges[i].min, kGeneRanges[i].max);
+  }
   return Bounds{lo, hi};
 }
 
@@ -280,12 +375,12 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
                {"gripper", "sphere", "rastrigin", "rosenbrock", "rotated_ellipsoid", "synthetic"});
   s.seed =
       static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
-  s.timeout_s = r.number("timeout_s", s.timeout_s, 0.0, 86400.0, true);
-  s.lift_threshold = r.number("lift_threshold", s.lift_threshold, 0.0, std::nullopt, true);
+  s.timeout_s = ranged(r, "timeout_s", s.timeout_s);
+  s.lift_threshold = ranged(r, "lift_threshold", s.lift_threshold);
   {
     auto f = r.child("fault");
-    s.fault.hang_probability = f.number("hang_probability", 0.0, 0.0, 1.0);
-    s.fault.crash_probability = f.number("crash_probability", 0.0, 0.0, 1.0);
+    s.fault.hang_probability = ranged(f, "hang_probability", 0.0);
+    s.fault.crash_probability = ranged(f, "crash_probability", 0.0);
     f.reject_unknown();
   }
 
@@ -298,47 +393,44 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
         s.object.type == ObjectType::kCylinder || s.object.type == ObjectType::kSphere;
 
     auto env = r.child("environment");
-    s.environment.pos_ground_mm = env.number("pos_ground_mm", 90.0, 0.0, std::nullopt, true);
-    s.environment.descent_mm = env.number("descent_mm", 30.0, 0.0, std::nullopt, true);
-    s.environment.speed_mm_s = env.number("speed_mm_s", 8.0, 0.0, std::nullopt, true);
-    s.environment.gravity_m_s2 = env.number("gravity_m_s2", 9.81, 0.0);
-    s.environment.max_push_n = env.number("max_push_n", kInf, 0.0, std::nullopt, true);
+    s.environment.pos_ground_mm = ranged(env, "pos_ground_mm", 90.0);
+    s.environment.descent_mm = ranged(env, "descent_mm", 30.0);
+    s.environment.speed_mm_s = ranged(env, "speed_mm_s", 8.0);
+    s.environment.gravity_m_s2 = ranged(env, "gravity_m_s2", 9.81);
+    s.environment.max_push_n = ranged(env, "max_push_n", kInf);
     if (s.environment.descent_mm >= s.environment.pos_ground_mm) {
       env.fail("descent_mm", "must be < environment.pos_ground_mm (E would hit the ground)");
     }
     env.reject_unknown();
 
     auto mat = r.child("material");
-    s.material.youngs_modulus_pa = mat.number("youngs_modulus_pa", 8.9e6, 0.0, std::nullopt, true);
-    s.material.density_kg_m3 = mat.number("density_kg_m3", 980.0, 0.0, std::nullopt, true);
-    s.material.thickness_mm = mat.number("thickness_mm", 7.0, 0.0, std::nullopt, true);
-    s.material.damping = mat.number("damping", 0.01, 0.0);
+    s.material.youngs_modulus_pa = ranged(mat, "youngs_modulus_pa", 8.9e6);
+    s.material.density_kg_m3 = ranged(mat, "density_kg_m3", 980.0);
+    s.material.thickness_mm = ranged(mat, "thickness_mm", 7.0);
+    s.material.damping = ranged(mat, "damping", 0.01);
     mat.reject_unknown();
 
     auto el = r.child("elements");
-    s.elements.upper = static_cast<int>(el.integer("upper", 5, 1, 99));
+    s.elements.upper = ranged_int(el, "upper", 5);
     if (s.elements.upper % 2 == 0) el.fail("upper", "must be odd (the middle element carries E)");
-    s.elements.vertical = static_cast<int>(el.integer("vertical", 5, 1, 99));
-    s.elements.tip = static_cast<int>(el.integer("tip", 3, 1, 99));
+    s.elements.vertical = ranged_int(el, "vertical", 5);
+    s.elements.tip = ranged_int(el, "tip", 3);
     el.reject_unknown();
 
     auto con = r.child("contact");
-    s.contact.stiffness_n_m =
-        con.number("stiffness_n_m", stiff_object ? 1e5 : 1e4, 0.0, std::nullopt, true);
-    s.contact.damping_n_s_m = con.number("damping_n_s_m", 0.0, 0.0);
-    s.contact.points_per_tip = static_cast<int>(con.integer("points_per_tip", 8, 1, 1000));
-    s.contact.margin_mm = con.number("margin_mm", s.contact.margin_mm, 0.0, 1.0);
+    s.contact.stiffness_n_m = ranged(con, "stiffness_n_m", stiff_object ? 1e5 : 1e4);
+    s.contact.damping_n_s_m = ranged(con, "damping_n_s_m", 0.0);
+    s.contact.points_per_tip = ranged_int(con, "points_per_tip", 8);
+    s.contact.margin_mm = ranged(con, "margin_mm", s.contact.margin_mm);
     con.reject_unknown();
 
     auto sim = r.child("simulation");
-    s.simulation.time_step_s = sim.number("time_step_s", s.simulation.time_step_s, 0.0, 0.1, true);
-    s.simulation.settle_s = sim.number("settle_s", s.simulation.settle_s, 0.0, 3600.0);
-    s.simulation.settle_step_factor =
-        sim.number("settle_step_factor", s.simulation.settle_step_factor, 1.0, 1000.0);
-    s.simulation.rest_speed_mm_s =
-        sim.number("rest_speed_mm_s", s.simulation.rest_speed_mm_s, 0.0, std::nullopt, true);
-    s.simulation.approach_clearance_mm =
-        sim.number("approach_clearance_mm", s.simulation.approach_clearance_mm, 0.0);
+    SimulationSpec& sm = s.simulation;
+    sm.time_step_s = ranged(sim, "time_step_s", sm.time_step_s);
+    sm.settle_s = ranged(sim, "settle_s", sm.settle_s);
+    sm.settle_step_factor = ranged(sim, "settle_step_factor", sm.settle_step_factor);
+    sm.rest_speed_mm_s = ranged(sim, "rest_speed_mm_s", sm.rest_speed_mm_s);
+    sm.approach_clearance_mm = ranged(sim, "approach_clearance_mm", sm.approach_clearance_mm);
     s.simulation.use_symmetry = sim.boolean("use_symmetry", s.simulation.use_symmetry);
     sim.reject_unknown();
 
@@ -350,12 +442,12 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
 
     auto pull = r.child("pullout");
     PulloutSpec& po = s.pullout;
-    po.lift_mm = pull.number("lift_mm", po.lift_mm, 0.0, 1000.0, true);
-    po.speed_mm_s = pull.number("speed_mm_s", s.environment.speed_mm_s, 0.0, 1e4, true);
-    po.pull_speed_mm_s = pull.number("pull_speed_mm_s", po.pull_speed_mm_s, 0.0, 1e4, true);
-    po.slip_mm = pull.number("slip_mm", po.slip_mm, 0.0, 1000.0, true);
-    po.travel_mm = pull.number("travel_mm", po.travel_mm, 0.0, 1e4, true);
-    po.joint_damping = pull.number("joint_damping", po.joint_damping, 0.0, 1e3);
+    po.lift_mm = ranged(pull, "lift_mm", po.lift_mm);
+    po.speed_mm_s = ranged(pull, "speed_mm_s", s.environment.speed_mm_s);
+    po.pull_speed_mm_s = ranged(pull, "pull_speed_mm_s", po.pull_speed_mm_s);
+    po.slip_mm = ranged(pull, "slip_mm", po.slip_mm);
+    po.travel_mm = ranged(pull, "travel_mm", po.travel_mm);
+    po.joint_damping = ranged(pull, "joint_damping", po.joint_damping);
     pull.reject_unknown();
 
     auto pen = r.child("penalties");
@@ -366,17 +458,17 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     s.bounds.lower = read_bound_vector(b, "lower", kGeneCount, derived.lower);
     s.bounds.upper = read_bound_vector(b, "upper", kGeneCount, derived.upper);
     b.reject_unknown();
-    for (std::size_t i = 0; i < kGeneCount; ++i) {
-      const bool length_or_width = i < 6;
-      if (length_or_width && !(s.bounds.lower[i] > 0)) {
-        b.fail("lower", std::string(kGeneNames[i]) + " must be > 0 mm");
-      }
-      if (!length_or_width && (s.bounds.lower[i] < -90 || s.bounds.upper[i] > 180)) {
-        b.fail("lower", std::string(kGeneNames[i]) + " must lie within [-90, 180] deg");
+    check_physical_bound(s.bounds.lower, b.key_path("lower"));
+    check_physical_bound(s.bounds.upper, b.key_path("upper"));
+    if (r.has("example_genes")) {
+      try {
+        const Genes genes = genes_from_json(r.raw("example_genes"), "example_genes");
+        check_gene_ranges(genes, "example_genes");
+        s.example_genes = genes;
+      } catch (const std::invalid_argument& e) {
+        throw ConfigError(e.what());
       }
     }
-    if (r.has("example_genes"))
-      s.example_genes = genes_from_json(r.raw("example_genes"), "example_genes");
   } else {
     s.dimension = static_cast<int>(r.integer("dimension", 8, 1, 10000));
     std::string function = s.objective;
@@ -384,10 +476,10 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
       auto syn = r.child("synthetic");
       s.synthetic.function =
           syn.choice("function", "sphere", {"sphere", "rastrigin", "rosenbrock"});
-      s.synthetic.mean_sleep_s = syn.number("mean_sleep_s", 0.01, 0.0, 3600.0);
+      s.synthetic.mean_sleep_s = ranged(syn, "mean_sleep_s", 0.01);
       s.synthetic.distribution =
           syn.choice("distribution", "constant", {"constant", "exponential", "pareto"});
-      s.synthetic.pareto_shape = syn.number("pareto_shape", 1.5, 1.0, std::nullopt, true);
+      s.synthetic.pareto_shape = ranged(syn, "pareto_shape", 1.5);
       syn.reject_unknown();
       function = s.synthetic.function;
     }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +17,7 @@
 
 #include "common/ga_options.hpp"
 #include "common/genes.hpp"
+#include "common/physical_range.hpp"
 
 namespace gripfarm {
 
@@ -166,6 +168,17 @@ struct Scenario {
 
   bool is_gripper() const { return objective == "gripper"; }
 };
+
+/// One numeric scenario key (dotted path) and the range its value must lie in.
+struct KeyRange {
+  std::string_view key;
+  PhysicalRange range;
+};
+
+/// Every numeric scenario key with its physical range (docs/scenario.md), the one place the
+/// ranges are written down: parse_scenario reads every number through it, so no value the
+/// simulation was not built for reaches it. Integers are listed with integral ends.
+std::span<const KeyRange> scenario_key_ranges();
 
 /// Parses a scenario document; `overrides` are "dotted.key=value" strings (value as JSON, else
 /// as a string) applied before validation. Throws ConfigError naming the key and the problem.

@@ -74,6 +74,8 @@ EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes) 
   if (scenario.is_gripper()) {
     std::array<double, kGeneCount> values{};
     std::copy(genes.begin(), genes.end(), values.begin());
+    // A worker answers genes outside the physical ranges with bad_job, before ODE sees them.
+    check_gene_ranges(Genes::from_array(values), "genes");
     result = simulate_gripper(scenario, Genes::from_array(values));
   } else if (scenario.objective == "synthetic") {
     std::this_thread::sleep_for(

@@ -11,7 +11,9 @@ namespace gripfarm {
 
 /// Evaluates `genes` (scenario.dimension values, in gene order). Never throws for a design the
 /// simulation cannot handle (that is a penalised result); throws std::invalid_argument for a gene
-/// vector of the wrong size or with non-finite values.
+/// vector of the wrong size, with non-finite values or, for the gripper, a gene outside its
+/// physical range (kGeneRanges; genes outside the scenario's bounds but inside these are
+/// evaluated).
 /// Fault injection (scenario.fault): may hang forever or abort the process, on purpose.
 EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes);
 

@@ -72,7 +72,8 @@ TEST(Scenario, SetOverridesAnyKeyBeforeValidation) {
   EXPECT_EQ(s.object.mass_g, 20);
   EXPECT_EQ(s.ga.population_size, 30);
   EXPECT_EQ(s.name, "x");
-  EXPECT_NE(error_of(minimal(), {"object.mass_g=-1"}).find("object.mass_g = -1: must be > 0"),
+  EXPECT_NE(error_of(minimal(), {"object.mass_g=-1"})
+                .find("object.mass_g = -1: must be in [0.01, 10000] g"),
             std::string::npos);
   EXPECT_NE(error_of(minimal(), {"nonsense"}).find("expected dotted.key=value"), std::string::npos);
 }
