@@ -13,7 +13,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints the message; help and --version exit 0, every usage or validation error 2
+    // (CLI11's own codes, 105 for a missing file and so on, are not part of gripfarm's interface).
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const std::exception& e) {
     std::cerr << "gripfarm: error: " << e.what() << "\n";
     return 2;
