@@ -1,10 +1,18 @@
 // `gripfarm eval`: evaluates one design on a scenario and prints the result as one JSON object.
 
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <system_error>
 
 #include "cli/commands.hpp"
 #include "common/scenario.hpp"
@@ -21,7 +29,18 @@ struct EvalArgs {
   std::vector<std::string> overrides;
   std::string trace_path;
   int trace_every{10};
+  double timeout_s{0};  ///< --timeout; 0: the scenario's timeout_s
 };
+
+/// Exit statuses besides 0 (an evaluation completed, penalised or not) and 2 (bad input).
+constexpr int kExitTimeout = 3;  ///< killed after the timeout; the timer-penalty result printed
+constexpr int kExitCrashed = 4;  ///< the evaluating process died; the crash-penalty result printed
+
+std::string format_seconds(double s) {
+  std::ostringstream out;
+  out << s << " s";
+  return out.str();
+}
 
 /// Writes trace frames as JSON Lines, one frame per line.
 class JsonlTraceWriter {
@@ -56,58 +75,190 @@ class JsonlTraceWriter {
   std::ofstream out_;
 };
 
+/// The design `args` names, checked against the genes' physical ranges and the scenario's
+/// bounds: a gene outside them is refused (exit 2), naming where it came from.
+Genes gripper_genes(const EvalArgs& args, const Scenario& scenario) {
+  std::string where = "--genes";
+  Genes genes;
+  if (!args.genes_csv.empty()) {
+    genes = Genes::parse_csv(args.genes_csv);
+    check_gene_ranges(genes, "genes");
+  } else if (scenario.example_genes) {
+    genes = *scenario.example_genes;  // the scenario parser checked the physical ranges
+    where = args.scenario_path + ": example_genes";
+  } else {
+    throw std::invalid_argument(args.scenario_path +
+                                ": no --genes given and the scenario has no example_genes");
+  }
+  const auto values = genes.to_array();
+  for (std::size_t i = 0; i < kGeneCount; ++i) {
+    if (values[i] < scenario.bounds.lower[i] || values[i] > scenario.bounds.upper[i]) {
+      std::ostringstream message;
+      message.precision(12);
+      message << where << ": " << kGeneNames[i] << " = " << values[i]
+              << " lies outside the scenario bounds [" << scenario.bounds.lower[i] << ", "
+              << scenario.bounds.upper[i] << "] (widen bounds.lower/bounds.upper to evaluate it)";
+      throw std::invalid_argument(message.str());
+    }
+  }
+  return genes;
+}
+
+std::vector<double> analytic_genes(const EvalArgs& args, const Scenario& scenario) {
+  if (args.genes_csv.empty())
+    throw std::invalid_argument("--genes is required for objective " + scenario.objective);
+  std::vector<double> genes;
+  std::stringstream in(args.genes_csv);
+  for (std::string field; std::getline(in, field, ',');) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(field, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != field.size())
+      throw std::invalid_argument("--genes: '" + field + "' is not a number");
+    genes.push_back(v);
+  }
+  return genes;
+}
+
+/// Writes all of `text` to `fd`; false when the reader has gone.
+bool write_all(int fd, const std::string& text) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+/// How the forked evaluation ended.
+struct ChildEnd {
+  enum Kind { kResult, kError, kTimedOut, kDied } kind{kDied};
+  std::string text;  ///< the result's JSON, the error message, or how the child died
+  double wall_s{0};
+};
+
+/// Runs `evaluation` (returning the result as JSON text) in a forked child in its own process
+/// group and waits at most `timeout_s` for it; a child still running then is killed with
+/// everything it started. The child answers on a pipe: 'R' + JSON, or 'E' + error message.
+template <class Evaluation>
+ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
+  std::cout.flush();
+  std::cerr.flush();
+  const auto start = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::system_error(errno, std::generic_category(), "fork");
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    ::close(fds[0]);
+    std::string answer;
+    try {
+      answer = "R" + evaluation();
+    } catch (const std::exception& e) {
+      answer = std::string("E") + e.what();
+    }
+    std::cerr.flush();
+    ::_exit(write_all(fds[1], answer) ? 0 : 1);
+  }
+  ::setpgid(pid, pid);  // also here, so the kill below cannot race the child's own call
+  ::close(fds[1]);
+  const auto deadline = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                    std::chrono::duration<double>(timeout_s));
+  std::string answer;
+  bool timed_out = false;
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() < 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left.count() + 1, 1000)));
+    if (ready < 0 && errno != EINTR)
+      throw std::system_error(errno, std::generic_category(), "poll");
+    if (ready <= 0) continue;
+    char chunk[65536];
+    const ssize_t n = ::read(fds[0], chunk, sizeof chunk);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // end of file: the child has answered or died
+    answer.append(chunk, static_cast<std::size_t>(n));
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(-pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  ChildEnd end;
+  end.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (timed_out) {
+    end.kind = ChildEnd::kTimedOut;
+  } else if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && !answer.empty()) {
+    end.kind = answer[0] == 'R' ? ChildEnd::kResult : ChildEnd::kError;
+    end.text = answer.substr(1);
+  } else {
+    end.kind = ChildEnd::kDied;
+    end.text = WIFSIGNALED(status) ? "killed by signal " + std::to_string(WTERMSIG(status))
+                                   : "exited with status " + std::to_string(WEXITSTATUS(status));
+  }
+  return end;
+}
+
 int run_eval(const EvalArgs& args) {
   const Scenario scenario = load_scenario(args.scenario_path, args.overrides);
-  EvalResult result;
+  const double timeout_s = args.timeout_s > 0 ? args.timeout_s : scenario.timeout_s;
+  ChildEnd end;
   if (scenario.is_gripper()) {
-    Genes genes;
-    if (!args.genes_csv.empty()) {
-      genes = Genes::parse_csv(args.genes_csv);
-    } else if (scenario.example_genes) {
-      genes = *scenario.example_genes;
-    } else {
-      throw std::invalid_argument(args.scenario_path +
-                                  ": no --genes given and the scenario has no example_genes");
-    }
-    const auto values = genes.to_array();
-    for (std::size_t i = 0; i < kGeneCount; ++i) {
-      if (values[i] < scenario.bounds.lower[i] || values[i] > scenario.bounds.upper[i]) {
-        std::cerr << "gripfarm: warning: " << kGeneNames[i] << " = " << values[i]
-                  << " lies outside the scenario bounds [" << scenario.bounds.lower[i] << ", "
-                  << scenario.bounds.upper[i] << "]\n";
+    const Genes genes = gripper_genes(args, scenario);
+    end = run_in_child(timeout_s, [&] {
+      std::unique_ptr<JsonlTraceWriter> trace;
+      TraceSink sink;
+      if (!args.trace_path.empty()) {
+        trace = std::make_unique<JsonlTraceWriter>(args.trace_path);
+        sink = [&trace](const TraceFrame& f) { trace->write(f); };
       }
-    }
-    std::unique_ptr<JsonlTraceWriter> trace;
-    TraceSink sink;
-    if (!args.trace_path.empty()) {
-      trace = std::make_unique<JsonlTraceWriter>(args.trace_path);
-      sink = [&trace](const TraceFrame& f) { trace->write(f); };
-    }
-    const auto start = std::chrono::steady_clock::now();
-    result = simulate_gripper(scenario, genes, sink, args.trace_every);
-    result.wall_time_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const auto start = std::chrono::steady_clock::now();
+      EvalResult result = simulate_gripper(scenario, genes, sink, args.trace_every);
+      result.wall_time_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return to_json(result).dump(2);
+    });
   } else {
-    if (args.genes_csv.empty())
-      throw std::invalid_argument("--genes is required for objective " + scenario.objective);
-    std::vector<double> genes;
-    std::stringstream in(args.genes_csv);
-    for (std::string field; std::getline(in, field, ',');) {
-      std::size_t used = 0;
-      double v = 0;
-      try {
-        v = std::stod(field, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != field.size())
-        throw std::invalid_argument("--genes: '" + field + "' is not a number");
-      genes.push_back(v);
-    }
-    result = evaluate(scenario, genes);
+    const std::vector<double> genes = analytic_genes(args, scenario);
+    end = run_in_child(timeout_s, [&] { return to_json(evaluate(scenario, genes)).dump(2); });
   }
-  std::cout << to_json(result).dump(2) << std::endl;
-  return 0;
+  switch (end.kind) {
+    case ChildEnd::kResult:
+      std::cout << end.text << std::endl;
+      return 0;
+    case ChildEnd::kError:
+      throw std::invalid_argument(end.text);
+    case ChildEnd::kTimedOut:
+    case ChildEnd::kDied: {
+      // Scored as a worker scores them: the thesis' timer penalty, or the crash penalty.
+      const bool timed_out = end.kind == ChildEnd::kTimedOut;
+      EvalResult r = timed_out ? penalty_result(Reason::kTimeout, scenario.penalties.timeout,
+                                                scenario.lift_threshold)
+                               : penalty_result(Reason::kCrashed, scenario.penalties.crashed,
+                                                scenario.lift_threshold);
+      r.wall_time_s = end.wall_s;
+      std::cerr << "gripfarm: "
+                << (timed_out ? "evaluation exceeded the timeout of " + format_seconds(timeout_s) +
+                                    "; killed it"
+                              : "evaluation crashed (" + end.text + ")")
+                << "\n";
+      std::cout << to_json(r).dump(2) << std::endl;
+      return timed_out ? kExitTimeout : kExitCrashed;
+    }
+  }
+  return kExitCrashed;
 }
 
 }  // namespace
@@ -124,6 +275,10 @@ void register_eval_command(CLI::App& app, int& exit_code) {
                   "Write element poses over time to this file (JSON Lines)");
   cmd->add_option("--trace-every", args->trace_every, "Record every Nth step in the trace")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--timeout", args->timeout_s,
+                  "Wall-clock limit in seconds (default: the scenario's timeout_s); on expiry "
+                  "the timer-penalty result is printed and the exit status is 3")
+      ->check(CLI::Range(1e-3, 86400.0));
   cmd->callback([args, &exit_code] { exit_code = run_eval(*args); });
 }
 

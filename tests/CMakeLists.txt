@@ -23,3 +23,4 @@ gripfarm_test_suite(cli_tests cli integration nlohmann_json::nlohmann_json)
 if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(farm_tests farm integration gripfarm_coordinator gripfarm_worker)
 endif()
+target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
