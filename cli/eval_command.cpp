@@ -1,6 +1,7 @@
 // `gripfarm eval`: evaluates one design on a scenario and prints the result as one JSON object.
 
 #include <poll.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -143,9 +144,10 @@ struct ChildEnd {
   double wall_s{0};
 };
 
-/// Runs `evaluation` (returning the result as JSON text) in a forked child in its own process
-/// group and waits at most `timeout_s` for it; a child still running then is killed with
-/// everything it started. The child answers on a pipe: 'R' + JSON, or 'E' + error message.
+/// Runs `evaluation` (returning the result as JSON text) in a forked child and waits at most
+/// `timeout_s` for it; a child still running then is killed. The child stays in the terminal's
+/// process group (Ctrl-C stops both) and dies with its parent; it starts no processes of its
+/// own. It answers on a pipe: 'R' + JSON, or 'E' + error message.
 template <class Evaluation>
 ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
   int fds[2];
@@ -153,10 +155,12 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
   std::cout.flush();
   std::cerr.flush();
   const auto start = std::chrono::steady_clock::now();
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) throw std::system_error(errno, std::generic_category(), "fork");
   if (pid == 0) {
-    ::setpgid(0, 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(1);  // the parent died before prctl
     ::close(fds[0]);
     std::string answer;
     try {
@@ -167,7 +171,6 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
     std::cerr.flush();
     ::_exit(write_all(fds[1], answer) ? 0 : 1);
   }
-  ::setpgid(pid, pid);  // also here, so the kill below cannot race the child's own call
   ::close(fds[1]);
   const auto deadline = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                     std::chrono::duration<double>(timeout_s));
@@ -192,7 +195,7 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
     answer.append(chunk, static_cast<std::size_t>(n));
   }
   ::close(fds[0]);
-  if (timed_out) ::kill(-pid, SIGKILL);
+  if (timed_out) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
