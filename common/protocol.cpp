@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "common/scenario.hpp"
+#include "common/json_limits.hpp"
 
 namespace gripfarm {
 
@@ -490,6 +491,7 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
       return std::move(*m);
     }
   }
+  if (json_nests_deeper_than(payload)) fail("message", json_depth_problem());
   json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) fail("message", "not valid JSON");
   if (!j.is_object()) fail("message", "must be a JSON object");

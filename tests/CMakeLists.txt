@@ -24,3 +24,4 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(farm_tests farm integration gripfarm_coordinator gripfarm_worker)
 endif()
 add_subdirectory(python_worker)
+target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
