@@ -9,8 +9,8 @@
 #include <optional>
 #include <system_error>
 
-#include "common/scenario.hpp"
 #include "common/json_limits.hpp"
+#include "common/scenario.hpp"
 
 namespace gripfarm {
 
