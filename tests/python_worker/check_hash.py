@@ -37,7 +37,7 @@ def main():
         # nlohmann writes 1.5e15 as 1.5e+15 where Python's repr says 1500000000000000.0; 1e-05
         # and 0.0001 sit on the two sides of the exponent-form threshold; -0.0 keeps its sign.
         doc = {"name": "edge \u00e9\u4e2d \"q\" \\ \t\n\x01\x7f/", "objective": "sphere",
-               "dimension": 4, "timeout_s": 0.0001,
+               "dimension": 4, "timeout_s": 0.001,
                "bounds": {"lower": [-1.5e15, -1e-05, -0.0001, -0.0],
                           "upper": [9999999999999998.0, 1e16, 123456789.125, 1e-300]},
                "seed": 2 ** 62, "lift_threshold": 100}
