@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 12> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 13> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -21,6 +21,7 @@ constexpr std::array<std::pair<Reason, const char*>, 12> kReasonCodes{{
     {Reason::kCrashed, "crashed"},
     {Reason::kUnstable, "unstable"},
     {Reason::kNoGrip, "no_grip"},
+    {Reason::kLost, "lost"},
 }};
 
 nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }

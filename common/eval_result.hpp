@@ -25,6 +25,7 @@ enum class Reason {
   kCrashed,       ///< the evaluating process died
   kUnstable,      ///< non-finite or runaway values, or a jammed final state (docs/model.md)
   kNoGrip,        ///< holding fitness: the pull-out found no holding force (F_hold = 0)
+  kLost,          ///< no answer came back: re-queued past the coordinator's limit (docs/farm.md)
 };
 
 /// Machine-readable code, e.g. "tip_crossing"; kNone gives "".
