@@ -16,6 +16,7 @@
 
 #include "common/scenario.hpp"
 #include "worker/service/eval_child.hpp"
+#include "worker/service/result_messages.hpp"
 
 namespace gripfarm {
 
@@ -68,12 +69,13 @@ class Worker {
       const auto now = Clock::now();
       if (now - last_heard_ > heartbeat_ * liveness_) {
         // Paranoid Pirate worker: the coordinator went silent; drop its work and reconnect.
-        log("coordinator silent for " + std::to_string(liveness_) + " heartbeats; reconnecting in " +
-            std::to_string(backoff.count()) + " ms");
+        log("coordinator silent for " + std::to_string(liveness_) +
+            " heartbeats; reconnecting in " + std::to_string(backoff.count()) + " ms");
         drop_all_work();
         socket_.reset();
         const auto until = Clock::now() + backoff;
-        while (!stop_ && Clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        while (!stop_ && Clock::now() < until)
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
         backoff = std::min(backoff * 2, options_.reconnect_max);
         if (stop_) break;
         connect();
@@ -87,7 +89,9 @@ class Worker {
   }
 
  private:
-  void log(const std::string& text) const { std::cerr << "gripfarm worker " << ::getpid() << ": " << text << std::endl; }
+  void log(const std::string& text) const {
+    std::cerr << "gripfarm worker " << ::getpid() << ": " << text << std::endl;
+  }
 
   void connect() {
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
@@ -106,8 +110,9 @@ class Worker {
     send(HelloMsg{host_name(), static_cast<long long>(::getpid()), options_.slots});
   }
 
-  void send(const Message& message) {
-    const std::string payload = encode(message);
+  void send(const Message& message) { send_payload(encode(message)); }
+
+  void send_payload(const std::string& payload) {
     try {
       socket_->send(zmq::buffer(payload), zmq::send_flags::dontwait);
     } catch (const zmq::error_t& e) {
@@ -120,7 +125,8 @@ class Worker {
   void poll_once() {
     std::vector<zmq::pollitem_t> items;
     items.push_back({static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0});
-    for (auto& s : slots_) items.push_back({nullptr, s.child ? s.child->output_fd() : -1, ZMQ_POLLIN, 0});
+    for (auto& s : slots_)
+      items.push_back({nullptr, s.child ? s.child->output_fd() : -1, ZMQ_POLLIN, 0});
     try {
       zmq::poll(items, next_timeout());
     } catch (const zmq::error_t& e) {
@@ -142,7 +148,9 @@ class Worker {
     for (const auto& s : slots_) {
       if (s.running.empty()) continue;
       const auto deadline = s.current_started + limit_of(s.running.front());
-      wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(std::max(deadline - now, Clock::duration::zero())) + std::chrono::milliseconds(1));
+      wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(
+                                std::max(deadline - now, Clock::duration::zero())) +
+                                std::chrono::milliseconds(1));
     }
     return std::max(wait, std::chrono::milliseconds(1));
   }
@@ -188,6 +196,11 @@ class Worker {
       heartbeat_ = std::chrono::milliseconds(w->heartbeat_ms);
       liveness_ = w->liveness;
       max_message_bytes_ = std::min<std::size_t>(options_.max_message_bytes, w->max_message_bytes);
+      if (options_.max_message_bytes < w->max_message_bytes) {
+        log("--max-message-bytes " + std::to_string(options_.max_message_bytes) +
+            " is below the coordinator's " + std::to_string(w->max_message_bytes) +
+            ": larger jobs messages from it will be dropped");
+      }
       if (options_.verbose) log("joined run " + w->run_id);
     } else if (const auto* j = std::get_if<JobsMsg>(&message)) {
       on_jobs(*j);
@@ -212,7 +225,8 @@ class Worker {
         Scenario s = parse_scenario(*m.scenario);
         const std::string actual = scenario_hash(s);
         if (actual != m.scenario_hash) {
-          send(RejectMsg{ids, "bad_scenario", "hash " + m.scenario_hash + " announced, document hashes to " + actual});
+          send(RejectMsg{ids, "bad_scenario",
+                         "hash " + m.scenario_hash + " announced, document hashes to " + actual});
           return;
         }
         if (scenarios_.size() >= 4) scenarios_.erase(scenarios_.begin());
@@ -247,7 +261,8 @@ class Worker {
         continue;
       }
       if (s.child->scenario_hash() != hash) s.child->load_scenario(hash, known->second.text);
-      const std::size_t share = std::max<std::size_t>(1, (queue_.size() + slots_.size() - 1) / slots_.size());
+      const std::size_t share =
+          std::max<std::size_t>(1, (queue_.size() + slots_.size() - 1) / slots_.size());
       std::vector<ChildTask> batch;
       std::size_t bytes = 0;
       const std::size_t limit = queue_.front().isolate ? 1 : share;
@@ -272,7 +287,7 @@ class Worker {
 
   void add_penalty(const Task& t, Reason reason, double wall_s) {
     const KnownScenario* k = scenario_of(t);
-    const double fitness = k == nullptr ? 40.0
+    const double fitness = k == nullptr                 ? 40.0
                            : reason == Reason::kTimeout ? k->scenario.penalties.timeout
                                                         : k->scenario.penalties.crashed;
     EvalResult r = penalty_result(reason, fitness, k == nullptr ? 0.0 : k->scenario.lift_threshold);
@@ -352,7 +367,8 @@ class Worker {
         s.running.pop_front();
       } else {
         // Quick results are sent back in bulk, so any unanswered task of the batch may be the one.
-        log("a batch of " + std::to_string(s.running.size()) + " jobs exceeded timeout_s; killed its child, running them one by one");
+        log("a batch of " + std::to_string(s.running.size()) +
+            " jobs exceeded timeout_s; killed its child, running them one by one");
         isolate_running(s);
       }
       requeue_running(s);
@@ -362,17 +378,18 @@ class Worker {
   }
 
   void flush_results() {
-    for (auto& r : rejects_) send(r);
-    rejects_.clear();
-    constexpr std::size_t kPerMessage = 256;
-    for (std::size_t i = 0; i < outgoing_.size(); i += kPerMessage) {
-      ResultsMsg m;
-      const std::size_t end = std::min(outgoing_.size(), i + kPerMessage);
-      m.results.assign(std::make_move_iterator(outgoing_.begin() + static_cast<std::ptrdiff_t>(i)),
-                       std::make_move_iterator(outgoing_.begin() + static_cast<std::ptrdiff_t>(end)));
-      send(m);
+    if (!outgoing_.empty()) {
+      PackedResults packed = pack_results(std::move(outgoing_), max_message_bytes_);
+      for (auto& refused : packed.refused) {
+        log("job " + std::to_string(refused.job_ids.front()) + ": " + refused.detail +
+            "; answering it as an error");
+        rejects_.push_back(std::move(refused));
+      }
+      for (const auto& payload : packed.payloads) send_payload(payload);
     }
     outgoing_.clear();
+    for (auto& r : rejects_) send(r);
+    rejects_.clear();
   }
 
   /// Forgets every job of the current connection; busy children are killed and replaced.
@@ -407,7 +424,8 @@ class Worker {
 }  // namespace
 
 int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
-  if (options.slots < 1) throw std::runtime_error("--slots " + std::to_string(options.slots) + ": must be >= 1");
+  if (options.slots < 1)
+    throw std::runtime_error("--slots " + std::to_string(options.slots) + ": must be >= 1");
   if (options.endpoint.empty()) throw std::runtime_error("--connect: endpoint required");
   Worker worker(options, stop);
   return worker.run();

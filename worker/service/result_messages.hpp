@@ -1,0 +1,24 @@
+#pragma once
+// Packing a worker's results into `results` messages that fit the agreed message size.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "common/protocol.hpp"
+
+namespace gripfarm {
+
+/// Results encoded as `results` messages of at most `max_bytes` each, in their original order.
+struct PackedResults {
+  std::vector<std::string> payloads;
+  /// One "bad_job" reject per result that cannot be sent: alone it is larger than `max_bytes`, or
+  /// it does not encode (e.g. a non-finite fitness). The detail names the sizes or the problem.
+  std::vector<RejectMsg> refused;
+};
+
+/// Splits `results` into as few messages as fit, halving a batch that is too large. Never throws
+/// for a result's content.
+PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes);
+
+}  // namespace gripfarm
