@@ -22,7 +22,8 @@ struct CoordinatorArgs {
 int run_coordinator(CoordinatorArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
   args.options.progress = !args.quiet;
-  Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, args.options.resume);
+  Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir,
+                                       args.options.resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
   Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
@@ -33,27 +34,43 @@ int run_coordinator(CoordinatorArgs& args) {
 }  // namespace
 
 void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& heartbeat_ms) {
-  cmd->add_option("--heartbeat-ms", heartbeat_ms, "Heartbeat period (ms)")->check(CLI::Range(1, 3600000))->capture_default_str();
-  cmd->add_option("--liveness", options.liveness, "Missed heartbeats before a worker is declared dead")
+  cmd->add_option("--heartbeat-ms", heartbeat_ms, "Heartbeat period (ms)")
+      ->check(CLI::Range(1, 3600000))
+      ->capture_default_str();
+  cmd->add_option("--liveness", options.liveness,
+                  "Missed heartbeats before a worker is declared dead")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   cmd->add_option("--deadline-slack-s", options.deadline_slack_s,
                   "Seconds beyond timeout_s before an unanswered job is re-queued")
       ->check(CLI::Range(0.0, 1e6))
       ->capture_default_str();
+  cmd->add_option("--drop-after-deadlines", options.drop_after_deadlines,
+                  "Job deadlines a worker may let pass in a row before it is dropped")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--max-requeues", options.max_requeues,
+                  "Deadline re-queues of one job before it is scored lost (penalties.timeout)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
   cmd->add_option("--max-message-bytes", options.max_message_bytes, "Largest accepted message")
-      ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 31))
+      ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
 }
 
 void register_coordinator_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<CoordinatorArgs>();
-  CLI::App* cmd = app.add_subcommand("coordinator", "Run the optimiser and dispatch its evaluations to workers");
-  cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")->check(CLI::ExistingFile);
-  cmd->add_option("--bind", args->options.bind_endpoint, "ROUTER endpoint, e.g. tcp://*:5555 or tcp://127.0.0.1:*")
+  CLI::App* cmd = app.add_subcommand("coordinator",
+                                     "Run the optimiser and dispatch its evaluations to workers");
+  cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--bind", args->options.bind_endpoint,
+                  "ROUTER endpoint, e.g. tcp://*:5555 or tcp://127.0.0.1:*")
       ->capture_default_str();
-  cmd->add_option("--run-dir", args->options.run_dir, "Run directory (journal, history, result)")->required();
-  cmd->add_option("--set", args->overrides, "Override a scenario key: dotted.key=value (repeatable)");
+  cmd->add_option("--run-dir", args->options.run_dir, "Run directory (journal, history, result)")
+      ->required();
+  cmd->add_option("--set", args->overrides,
+                  "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_flag("--resume", args->options.resume, "Continue the run in --run-dir from its journal");
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);

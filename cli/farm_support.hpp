@@ -12,6 +12,10 @@
 
 namespace gripfarm::cli {
 
+/// Smallest --max-message-bytes accepted: every fixed-size message and a result with typical
+/// simulation diagnostics fit (a scenario may need more: checked at start-up).
+inline constexpr std::size_t kMinMessageBytes = 4096;
+
 /// Set by SIGINT/SIGTERM once install_stop_handlers() ran.
 extern std::atomic<bool> g_stop_requested;
 /// The signal that set g_stop_requested (0 if none).
@@ -26,8 +30,9 @@ int stopped_exit_code();
 /// The scenario of a run: from `scenario_path` with `overrides` for a fresh run; for a resume the
 /// run dir's snapshot, which must match `scenario_path` + overrides if those are given.
 /// Throws ConfigError / std::runtime_error with a message.
-Scenario scenario_for_run(const std::string& scenario_path, const std::vector<std::string>& overrides,
-                          const std::string& run_dir, bool resume);
+Scenario scenario_for_run(const std::string& scenario_path,
+                          const std::vector<std::string>& overrides, const std::string& run_dir,
+                          bool resume);
 
 void register_worker_command(CLI::App& app, int& exit_code);
 void register_coordinator_command(CLI::App& app, int& exit_code);

@@ -10,17 +10,22 @@ namespace gripfarm::cli {
 void register_worker_command(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<WorkerOptions>();
   auto heartbeat_ms = std::make_shared<int>(1000);
-  CLI::App* cmd = app.add_subcommand("worker", "Serve evaluations to a coordinator (one child process per slot)");
-  cmd->add_option("--connect", options->endpoint, "Coordinator endpoint, e.g. tcp://host:5555")->required();
-  cmd->add_option("--slots", options->slots, "Evaluations at once")->check(CLI::Range(1, 4096))->capture_default_str();
-  cmd->add_option("--heartbeat-ms", *heartbeat_ms, "Heartbeat period until the coordinator's welcome says otherwise")
+  CLI::App* cmd = app.add_subcommand(
+      "worker", "Serve evaluations to a coordinator (one child process per slot)");
+  cmd->add_option("--connect", options->endpoint, "Coordinator endpoint, e.g. tcp://host:5555")
+      ->required();
+  cmd->add_option("--slots", options->slots, "Evaluations at once")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  cmd->add_option("--heartbeat-ms", *heartbeat_ms,
+                  "Heartbeat period until the coordinator's welcome says otherwise")
       ->check(CLI::Range(1, 3600000))
       ->capture_default_str();
   cmd->add_option("--liveness", options->liveness, "Missed heartbeats before reconnecting")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   cmd->add_option("--max-message-bytes", options->max_message_bytes, "Largest accepted message")
-      ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 31))
+      ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
   cmd->add_flag("--verbose", options->verbose, "Log joins");
   cmd->callback([options, heartbeat_ms, &exit_code] {

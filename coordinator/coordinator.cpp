@@ -32,10 +32,13 @@ struct JobState {
   GeneKey key;
   std::string genes_json;
   int dispatches{0};
-  int crash_attempts{0};               ///< crashed results received (one retry is allowed)
-  std::set<std::string> excluded;      ///< workers it crashed on: retry elsewhere if possible
-  std::set<std::string> assignees;     ///< every worker it was ever given to
-  std::string holder;                  ///< the worker whose capacity it occupies now ("" none)
+  int crash_attempts{0};  ///< crashed results received (one retry is allowed)
+  int requeues{0};        ///< deadlines passed (options.max_requeues, then "lost")
+  std::set<std::string>
+      excluded;  ///< workers it crashed or expired on: retry elsewhere if possible
+  std::set<std::string> assignees;      ///< every worker it was ever given to
+  std::string holder;                   ///< the worker whose capacity it occupies now ("" none)
+  std::uint64_t holder_incarnation{0};  ///< which hello of `holder` it was given to
   Clock::time_point deadline;
   bool queued{false};
   bool done{false};
@@ -46,6 +49,9 @@ struct WorkerState {
   std::string identity;
   std::string name;  ///< host:pid, for logs and the journal
   int slots{1};
+  std::uint64_t incarnation{
+      0};                   ///< unique per hello: a second hello on a connection is a new worker
+  int missed_deadlines{0};  ///< deadlines passed in a row, no result accepted in between
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
   bool disabled{false};
@@ -70,7 +76,25 @@ std::string printable_identity(const std::string& id) {
   return out;
 }
 
+/// Bytes one entry of a jobs message's "jobs" array takes: {"job_id":N,"genes":[...]}, plus a
+/// comma.
+std::size_t job_entry_bytes(std::string_view genes_json) {
+  return genes_json.size() + std::string_view(R"({"job_id":,"genes":},)").size() +
+         16;  // 16: kMaxJobId digits
+}
+
+/// The longest shortest-round-trip text of a double, e.g. -2.2250738585072014e-308.
+constexpr std::size_t kLongestNumberText = 24;
+
 }  // namespace
+
+std::size_t jobs_message_bytes_needed(const Scenario& scenario) {
+  const std::size_t genes = gene_names(scenario).size();
+  const std::size_t longest_genes = 2 + genes * kLongestNumberText + (genes > 0 ? genes - 1 : 0);
+  const std::string header =
+      encode_jobs(std::string(16, '0'), scenario_hash(scenario), &scenario.source, {});
+  return header.size() + job_entry_bytes(std::string(longest_genes, '0'));
+}
 
 class Coordinator::Impl {
  public:
@@ -82,6 +106,7 @@ class Coordinator::Impl {
         hash_(scenario_hash(scenario_)) {
     if (options_.run_dir.empty()) throw std::runtime_error("--run-dir: required");
     if (!optimizer_) throw std::invalid_argument("coordinator: no optimiser");
+    check_policy_options();
     // Bound before the run directory is touched, so a bad endpoint leaves nothing behind.
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::router_mandatory, 1);
@@ -89,7 +114,8 @@ class Coordinator::Impl {
     router_.set(zmq::sockopt::rcvhwm, 100000);
     // libzmq drops the connection of a peer sending more than this; the tighter application
     // limit (max_message_bytes) is checked on every payload and logged.
-    router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
+    router_.set(zmq::sockopt::maxmsgsize,
+                static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
     try {
       router_.bind(options_.bind_endpoint);
     } catch (const zmq::error_t& e) {
@@ -102,8 +128,9 @@ class Coordinator::Impl {
       run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
       cache_ = std::move(replay.results);
       replay_crashes_ = std::move(replay.crash_attempts);
-      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) + " journaled results, " +
-          std::to_string(replay.skipped_lines) + " unreadable lines skipped");
+      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) +
+          " journaled results, " + std::to_string(replay.skipped_lines) +
+          " unreadable lines skipped");
     } else {
       prepare_fresh_run_dir(paths_);
       write_scenario_snapshot(paths_, scenario_);
@@ -114,7 +141,6 @@ class Coordinator::Impl {
     journal_->append(Journal::start_line(run_id_, hash_, scenario_.seed, options_.resume));
     journal_->sync();
     history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
-
   }
 
   std::string endpoint() const { return endpoint_; }
@@ -132,7 +158,8 @@ class Coordinator::Impl {
       if (!optimizer_->done()) dispatch();
       write_new_generations();
       if (optimizer_->done()) break;
-      poll(std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
+      poll(
+          std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
       receive_all();
       const auto now = Clock::now();
       check_workers(now);
@@ -152,13 +179,36 @@ class Coordinator::Impl {
     outcome.finished = true;
     outcome.result = result_document();
     write_result(paths_, outcome.result);
-    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) + " after " +
-        std::to_string(told_) + " evaluations; " + paths_.result());
+    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) +
+        " after " + std::to_string(told_) + " evaluations; " + paths_.result());
     return outcome;
   }
 
  private:
-  void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
+  void log(const std::string& text) const {
+    std::cerr << "gripfarm coordinator: " << text << std::endl;
+  }
+
+  void check_policy_options() {
+    if (options_.drop_after_deadlines < 1) {
+      throw std::invalid_argument("--drop-after-deadlines " +
+                                  std::to_string(options_.drop_after_deadlines) + ": must be >= 1");
+    }
+    if (options_.max_requeues < 0) {
+      throw std::invalid_argument("--max-requeues " + std::to_string(options_.max_requeues) +
+                                  ": must be >= 0");
+    }
+    const std::size_t needed = jobs_message_bytes_needed(scenario_);
+    if (options_.max_message_bytes < needed) {
+      throw std::invalid_argument(
+          "--max-message-bytes " + std::to_string(options_.max_message_bytes) +
+          ": too small for scenario \"" + scenario_.name +
+          "\", whose first jobs message (the scenario document and one job) takes up to " +
+          std::to_string(needed) + " bytes");
+    }
+    jobs_header_bytes_ = encode_jobs(std::string(16, '0'), hash_, nullptr, {}).size();
+    scenario_bytes_ = scenario_.source.dump().size() + std::string_view(R"(,"scenario":)").size();
+  }
 
   static std::string format(double v) {
     char buf[32];
@@ -182,7 +232,8 @@ class Coordinator::Impl {
   bool quick_evaluations() const { return eval_time_s_ >= 0 && eval_time_s_ < 0.02; }
 
   std::size_t limit_of(const WorkerState& w) const {
-    const std::size_t per_message = static_cast<std::size_t>(std::max(scenario_.ga.batch_size, auto_batch()));
+    const std::size_t per_message =
+        static_cast<std::size_t>(std::max(scenario_.ga.batch_size, auto_batch()));
     // Quick evaluations: two messages in flight per slot, so a worker never waits for the next.
     return static_cast<std::size_t>(w.slots) * per_message * (quick_evaluations() ? 2 : 1);
   }
@@ -225,7 +276,8 @@ class Coordinator::Impl {
     job.id = next_job_id_++;
     job.genes_json = genes_to_json_text(ind.genes);
     job.genes = std::move(ind.genes);
-    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) job.crash_attempts = c->second;
+    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end())
+      job.crash_attempts = c->second;
     job.key = key;
     active_by_key_.emplace(std::move(key), job.id);
     waiting_[job.id].push_back(ind.id);
@@ -239,6 +291,7 @@ class Coordinator::Impl {
     ++told_;
     if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
     if (result.penalised && result.reason == Reason::kCrashed) ++crashes_;
+    if (result.penalised && result.reason == Reason::kLost) ++lost_;
   }
 
   void write_new_generations() {
@@ -253,9 +306,10 @@ class Coordinator::Impl {
         const double rate = elapsed > 0 ? static_cast<double>(told_) / elapsed : 0.0;
         char line[256];
         std::snprintf(line, sizeof line,
-                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu timeouts %lld crashed %lld",
-                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far, r.mean_fitness,
-                      r.evaluations, rate, workers_.size(), timeouts_, crashes_);
+                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu "
+                      "timeouts %lld crashed %lld",
+                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far,
+                      r.mean_fitness, r.evaluations, rate, workers_.size(), timeouts_, crashes_);
         std::cerr << line << std::endl;
       }
     }
@@ -278,8 +332,9 @@ class Coordinator::Impl {
         {"best_genes", genes},
         {"best_fitness", fitness},
         {"status", hit == cache_.end() ? "unknown" : (hit->second.penalised ? "penalty" : "ok")},
-        {"reason", hit == cache_.end() || !hit->second.penalised ? nlohmann::json(nullptr)
-                                                                 : nlohmann::json(reason_code(hit->second.reason))},
+        {"reason", hit == cache_.end() || !hit->second.penalised
+                       ? nlohmann::json(nullptr)
+                       : nlohmann::json(reason_code(hit->second.reason))},
         {"lift", fitness <= scenario_.lift_threshold},
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},
@@ -288,6 +343,7 @@ class Coordinator::Impl {
         {"unique_designs", cache_.size()},
         {"timeouts", timeouts_},
         {"crashes", crashes_},
+        {"lost", lost_},
         {"resumed", options_.resume},
         {"wall_time_s", std::chrono::duration<double>(Clock::now() - start_).count()},
         {"stop_reason", optimizer_->stop_reason()},
@@ -321,8 +377,10 @@ class Coordinator::Impl {
   /// Frees the capacity a job occupies on its current worker.
   void release(JobState& job) {
     if (job.holder.empty()) return;
-    if (const auto w = workers_.find(job.holder); w != workers_.end()) w->second.in_flight.erase(job.id);
+    if (const auto w = workers_.find(job.holder); w != workers_.end())
+      w->second.in_flight.erase(job.id);
     job.holder.clear();
+    job.holder_incarnation = 0;
   }
 
   void finish(JobState& job, const EvalResult& result) {
@@ -372,12 +430,15 @@ class Coordinator::Impl {
         const std::size_t limit = limit_of(w);
         if (w.in_flight.size() >= limit) continue;
         const std::size_t outstanding = queue_.size() + in_flight;
-        const std::size_t fair_total = (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
-        const std::size_t fair = fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
+        const std::size_t fair_total =
+            (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
+        const std::size_t fair =
+            fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
         const std::size_t free = limit - w.in_flight.size();
         // Slow evaluations: one job per free slot, but all of them in one message (the worker
         // starts each on its own idle child), instead of one message per job.
-        const std::size_t per_message = quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
+        const std::size_t per_message =
+            quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
         std::size_t count = std::min(per_message, fair);
         count = std::max(count, static_cast<std::size_t>(scenario_.ga.batch_size));
         count = std::min(count, free);
@@ -393,7 +454,8 @@ class Coordinator::Impl {
     std::vector<PreparedJob> msg_jobs;
     std::vector<std::uint64_t> kept;  // jobs that crashed on w wait for another worker
     std::string lines;
-    std::size_t bytes = 0;
+    // Exact size of the message so far: it must fit max_message_bytes with the scenario in it.
+    std::size_t bytes = jobs_header_bytes_ + (w.knows_scenario ? 0 : scenario_bytes_);
     const auto now = Clock::now();
     const auto deadline_step = std::chrono::duration<double>(scenario_.timeout_s);
     while (!queue_.empty() && msg_jobs.size() < count) {
@@ -407,17 +469,19 @@ class Coordinator::Impl {
         job.queued = true;
         continue;
       }
-      bytes += job.genes_json.size() + 32;
-      if (!msg_jobs.empty() && bytes > options_.max_message_bytes / 2) {
+      const std::size_t entry = job_entry_bytes(job.genes_json);
+      if (!msg_jobs.empty() && bytes + entry > options_.max_message_bytes) {
         queue_.push_front(id);
         job.queued = true;
         break;
       }
+      bytes += entry;
       const std::size_t ahead = w.in_flight.size() / static_cast<std::size_t>(w.slots);
       job.deadline = now + std::chrono::duration_cast<Clock::duration>(
                                deadline_step * static_cast<double>(ahead + 1) +
                                std::chrono::duration<double>(options_.deadline_slack_s));
       job.holder = w.identity;
+      job.holder_incarnation = w.incarnation;
       job.assignees.insert(w.identity);
       ++job.dispatches;
       w.in_flight.insert(id);
@@ -428,7 +492,8 @@ class Coordinator::Impl {
     if (msg_jobs.empty()) return 0;
     journal_->append(lines);  // on disk before the worker can answer
     const std::size_t sent = msg_jobs.size();
-    const std::string payload = encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
+    const std::string payload =
+        encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
     if (!send_payload(w.identity, payload)) return 0;
     w.knows_scenario = true;
     return sent;
@@ -437,7 +502,9 @@ class Coordinator::Impl {
   // ---- messaging --------------------------------------------------------------------------
 
   /// False (and the worker removed) when the peer is gone.
-  bool send_to(const std::string& identity, const Message& message) { return send_payload(identity, encode(message)); }
+  bool send_to(const std::string& identity, const Message& message) {
+    return send_payload(identity, encode(message));
+  }
 
   bool send_payload(const std::string& identity, const std::string& payload) {
     try {
@@ -450,7 +517,8 @@ class Coordinator::Impl {
       }
       return false;
     }
-    if (const auto w = workers_.find(identity); w != workers_.end()) w->second.last_sent = Clock::now();
+    if (const auto w = workers_.find(identity); w != workers_.end())
+      w->second.last_sent = Clock::now();
     return true;
   }
 
@@ -504,7 +572,8 @@ class Coordinator::Impl {
     }
     const auto it = workers_.find(identity);
     if (it == workers_.end()) {
-      log("message (" + message_type(message) + ") from " + worker_name(identity) + "; asking it to say hello");
+      log("message (" + message_type(message) + ") from " + worker_name(identity) +
+          "; asking it to say hello");
       send_to(identity, ReconnectMsg{});
       return;
     }
@@ -528,13 +597,14 @@ class Coordinator::Impl {
     w.identity = identity;
     w.name = hello.host + ":" + std::to_string(hello.pid);
     w.slots = hello.slots;
+    w.incarnation = ++incarnations_;
     w.last_heard = now;
     workers_.emplace(identity, std::move(w));
     lru_.push_front(identity);
     log(workers_.at(identity).name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
         std::to_string(workers_.size()) + " worker(s)");
-    send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()), options_.liveness,
-                                 options_.max_message_bytes});
+    send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()),
+                                 options_.liveness, options_.max_message_bytes});
   }
 
   void remove_worker(const std::string& identity) {
@@ -547,20 +617,30 @@ class Coordinator::Impl {
       job.holder.clear();
       enqueue(job, /*front=*/true);
     }
-    if (!ids.empty()) log("re-queued " + std::to_string(ids.size()) + " job(s) of " + it->second.name);
+    if (!ids.empty())
+      log("re-queued " + std::to_string(ids.size()) + " job(s) of " + it->second.name);
     workers_.erase(it);
     lru_.erase(std::remove(lru_.begin(), lru_.end(), identity), lru_.end());
   }
 
-  JobState* job_given_to(const WorkerState& w, std::uint64_t job_id, const char* what) {
+  /// The job if `w` (this connection, since its last hello) holds it now; otherwise logs why not.
+  JobState* job_held_by(const WorkerState& w, std::uint64_t job_id, const char* what) {
     const auto it = jobs_.find(job_id);
     if (it == jobs_.end() || !it->second.assignees.contains(w.identity)) {
-      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " + w.name +
-          ": never given to it");
+      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " +
+          w.name + ": never given to it");
       return nullptr;
     }
     if (it->second.done) {
-      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) + " from " + w.name);
+      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) +
+          " from " + w.name);
+      return nullptr;
+    }
+    // An answer from an earlier hello on this connection, or for a job re-queued since, could
+    // be stale or forged; only the current holder answers.
+    if (it->second.holder != w.identity || it->second.holder_incarnation != w.incarnation) {
+      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " +
+          w.name + ": not assigned to this connection now (re-queued or given to another worker)");
       return nullptr;
     }
     return &it->second;
@@ -573,16 +653,19 @@ class Coordinator::Impl {
     std::vector<JobState*> retries;
     std::string lines;
     for (const auto& r : msg.results) {
-      JobState* job = job_given_to(w, r.job_id, "result");
+      JobState* job = job_held_by(w, r.job_id, "result");
       if (job == nullptr) continue;
+      w.missed_deadlines = 0;
       if (job->answered_in_message == message_serial_) {
-        log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
+        log("ignored duplicate result for job " + std::to_string(r.job_id) +
+            " within one message from " + w.name);
         continue;
       }
       job->answered_in_message = message_serial_;
       const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
       if (!crashed && r.result.reason != Reason::kTimeout) {
-        eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
+        eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s
+                                        : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
       }
       if (crashed && job->crash_attempts < 1) {
         lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/false, r.result);
@@ -591,7 +674,8 @@ class Coordinator::Impl {
       }
       EvalResult result = r.result;
       if (crashed) {
-        result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        result =
+            penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         result.wall_time_s = r.result.wall_time_s;
       }
       lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/true, result);
@@ -613,20 +697,22 @@ class Coordinator::Impl {
 
   void on_reject(WorkerState& w, const RejectMsg& msg) {
     for (std::uint64_t id : msg.job_ids) {
-      JobState* job = job_given_to(w, id, "reject");
+      JobState* job = job_held_by(w, id, "reject");
       if (job == nullptr) continue;
       if (msg.error == "unknown_scenario") {
         w.knows_scenario = false;
         release(*job);
         enqueue(*job, /*front=*/true);
       } else if (msg.error == "bad_scenario") {
-        if (!w.disabled) log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
+        if (!w.disabled)
+          log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
         w.disabled = true;
         release(*job);
         enqueue(*job, /*front=*/true);
       } else {  // bad_job: the evaluation threw; counts like a crash
         log("job " + std::to_string(id) + " rejected by " + w.name + ": " + msg.detail);
-        EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        EvalResult crashed =
+            penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         ResultsMsg as_result;
         as_result.results.push_back(JobResult{id, crashed});
         on_results(w, as_result);
@@ -646,10 +732,12 @@ class Coordinator::Impl {
         idle.push_back(id);
       }
     }
-    for (const auto& id : idle) send_to(id, HeartbeatMsg{});  // may remove the worker: not while iterating
+    for (const auto& id : idle)
+      send_to(id, HeartbeatMsg{});  // may remove the worker: not while iterating
     for (const auto& id : dead) {
       if (!workers_.contains(id)) continue;
-      log(worker_name(id) + " missed " + std::to_string(options_.liveness) + " heartbeats; declared dead");
+      log(worker_name(id) + " missed " + std::to_string(options_.liveness) +
+          " heartbeats; declared dead");
       remove_worker(id);
     }
   }
@@ -664,12 +752,39 @@ class Coordinator::Impl {
       }
     }
     std::sort(late.rbegin(), late.rend());
+    std::vector<std::string> to_drop;
     for (std::uint64_t job_id : late) {
       JobState& job = jobs_.at(job_id);
-      log("job " + std::to_string(job_id) + " on " + worker_name(job.holder) + " passed its deadline; re-queued");
+      WorkerState& w = workers_.at(job.holder);
       release(job);
+      job.excluded.insert(w.identity);
+      if (++w.missed_deadlines == options_.drop_after_deadlines) to_drop.push_back(w.identity);
+      if (++job.requeues > options_.max_requeues) {
+        lose(job, w.name);
+        continue;
+      }
+      log("job " + std::to_string(job_id) + " on " + w.name + " passed its deadline; re-queued (" +
+          std::to_string(job.requeues) + " of " + std::to_string(options_.max_requeues) +
+          " re-queues)");
       enqueue(job, /*front=*/true);
     }
+    for (const std::string& identity : to_drop) {
+      log(worker_name(identity) + " let " + std::to_string(options_.drop_after_deadlines) +
+          " job deadlines pass in a row without answering; dropped");
+      remove_worker(identity);
+    }
+  }
+
+  /// A job no worker answered in time, max_requeues + 1 times: final, scored like a timeout.
+  void lose(JobState& job, const std::string& last_worker) {
+    EvalResult result =
+        penalty_result(Reason::kLost, scenario_.penalties.timeout, scenario_.lift_threshold);
+    log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
+        std::to_string(job.requeues) + " times; scored lost (penalties.timeout " +
+        format(result.fitness) + ")");
+    journal_->append(
+        Journal::result_line(job.id, job.genes_json, last_worker, /*final=*/true, result));
+    finish(job, result);
   }
 
   Scenario scenario_;
@@ -699,12 +814,18 @@ class Coordinator::Impl {
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};
   std::size_t generations_written_{0};
   std::uint64_t message_serial_{0};
+  std::uint64_t incarnations_{0};
+  long long lost_{0};
+  std::size_t jobs_header_bytes_{0};  ///< a jobs message with no job and no scenario
+  std::size_t scenario_bytes_{0};     ///< what the scenario document adds to it
   Clock::time_point start_{Clock::now()};
   Clock::time_point last_deadline_check_{};
 };
 
-Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer)
-    : impl_(std::make_unique<Impl>(std::move(scenario), std::move(options), std::move(optimizer))) {}
+Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options,
+                         std::unique_ptr<Optimizer> optimizer)
+    : impl_(std::make_unique<Impl>(std::move(scenario), std::move(options), std::move(optimizer))) {
+}
 
 Coordinator::~Coordinator() = default;
 

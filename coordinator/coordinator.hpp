@@ -29,6 +29,14 @@ struct CoordinatorOptions {
   /// A job with no result by dispatch + timeout_s (per job queued ahead of it per slot) + this
   /// slack is re-queued on another worker.
   double deadline_slack_s{5.0};
+  /// A worker that lets this many job deadlines pass in a row (no result accepted from it in
+  /// between) is dropped and its jobs re-queued; it may say hello again. >= 1.
+  int drop_after_deadlines{3};
+  /// A job whose deadline passed more than this many times is not re-queued again: it is final
+  /// with reason "lost" and scored penalties.timeout. >= 0.
+  int max_requeues{3};
+  /// Largest message either side accepts; the scenario's first jobs message must fit
+  /// (jobs_message_bytes_needed()).
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
   bool progress{true};  ///< one line per generation on stderr
   bool verbose{false};  ///< log every worker join and re-queue
@@ -36,14 +44,20 @@ struct CoordinatorOptions {
 
 /// How a run ended.
 struct RunOutcome {
-  bool finished{false};     ///< false when stopped early (signal); the run dir is resumable
-  nlohmann::json result;    ///< the result.json document (empty when not finished)
+  bool finished{false};   ///< false when stopped early (signal); the run dir is resumable
+  nlohmann::json result;  ///< the result.json document (empty when not finished)
 };
+
+/// Bytes the largest first jobs message for `scenario` can take (the scenario document and one
+/// job with the longest gene text): the least workable max_message_bytes for it.
+std::size_t jobs_message_bytes_needed(const Scenario& scenario);
 
 class Coordinator {
  public:
   /// Prepares the run directory (fresh: snapshot; resume: replays the journal) and binds.
-  /// Throws std::runtime_error / zmq::error_t with a message for a bad directory or endpoint.
+  /// Throws std::invalid_argument for options that do not fit the scenario (checked before
+  /// anything is bound or written), std::runtime_error / zmq::error_t with a message for a bad
+  /// directory or endpoint.
   Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer);
   ~Coordinator();
   Coordinator(const Coordinator&) = delete;

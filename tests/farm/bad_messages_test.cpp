@@ -4,10 +4,9 @@
 #include <optional>
 
 #include <gtest/gtest.h>
-#include <zmq.hpp>
 
-#include "common/objectives.hpp"
 #include "common/protocol.hpp"
+#include "tests/farm/fake_worker.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"
 
@@ -15,52 +14,6 @@ namespace gripfarm::test {
 namespace {
 
 constexpr int kMaxMessageBytes = 65536;
-
-/// A worker double speaking the protocol by hand: it evaluates the sphere itself.
-class FakeWorker {
- public:
-  explicit FakeWorker(const std::string& endpoint) {
-    socket_.set(zmq::sockopt::linger, 0);
-    socket_.connect(endpoint);
-  }
-  void send_raw(const std::string& payload) { socket_.send(zmq::buffer(payload), zmq::send_flags::none); }
-  void send(const Message& m) { send_raw(encode(m)); }
-  void send_two_frames() {
-    socket_.send(zmq::str_buffer("{}"), zmq::send_flags::sndmore);
-    socket_.send(zmq::str_buffer("{}"), zmq::send_flags::none);
-  }
-  /// The next valid message within `timeout`.
-  std::optional<Message> receive(std::chrono::milliseconds timeout) {
-    std::vector<zmq::pollitem_t> items{{static_cast<void*>(socket_), 0, ZMQ_POLLIN, 0}};
-    if (zmq::poll(items, timeout) <= 0) return std::nullopt;
-    zmq::message_t msg;
-    if (!socket_.recv(msg, zmq::recv_flags::dontwait)) return std::nullopt;
-    return decode(msg.to_string_view());
-  }
-  std::optional<JobsMsg> wait_for_jobs(std::chrono::milliseconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < until) {
-      auto m = receive(100ms);
-      if (m && std::holds_alternative<JobsMsg>(*m)) return std::get<JobsMsg>(*m);
-    }
-    return std::nullopt;
-  }
-  static ResultsMsg answer(const JobsMsg& jobs) {
-    ResultsMsg out;
-    for (const auto& job : jobs.jobs) {
-      EvalResult r;
-      r.penalised = false;
-      r.reason = Reason::kNone;
-      r.fitness = sphere(job.genes);
-      out.results.push_back(JobResult{job.job_id, r});
-    }
-    return out;
-  }
-
- private:
-  zmq::context_t context_{1};
-  zmq::socket_t socket_{context_, zmq::socket_type::dealer};
-};
 
 std::string result_text(std::uint64_t job_id, const std::string& fitness_field) {
   return R"({"type":"results","protocol":1,"results":[{"job_id":)" + std::to_string(job_id) +
@@ -71,11 +24,13 @@ TEST(FarmBadMessages, EveryBadMessageIsLoggedAndDroppedAndTheRunStillEndsCorrect
   TempDir dir;
   const auto scenario = sphere_scenario(12, 5);
   write_file(dir.path("s.json"), scenario.dump());
-  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("ref"), "--quiet"});
+  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir",
+                         dir.path("ref"), "--quiet"});
   ASSERT_EQ(reference.wait_exit(60s), std::optional<int>(0)) << reference.all_output();
 
-  FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind", "tcp://127.0.0.1:*",
-                           "--run-dir", dir.path("run"), "--max-message-bytes", std::to_string(kMaxMessageBytes)});
+  FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
+                           "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--max-message-bytes",
+                           std::to_string(kMaxMessageBytes)});
   const std::string endpoint = wait_for_endpoint(coordinator);
   ASSERT_FALSE(endpoint.empty()) << coordinator.all_output();
   FakeWorker fake(endpoint);
@@ -85,23 +40,38 @@ TEST(FarmBadMessages, EveryBadMessageIsLoggedAndDroppedAndTheRunStillEndsCorrect
   const std::uint64_t given = first->jobs.front().job_id;
 
   const std::vector<std::pair<std::function<void()>, std::string>> bad{
-      {[&] { fake.send_raw(std::string("\xde\xad\xbe\xef\x00garbage", 12)); }, "dropped message .*not valid JSON"},
-      {[&] { fake.send_raw(R"({"type":"results","protocol":1,"results":[{)"); }, "dropped message .*not valid JSON"},
-      {[&] { fake.send_raw(R"({"type":"gossip","protocol":1})"); }, "dropped message .*unknown type"},
-      {[&] { fake.send_raw(R"({"type":"heartbeat","protocol":7})"); }, "dropped message .*version 7 not supported"},
-      {[&] { fake.send_raw(result_text(given, R"("fitness":NaN,)")); }, "dropped message .*not valid JSON"},
-      {[&] { fake.send_raw(result_text(given, R"("fitness":null,)")); }, "dropped message .*fitness"},
+      {[&] { fake.send_raw(std::string("\xde\xad\xbe\xef\x00garbage", 12)); },
+       "dropped message .*not valid JSON"},
+      {[&] { fake.send_raw(R"({"type":"results","protocol":1,"results":[{)"); },
+       "dropped message .*not valid JSON"},
+      {[&] { fake.send_raw(R"({"type":"gossip","protocol":1})"); },
+       "dropped message .*unknown type"},
+      {[&] { fake.send_raw(R"({"type":"heartbeat","protocol":7})"); },
+       "dropped message .*version 7 not supported"},
+      {[&] { fake.send_raw(result_text(given, R"("fitness":NaN,)")); },
+       "dropped message .*not valid JSON"},
+      {[&] { fake.send_raw(result_text(given, R"("fitness":null,)")); },
+       "dropped message .*fitness"},
       {[&] { fake.send_raw(result_text(given, "")); }, "dropped message .*fitness"},
-      {[&] { fake.send(ResultsMsg{{{given + 100000, FakeWorker::answer(*first).results[0].result}}}); },
+      {[&] {
+         fake.send(ResultsMsg{{{given + 100000, FakeWorker::answer(*first).results[0].result}}});
+       },
        "dropped result for job .*never given"},
-      {[&] { fake.send_raw(R"({"type":"heartbeat","protocol":1,"pad":")" + std::string(kMaxMessageBytes, 'x') + "\"}"); },
+      {[&] {
+         fake.send_raw(R"({"type":"heartbeat","protocol":1,"pad":")" +
+                       std::string(kMaxMessageBytes, 'x') + "\"}");
+       },
        "dropped message .*oversized"},
       {[&] { fake.send_two_frames(); }, "dropped message .*expected 1 frame"},
-      {[&] { fake.send(WelcomeMsg{"x", 1000, 3, 1 << 20}); }, "dropped message .*unexpected type welcome"},
+      {[&] {
+         fake.send(WelcomeMsg{"x", 1000, 3, 1 << 20});
+       },
+       "dropped message .*unexpected type welcome"},
   };
   for (const auto& [send_it, logged] : bad) {
     send_it();
-    EXPECT_TRUE(coordinator.wait_for_line(logged, 10s)) << "expected a log line matching: " << logged;
+    EXPECT_TRUE(coordinator.wait_for_line(logged, 10s))
+        << "expected a log line matching: " << logged;
   }
 
   // Now a correct answer, then a late duplicate with a wrong fitness: the first valid one wins.
@@ -110,7 +80,8 @@ TEST(FarmBadMessages, EveryBadMessageIsLoggedAndDroppedAndTheRunStillEndsCorrect
   ResultsMsg wrong = correct;
   for (auto& r : wrong.results) r.result.fitness = -1000;
   fake.send(wrong);
-  EXPECT_TRUE(coordinator.wait_for_line("ignored late duplicate result for job " + std::to_string(given), 10s));
+  EXPECT_TRUE(coordinator.wait_for_line(
+      "ignored late duplicate result for job " + std::to_string(given), 10s));
 
   {  // beyond libzmq's own limit the connection is cut; the coordinator does not notice more
     FakeWorker huge(endpoint);
@@ -128,7 +99,8 @@ TEST(FarmBadMessages, EveryBadMessageIsLoggedAndDroppedAndTheRunStillEndsCorrect
   EXPECT_EQ(exit_code, std::optional<int>(0)) << coordinator.all_output();
   const auto result = read_json(dir.path("run/result.json"));
   EXPECT_EQ(result.at("best_genes"), read_json(dir.path("ref/result.json")).at("best_genes"));
-  EXPECT_GE(result.at("best_fitness").get<double>(), 0.0) << "the wrong duplicate must not have counted";
+  EXPECT_GE(result.at("best_fitness").get<double>(), 0.0)
+      << "the wrong duplicate must not have counted";
 }
 
 }  // namespace
