@@ -7,7 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
@@ -34,21 +36,32 @@ struct RunArgs {
   std::optional<long long> seed;
   CoordinatorOptions options;
   int heartbeat_ms{1000};
+  int max_worker_restarts{16};
   bool quiet{false};
 };
+
+/// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
+constexpr int kWorkersExhaustedExit = 3;
+
+/// Restart back-off for local workers: first wait, doubled per restart up to the maximum; back to
+/// the first after a quiet spell with no death.
+constexpr std::chrono::milliseconds kRestartBackoffInitial{250};
+constexpr std::chrono::milliseconds kRestartBackoffMax{8000};
+constexpr std::chrono::seconds kRestartBackoffReset{60};
 
 /// The local worker processes: started, restarted if one dies mid-run, stopped at the end.
 class LocalWorkers {
  public:
-  LocalWorkers(std::string endpoint, int slots, const CoordinatorOptions& options, int heartbeat_ms)
-      : endpoint_(std::move(endpoint)), slots_(slots), options_(options), heartbeat_ms_(heartbeat_ms) {}
+  LocalWorkers(std::string endpoint, int slots, const CoordinatorOptions& options, int heartbeat_ms,
+               int max_restarts)
+      : endpoint_(std::move(endpoint)),
+        slots_(slots),
+        options_(options),
+        heartbeat_ms_(heartbeat_ms),
+        max_restarts_(max_restarts) {}
   ~LocalWorkers() { stop_all(); }
   LocalWorkers(const LocalWorkers&) = delete;
   LocalWorkers& operator=(const LocalWorkers&) = delete;
-
-  void start(int count) {
-    for (int i = 0; i < count; ++i) pids_.push_back(spawn());
-  }
 
   /// Forks `count` workers now, while this process has no threads yet (before the
   /// coordinator's ZeroMQ context exists), without exec: they wait for the endpoint from
@@ -59,7 +72,8 @@ class LocalWorkers {
     std::fflush(nullptr);  // nothing buffered may be written twice
     for (int i = 0; i < count; ++i) {
       int fds[2];
-      if (::pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("cannot start a local worker: pipe failed");
+      if (::pipe2(fds, O_CLOEXEC) != 0)
+        throw std::runtime_error("cannot start a local worker: pipe failed");
       const pid_t parent = ::getpid();
       const pid_t pid = ::fork();
       if (pid < 0) throw std::runtime_error("cannot start a local worker: fork failed");
@@ -72,7 +86,7 @@ class LocalWorkers {
         ::_exit(preforked_worker_main(fds[0]));
       }
       ::close(fds[0]);
-      pids_.push_back(pid);
+      locals_.push_back(Local{pid, {}});
       endpoint_pipes_.push_back(fds[1]);
     }
   }
@@ -91,32 +105,38 @@ class LocalWorkers {
   void signal_all() {
     for (int fd : endpoint_pipes_) ::close(fd);
     endpoint_pipes_.clear();
-    for (pid_t pid : pids_) {
-      if (pid > 0) ::kill(pid, SIGTERM);
+    for (const Local& local : locals_) {
+      if (local.pid > 0) ::kill(local.pid, SIGTERM);
     }
   }
 
-  /// Restarts workers that died (a crashed or killed worker must not stall a local run).
-  void supervise() {
-    for (pid_t& pid : pids_) {
+  /// Restarts workers that died (a crashed or killed worker must not stall a local run), each
+  /// after the current back-off, at most max_restarts times per run. False once every local
+  /// worker is gone and none will be restarted.
+  bool supervise() {
+    const auto now = std::chrono::steady_clock::now();
+    for (Local& local : locals_) {
       int status = 0;
-      if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
-        if (restarts_ >= 4 * static_cast<int>(pids_.size()) + 8) {
-          std::cerr << "gripfarm run: worker " << pid << " ended; too many restarts, not replacing it\n";
-          pid = -1;
-          continue;
-        }
-        ++restarts_;
-        std::cerr << "gripfarm run: worker " << pid << " ended unexpectedly; starting another\n";
-        pid = spawn();
+      if (local.pid > 0 && ::waitpid(local.pid, &status, WNOHANG) == local.pid) {
+        on_death(local, status, now);
+      } else if (local.pid == kRestartPending && now >= local.restart_at) {
+        local.pid = spawn();
+        std::cerr << "gripfarm run: started worker " << local.pid << "\n";
       }
     }
+    for (const Local& local : locals_) {
+      if (local.pid > 0 || local.pid == kRestartPending) return true;
+    }
+    return locals_.empty();
   }
+
+  int restarts() const { return restarts_; }
 
   void stop_all() {
     signal_all();
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
-    for (pid_t& pid : pids_) {
+    for (Local& local : locals_) {
+      pid_t& pid = local.pid;
       if (pid <= 0) continue;
       while (true) {
         int status = 0;
@@ -134,7 +154,35 @@ class LocalWorkers {
   }
 
  private:
-  /// A preforked worker: reads the endpoint (until end of file), then serves like `gripfarm worker`.
+  static constexpr pid_t kRestartPending = -2;  ///< Local::pid while waiting out the back-off
+  struct Local {
+    pid_t pid{-1};  ///< > 0 running, kRestartPending, or -1 gone for good
+    std::chrono::steady_clock::time_point restart_at;
+  };
+
+  void on_death(Local& local, int status, std::chrono::steady_clock::time_point now) {
+    const std::string how = WIFSIGNALED(status)
+                                ? "killed by signal " + std::to_string(WTERMSIG(status))
+                                : "exit status " + std::to_string(WEXITSTATUS(status));
+    if (restarts_ >= max_restarts_) {
+      std::cerr << "gripfarm run: worker " << local.pid << " ended (" << how
+                << "); the restart budget (" << max_restarts_ << ") is spent, not replacing it\n";
+      local.pid = -1;
+      return;
+    }
+    if (now - last_death_ > kRestartBackoffReset) backoff_ = kRestartBackoffInitial;
+    last_death_ = now;
+    ++restarts_;
+    std::cerr << "gripfarm run: worker " << local.pid << " ended (" << how
+              << "); starting another in " << backoff_.count() << " ms (restart " << restarts_
+              << " of " << max_restarts_ << ")\n";
+    local.pid = kRestartPending;
+    local.restart_at = now + backoff_;
+    backoff_ = std::min(backoff_ * 2, kRestartBackoffMax);
+  }
+
+  /// A preforked worker: reads the endpoint (until end of file), then serves like `gripfarm
+  /// worker`.
   int preforked_worker_main(int endpoint_fd) {
     std::string endpoint;
     char buf[512];
@@ -200,34 +248,57 @@ class LocalWorkers {
   int slots_;
   CoordinatorOptions options_;
   int heartbeat_ms_;
-  std::vector<pid_t> pids_;
+  int max_restarts_;
+  std::vector<Local> locals_;
   std::vector<int> endpoint_pipes_;  ///< write ends towards preforked workers not yet released
   int restarts_{0};
+  std::chrono::milliseconds backoff_{kRestartBackoffInitial};
+  std::chrono::steady_clock::time_point last_death_{};
 };
 
 int run_local(RunArgs& args) {
   const bool resume = !args.resume_dir.empty();
   if (resume && !args.run_dir.empty() && args.run_dir != args.resume_dir) {
-    throw std::invalid_argument("--run-dir " + args.run_dir + " and --resume " + args.resume_dir + " disagree");
+    throw std::invalid_argument("--run-dir " + args.run_dir + " and --resume " + args.resume_dir +
+                                " disagree");
   }
-  if (!resume && args.run_dir.empty()) throw std::invalid_argument("--run-dir is required (or --resume DIR)");
+  if (!resume && args.run_dir.empty())
+    throw std::invalid_argument("--run-dir is required (or --resume DIR)");
   args.options.run_dir = resume ? args.resume_dir : args.run_dir;
   args.options.resume = resume;
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
   args.options.progress = !args.quiet;
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
-  Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
+  Scenario scenario =
+      scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
-  LocalWorkers workers("", args.slots, args.options, args.heartbeat_ms);
+  LocalWorkers workers("", args.slots, args.options, args.heartbeat_ms, args.max_worker_restarts);
   workers.prefork(args.workers);  // before any thread exists (the coordinator's ZeroMQ context)
-  auto coordinator = std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
+  auto coordinator =
+      std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
   workers.release(coordinator->endpoint());
-  const RunOutcome outcome = coordinator->run(g_stop_requested, [&workers] { workers.supervise(); });
+  // Every local worker gone for good and no remote one either: stop (resumable) instead of
+  // waiting for ever. The coordinator counts a worker until it notices the loss.
+  bool exhausted = false;
+  const RunOutcome outcome = coordinator->run(g_stop_requested, [&] {
+    if (!workers.supervise() && coordinator->workers_alive() == 0 && !exhausted) {
+      exhausted = true;
+      g_stop_requested = true;
+    }
+  });
   workers.signal_all();  // the workers wind down while the coordinator is torn down
   coordinator.reset();
   workers.stop_all();
-  return outcome.finished ? 0 : stopped_exit_code();
+  if (outcome.finished) return 0;
+  if (exhausted) {
+    std::cerr << "gripfarm run: error: every local worker died and the restart budget ("
+              << args.max_worker_restarts
+              << ") is spent; results so far are kept: gripfarm run --resume "
+              << args.options.run_dir << " continues the run\n";
+    return kWorkersExhaustedExit;
+  }
+  return stopped_exit_code();
 }
 
 }  // namespace
@@ -235,18 +306,29 @@ int run_local(RunArgs& args) {
 void register_run_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<RunArgs>();
   args->options.bind_endpoint = "tcp://127.0.0.1:*";
-  CLI::App* cmd = app.add_subcommand("run", "Optimise on this machine: a coordinator plus N local workers");
-  cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")->check(CLI::ExistingFile);
+  CLI::App* cmd =
+      app.add_subcommand("run", "Optimise on this machine: a coordinator plus N local workers");
+  cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--workers", args->workers, "Local worker processes (default: number of cores)")
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
-  cmd->add_option("--slots", args->slots, "Evaluation slots per worker")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--slots", args->slots, "Evaluation slots per worker")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
   cmd->add_option("--run-dir", args->run_dir, "Run directory (journal, history, result)");
   cmd->add_option("--resume", args->resume_dir, "Continue the run in this run directory");
   cmd->add_option("--seed", args->seed, "Override the scenario seed");
-  cmd->add_option("--set", args->overrides, "Override a scenario key: dotted.key=value (repeatable)");
+  cmd->add_option("--set", args->overrides,
+                  "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_option("--bind", args->options.bind_endpoint,
                   "Endpoint for the workers (remote ones may join too, e.g. tcp://*:5555)")
+      ->capture_default_str();
+  cmd->add_option(
+         "--max-worker-restarts", args->max_worker_restarts,
+         "Replacements for local workers that die, per run (back-off 250 ms doubling to 8 s); when "
+         "all are dead and none is left the run stops with exit 3, resumable")
+      ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
