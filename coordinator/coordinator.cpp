@@ -32,12 +32,11 @@ struct JobState {
   GeneKey key;
   std::string genes_json;
   int dispatches{0};
-  int crash_attempts{0};  ///< crashed results received (one retry is allowed)
-  int requeues{0};        ///< deadlines passed (options.max_requeues, then "lost")
-  std::set<std::string>
-      excluded;  ///< workers it crashed or expired on: retry elsewhere if possible
-  std::set<std::string> assignees;      ///< every worker it was ever given to
-  std::string holder;                   ///< the worker whose capacity it occupies now ("" none)
+  int crash_attempts{0};               ///< crashed results received (one retry is allowed)
+  int requeues{0};                     ///< deadlines passed (then "lost", options.max_requeues)
+  std::set<std::string> excluded;      ///< workers it crashed or expired on: retry elsewhere
+  std::set<std::string> assignees;     ///< every worker it was ever given to
+  std::string holder;                  ///< the worker whose capacity it occupies now ("" none)
   std::uint64_t holder_incarnation{0};  ///< which hello of `holder` it was given to
   Clock::time_point deadline;
   bool queued{false};
@@ -49,9 +48,8 @@ struct WorkerState {
   std::string identity;
   std::string name;  ///< host:pid, for logs and the journal
   int slots{1};
-  std::uint64_t incarnation{
-      0};                   ///< unique per hello: a second hello on a connection is a new worker
-  int missed_deadlines{0};  ///< deadlines passed in a row, no result accepted in between
+  std::uint64_t incarnation{0};  ///< unique per hello: a second hello is a new worker
+  int missed_deadlines{0};       ///< deadlines passed in a row, no result accepted in between
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
   bool disabled{false};
@@ -76,11 +74,10 @@ std::string printable_identity(const std::string& id) {
   return out;
 }
 
-/// Bytes one entry of a jobs message's "jobs" array takes: {"job_id":N,"genes":[...]}, plus a
-/// comma.
+/// Bytes one entry of a jobs message's "jobs" array takes, {"job_id":N,"genes":[...]}, with its
+/// comma; 16 for the digits of the largest job id.
 std::size_t job_entry_bytes(std::string_view genes_json) {
-  return genes_json.size() + std::string_view(R"({"job_id":,"genes":},)").size() +
-         16;  // 16: kMaxJobId digits
+  return genes_json.size() + std::string_view(R"({"job_id":,"genes":},)").size() + 16;
 }
 
 /// The longest shortest-round-trip text of a double, e.g. -2.2250738585072014e-308.
@@ -114,8 +111,7 @@ class Coordinator::Impl {
     router_.set(zmq::sockopt::rcvhwm, 100000);
     // libzmq drops the connection of a peer sending more than this; the tighter application
     // limit (max_message_bytes) is checked on every payload and logged.
-    router_.set(zmq::sockopt::maxmsgsize,
-                static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
+    router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
     try {
       router_.bind(options_.bind_endpoint);
     } catch (const zmq::error_t& e) {
@@ -128,9 +124,8 @@ class Coordinator::Impl {
       run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
       cache_ = std::move(replay.results);
       replay_crashes_ = std::move(replay.crash_attempts);
-      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) +
-          " journaled results, " + std::to_string(replay.skipped_lines) +
-          " unreadable lines skipped");
+      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) + " journaled results, " +
+          std::to_string(replay.skipped_lines) + " unreadable lines skipped");
     } else {
       prepare_fresh_run_dir(paths_);
       write_scenario_snapshot(paths_, scenario_);
@@ -141,6 +136,7 @@ class Coordinator::Impl {
     journal_->append(Journal::start_line(run_id_, hash_, scenario_.seed, options_.resume));
     journal_->sync();
     history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
+
   }
 
   std::string endpoint() const { return endpoint_; }
@@ -158,8 +154,7 @@ class Coordinator::Impl {
       if (!optimizer_->done()) dispatch();
       write_new_generations();
       if (optimizer_->done()) break;
-      poll(
-          std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
+      poll(std::chrono::milliseconds(std::clamp<long long>(options_.heartbeat.count() / 4, 1, 100)));
       receive_all();
       const auto now = Clock::now();
       check_workers(now);
@@ -179,15 +174,13 @@ class Coordinator::Impl {
     outcome.finished = true;
     outcome.result = result_document();
     write_result(paths_, outcome.result);
-    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) +
-        " after " + std::to_string(told_) + " evaluations; " + paths_.result());
+    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) + " after " +
+        std::to_string(told_) + " evaluations; " + paths_.result());
     return outcome;
   }
 
  private:
-  void log(const std::string& text) const {
-    std::cerr << "gripfarm coordinator: " << text << std::endl;
-  }
+  void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
 
   void check_policy_options() {
     if (options_.drop_after_deadlines < 1) {
@@ -232,8 +225,7 @@ class Coordinator::Impl {
   bool quick_evaluations() const { return eval_time_s_ >= 0 && eval_time_s_ < 0.02; }
 
   std::size_t limit_of(const WorkerState& w) const {
-    const std::size_t per_message =
-        static_cast<std::size_t>(std::max(scenario_.ga.batch_size, auto_batch()));
+    const std::size_t per_message = static_cast<std::size_t>(std::max(scenario_.ga.batch_size, auto_batch()));
     // Quick evaluations: two messages in flight per slot, so a worker never waits for the next.
     return static_cast<std::size_t>(w.slots) * per_message * (quick_evaluations() ? 2 : 1);
   }
@@ -276,8 +268,7 @@ class Coordinator::Impl {
     job.id = next_job_id_++;
     job.genes_json = genes_to_json_text(ind.genes);
     job.genes = std::move(ind.genes);
-    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end())
-      job.crash_attempts = c->second;
+    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) job.crash_attempts = c->second;
     job.key = key;
     active_by_key_.emplace(std::move(key), job.id);
     waiting_[job.id].push_back(ind.id);
@@ -306,10 +297,9 @@ class Coordinator::Impl {
         const double rate = elapsed > 0 ? static_cast<double>(told_) / elapsed : 0.0;
         char line[256];
         std::snprintf(line, sizeof line,
-                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu "
-                      "timeouts %lld crashed %lld",
-                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far,
-                      r.mean_fitness, r.evaluations, rate, workers_.size(), timeouts_, crashes_);
+                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu timeouts %lld crashed %lld",
+                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far, r.mean_fitness,
+                      r.evaluations, rate, workers_.size(), timeouts_, crashes_);
         std::cerr << line << std::endl;
       }
     }
@@ -377,8 +367,7 @@ class Coordinator::Impl {
   /// Frees the capacity a job occupies on its current worker.
   void release(JobState& job) {
     if (job.holder.empty()) return;
-    if (const auto w = workers_.find(job.holder); w != workers_.end())
-      w->second.in_flight.erase(job.id);
+    if (const auto w = workers_.find(job.holder); w != workers_.end()) w->second.in_flight.erase(job.id);
     job.holder.clear();
     job.holder_incarnation = 0;
   }
@@ -430,15 +419,12 @@ class Coordinator::Impl {
         const std::size_t limit = limit_of(w);
         if (w.in_flight.size() >= limit) continue;
         const std::size_t outstanding = queue_.size() + in_flight;
-        const std::size_t fair_total =
-            (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
-        const std::size_t fair =
-            fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
+        const std::size_t fair_total = (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
+        const std::size_t fair = fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
         const std::size_t free = limit - w.in_flight.size();
         // Slow evaluations: one job per free slot, but all of them in one message (the worker
         // starts each on its own idle child), instead of one message per job.
-        const std::size_t per_message =
-            quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
+        const std::size_t per_message = quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
         std::size_t count = std::min(per_message, fair);
         count = std::max(count, static_cast<std::size_t>(scenario_.ga.batch_size));
         count = std::min(count, free);
@@ -492,8 +478,7 @@ class Coordinator::Impl {
     if (msg_jobs.empty()) return 0;
     journal_->append(lines);  // on disk before the worker can answer
     const std::size_t sent = msg_jobs.size();
-    const std::string payload =
-        encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
+    const std::string payload = encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
     if (!send_payload(w.identity, payload)) return 0;
     w.knows_scenario = true;
     return sent;
@@ -502,9 +487,7 @@ class Coordinator::Impl {
   // ---- messaging --------------------------------------------------------------------------
 
   /// False (and the worker removed) when the peer is gone.
-  bool send_to(const std::string& identity, const Message& message) {
-    return send_payload(identity, encode(message));
-  }
+  bool send_to(const std::string& identity, const Message& message) { return send_payload(identity, encode(message)); }
 
   bool send_payload(const std::string& identity, const std::string& payload) {
     try {
@@ -517,8 +500,7 @@ class Coordinator::Impl {
       }
       return false;
     }
-    if (const auto w = workers_.find(identity); w != workers_.end())
-      w->second.last_sent = Clock::now();
+    if (const auto w = workers_.find(identity); w != workers_.end()) w->second.last_sent = Clock::now();
     return true;
   }
 
@@ -572,8 +554,7 @@ class Coordinator::Impl {
     }
     const auto it = workers_.find(identity);
     if (it == workers_.end()) {
-      log("message (" + message_type(message) + ") from " + worker_name(identity) +
-          "; asking it to say hello");
+      log("message (" + message_type(message) + ") from " + worker_name(identity) + "; asking it to say hello");
       send_to(identity, ReconnectMsg{});
       return;
     }
@@ -603,8 +584,8 @@ class Coordinator::Impl {
     lru_.push_front(identity);
     log(workers_.at(identity).name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
         std::to_string(workers_.size()) + " worker(s)");
-    send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()),
-                                 options_.liveness, options_.max_message_bytes});
+    send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()), options_.liveness,
+                                 options_.max_message_bytes});
   }
 
   void remove_worker(const std::string& identity) {
@@ -617,8 +598,7 @@ class Coordinator::Impl {
       job.holder.clear();
       enqueue(job, /*front=*/true);
     }
-    if (!ids.empty())
-      log("re-queued " + std::to_string(ids.size()) + " job(s) of " + it->second.name);
+    if (!ids.empty()) log("re-queued " + std::to_string(ids.size()) + " job(s) of " + it->second.name);
     workers_.erase(it);
     lru_.erase(std::remove(lru_.begin(), lru_.end(), identity), lru_.end());
   }
@@ -627,17 +607,16 @@ class Coordinator::Impl {
   JobState* job_held_by(const WorkerState& w, std::uint64_t job_id, const char* what) {
     const auto it = jobs_.find(job_id);
     if (it == jobs_.end() || !it->second.assignees.contains(w.identity)) {
-      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " +
-          w.name + ": never given to it");
+      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " + w.name +
+          ": never given to it");
       return nullptr;
     }
     if (it->second.done) {
-      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) +
-          " from " + w.name);
+      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) + " from " + w.name);
       return nullptr;
     }
-    // An answer from an earlier hello on this connection, or for a job re-queued since, could
-    // be stale or forged; only the current holder answers.
+    // An answer from an earlier hello on this connection, or for a job re-queued since, may be
+    // stale or forged: only the current holder answers.
     if (it->second.holder != w.identity || it->second.holder_incarnation != w.incarnation) {
       log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " +
           w.name + ": not assigned to this connection now (re-queued or given to another worker)");
@@ -657,15 +636,13 @@ class Coordinator::Impl {
       if (job == nullptr) continue;
       w.missed_deadlines = 0;
       if (job->answered_in_message == message_serial_) {
-        log("ignored duplicate result for job " + std::to_string(r.job_id) +
-            " within one message from " + w.name);
+        log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
         continue;
       }
       job->answered_in_message = message_serial_;
       const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
       if (!crashed && r.result.reason != Reason::kTimeout) {
-        eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s
-                                        : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
+        eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
       }
       if (crashed && job->crash_attempts < 1) {
         lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/false, r.result);
@@ -674,8 +651,7 @@ class Coordinator::Impl {
       }
       EvalResult result = r.result;
       if (crashed) {
-        result =
-            penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         result.wall_time_s = r.result.wall_time_s;
       }
       lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/true, result);
@@ -704,15 +680,13 @@ class Coordinator::Impl {
         release(*job);
         enqueue(*job, /*front=*/true);
       } else if (msg.error == "bad_scenario") {
-        if (!w.disabled)
-          log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
+        if (!w.disabled) log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
         w.disabled = true;
         release(*job);
         enqueue(*job, /*front=*/true);
       } else {  // bad_job: the evaluation threw; counts like a crash
         log("job " + std::to_string(id) + " rejected by " + w.name + ": " + msg.detail);
-        EvalResult crashed =
-            penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         ResultsMsg as_result;
         as_result.results.push_back(JobResult{id, crashed});
         on_results(w, as_result);
@@ -732,12 +706,10 @@ class Coordinator::Impl {
         idle.push_back(id);
       }
     }
-    for (const auto& id : idle)
-      send_to(id, HeartbeatMsg{});  // may remove the worker: not while iterating
+    for (const auto& id : idle) send_to(id, HeartbeatMsg{});  // may remove the worker: not while iterating
     for (const auto& id : dead) {
       if (!workers_.contains(id)) continue;
-      log(worker_name(id) + " missed " + std::to_string(options_.liveness) +
-          " heartbeats; declared dead");
+      log(worker_name(id) + " missed " + std::to_string(options_.liveness) + " heartbeats; declared dead");
       remove_worker(id);
     }
   }
@@ -822,10 +794,8 @@ class Coordinator::Impl {
   Clock::time_point last_deadline_check_{};
 };
 
-Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options,
-                         std::unique_ptr<Optimizer> optimizer)
-    : impl_(std::make_unique<Impl>(std::move(scenario), std::move(options), std::move(optimizer))) {
-}
+Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer)
+    : impl_(std::make_unique<Impl>(std::move(scenario), std::move(options), std::move(optimizer))) {}
 
 Coordinator::~Coordinator() = default;
 

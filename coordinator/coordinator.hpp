@@ -44,8 +44,8 @@ struct CoordinatorOptions {
 
 /// How a run ended.
 struct RunOutcome {
-  bool finished{false};   ///< false when stopped early (signal); the run dir is resumable
-  nlohmann::json result;  ///< the result.json document (empty when not finished)
+  bool finished{false};     ///< false when stopped early (signal); the run dir is resumable
+  nlohmann::json result;    ///< the result.json document (empty when not finished)
 };
 
 /// Bytes the largest first jobs message for `scenario` can take (the scenario document and one
