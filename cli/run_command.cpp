@@ -130,8 +130,6 @@ class LocalWorkers {
     return locals_.empty();
   }
 
-  int restarts() const { return restarts_; }
-
   void stop_all() {
     signal_all();
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
