@@ -50,6 +50,7 @@ struct WorkerState {
   int slots{1};
   std::uint64_t incarnation{0};  ///< unique per hello: a second hello is a new worker
   int missed_deadlines{0};       ///< deadlines passed in a row, no result accepted in between
+  bool last_resort{false};       ///< dropped for missed deadlines before: jobs only if no one else
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
   bool disabled{false};
@@ -399,9 +400,16 @@ class Coordinator::Impl {
 
   void dispatch() {
     if (queue_.empty() || workers_.empty()) return;
+    // Workers dropped for unanswered deadlines before get jobs only when no other worker can.
+    const bool regular = std::any_of(workers_.begin(), workers_.end(), [](const auto& e) {
+      return !e.second.disabled && !e.second.last_resort;
+    });
+    const auto skipped = [regular](const WorkerState& w) {
+      return w.disabled || (w.last_resort && regular);
+    };
     std::size_t total_slots = 0, in_flight = 0;
     for (const auto& [id, w] : workers_) {
-      if (w.disabled) continue;
+      if (skipped(w)) continue;
       total_slots += static_cast<std::size_t>(w.slots);
       in_flight += w.in_flight.size();
     }
@@ -415,7 +423,7 @@ class Coordinator::Impl {
         lru_.pop_front();
         lru_.push_back(identity);
         WorkerState& w = workers_.at(identity);
-        if (w.disabled) continue;
+        if (skipped(w)) continue;
         const std::size_t limit = limit_of(w);
         if (w.in_flight.size() >= limit) continue;
         const std::size_t outstanding = queue_.size() + in_flight;
@@ -579,6 +587,7 @@ class Coordinator::Impl {
     w.name = hello.host + ":" + std::to_string(hello.pid);
     w.slots = hello.slots;
     w.incarnation = ++incarnations_;
+    w.last_resort = dropped_names_.contains(w.name);
     w.last_heard = now;
     workers_.emplace(identity, std::move(w));
     lru_.push_front(identity);
@@ -742,7 +751,9 @@ class Coordinator::Impl {
     }
     for (const std::string& identity : to_drop) {
       log(worker_name(identity) + " let " + std::to_string(options_.drop_after_deadlines) +
-          " job deadlines pass in a row without answering; dropped");
+          " job deadlines pass in a row without answering; dropped (if it joins again, it"
+          " gets jobs only when no other worker can take them)");
+      dropped_names_.insert(worker_name(identity));
       remove_worker(identity);
     }
   }
@@ -787,6 +798,7 @@ class Coordinator::Impl {
   std::size_t generations_written_{0};
   std::uint64_t message_serial_{0};
   std::uint64_t incarnations_{0};
+  std::set<std::string> dropped_names_;  ///< host:pid of workers dropped for missed deadlines
   long long lost_{0};
   std::size_t jobs_header_bytes_{0};  ///< a jobs message with no job and no scenario
   std::size_t scenario_bytes_{0};     ///< what the scenario document adds to it

@@ -127,6 +127,46 @@ TEST(FarmUnansweredJobs, AWorkerThatHeartbeatsButNeverAnswersIsDroppedAndItsJobs
   EXPECT_EQ(result.at("best_fitness"), 40.0);
 }
 
+TEST(FarmUnansweredJobs, ADroppedWorkerThatJoinsAgainGetsNoJobsWhileAHealthyOneServes) {
+  TempDir dir;
+  auto scenario = sphere_scenario(12, 20, 0.01);  // runs on for seconds after the drop
+  scenario["timeout_s"] = 0.2;
+  const auto reference = reference_run(dir, scenario);
+  constexpr int kDropAfter = 2;
+  FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
+                           "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--heartbeat-ms",
+                           "100", "--liveness", "50", "--deadline-slack-s", "0.3",
+                           "--drop-after-deadlines", std::to_string(kDropAfter), "--quiet"});
+  const std::string endpoint = wait_for_endpoint(coordinator);
+  ASSERT_FALSE(endpoint.empty()) << coordinator.all_output();
+  FakeWorker mute(endpoint);
+  const HelloMsg hello{"mute", 1, 1};
+  mute.send(hello);
+  ASSERT_TRUE(coordinator.wait_for_line("mute:1 joined", 10s)) << coordinator.all_output();
+  FarmProcess healthy({"worker", "--connect", endpoint});
+
+  EXPECT_EQ(serve_until_exit(coordinator, {{&mute, Behaviour{false}}}, hello),
+            std::optional<int>(0))
+      << coordinator.all_output();
+  EXPECT_EQ(coordinator.count_lines("mute:1 let 2 job deadlines pass in a row without answering"),
+            1u)
+      << coordinator.all_output();
+  EXPECT_GE(coordinator.count_lines("mute:1 joined"), 2u) << "it said hello again";
+  // Dropped after kDropAfter deadlines (more if several expired in the same check); none after.
+  std::size_t before = 0, after = 0;
+  bool dropped = false;
+  for (const auto& l : coordinator.lines()) {
+    dropped = dropped || l.find("mute:1 let 2 job deadlines") != std::string::npos;
+    if (l.find("on mute:1 passed its deadline") != std::string::npos) ++(dropped ? after : before);
+  }
+  EXPECT_GE(before, static_cast<std::size_t>(kDropAfter));
+  EXPECT_EQ(after, 0u) << coordinator.all_output();
+  const auto result = read_json(dir.path("run/result.json"));
+  EXPECT_EQ(result.at("lost"), 0);
+  EXPECT_EQ(result.at("best_genes"), reference.at("best_genes"));
+  EXPECT_EQ(result.at("best_fitness"), reference.at("best_fitness"));
+}
+
 /// Bytes waiting in the kernel's receive queue of the coordinator's side of its one established
 /// loopback connection on `port` (from /proc/net/tcp), or -1 when there is no such connection.
 long rx_queue_of(int port) {
