@@ -33,9 +33,11 @@ struct JobState {
   std::string genes_json;
   int dispatches{0};
   int crash_attempts{0};               ///< crashed results received (one retry is allowed)
-  std::set<std::string> excluded;      ///< workers it crashed on: retry elsewhere if possible
+  int requeues{0};                     ///< deadlines passed (then "lost", options.max_requeues)
+  std::set<std::string> excluded;      ///< workers it crashed or expired on: retry elsewhere
   std::set<std::string> assignees;     ///< every worker it was ever given to
   std::string holder;                  ///< the worker whose capacity it occupies now ("" none)
+  std::uint64_t holder_incarnation{0};  ///< which hello of `holder` it was given to
   Clock::time_point deadline;
   bool queued{false};
   bool done{false};
@@ -47,6 +49,9 @@ struct WorkerState {
   std::string name;  ///< host:pid, for logs and the journal
   int slots{1};
   int protocol{kProtocolVersion};  ///< the version of its hello: it is answered in that version
+  std::uint64_t incarnation{0};  ///< unique per hello: a second hello is a new worker
+  int missed_deadlines{0};       ///< deadlines passed in a row, no result accepted in between
+  bool last_resort{false};       ///< dropped for missed deadlines before: jobs only if no one else
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
   bool disabled{false};
@@ -71,7 +76,24 @@ std::string printable_identity(const std::string& id) {
   return out;
 }
 
+/// Bytes one entry of a jobs message's "jobs" array takes, {"job_id":N,"genes":[...]}, with its
+/// comma; 16 for the digits of the largest job id.
+std::size_t job_entry_bytes(std::string_view genes_json) {
+  return genes_json.size() + std::string_view(R"({"job_id":,"genes":},)").size() + 16;
+}
+
+/// The longest shortest-round-trip text of a double, e.g. -2.2250738585072014e-308.
+constexpr std::size_t kLongestNumberText = 24;
+
 }  // namespace
+
+std::size_t jobs_message_bytes_needed(const Scenario& scenario) {
+  const std::size_t genes = gene_names(scenario).size();
+  const std::size_t longest_genes = 2 + genes * kLongestNumberText + (genes > 0 ? genes - 1 : 0);
+  const std::string header =
+      encode_jobs(std::string(16, '0'), scenario_hash(scenario), &scenario.source, {});
+  return header.size() + job_entry_bytes(std::string(longest_genes, '0'));
+}
 
 class Coordinator::Impl {
  public:
@@ -84,6 +106,7 @@ class Coordinator::Impl {
         hash_v1_(scenario_hash_for_protocol(scenario_, 1)) {
     if (options_.run_dir.empty()) throw std::runtime_error("--run-dir: required");
     if (!optimizer_) throw std::invalid_argument("coordinator: no optimiser");
+    check_policy_options();
     // Bound before the run directory is touched, so a bad endpoint leaves nothing behind.
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::router_mandatory, 1);
@@ -161,6 +184,27 @@ class Coordinator::Impl {
 
  private:
   void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
+
+  void check_policy_options() {
+    if (options_.drop_after_deadlines < 1) {
+      throw std::invalid_argument("--drop-after-deadlines " +
+                                  std::to_string(options_.drop_after_deadlines) + ": must be >= 1");
+    }
+    if (options_.max_requeues < 0) {
+      throw std::invalid_argument("--max-requeues " + std::to_string(options_.max_requeues) +
+                                  ": must be >= 0");
+    }
+    const std::size_t needed = jobs_message_bytes_needed(scenario_);
+    if (options_.max_message_bytes < needed) {
+      throw std::invalid_argument(
+          "--max-message-bytes " + std::to_string(options_.max_message_bytes) +
+          ": too small for scenario \"" + scenario_.name +
+          "\", whose first jobs message (the scenario document and one job) takes up to " +
+          std::to_string(needed) + " bytes");
+    }
+    jobs_header_bytes_ = encode_jobs(std::string(16, '0'), hash_, nullptr, {}).size();
+    scenario_bytes_ = scenario_.source.dump().size() + std::string_view(R"(,"scenario":)").size();
+  }
 
   static std::string format(double v) {
     char buf[32];
@@ -241,6 +285,7 @@ class Coordinator::Impl {
     ++told_;
     if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
     if (result.penalised && result.reason == Reason::kCrashed) ++crashes_;
+    if (result.penalised && result.reason == Reason::kLost) ++lost_;
   }
 
   void write_new_generations() {
@@ -280,8 +325,9 @@ class Coordinator::Impl {
         {"best_genes", genes},
         {"best_fitness", fitness},
         {"status", hit == cache_.end() ? "unknown" : (hit->second.penalised ? "penalty" : "ok")},
-        {"reason", hit == cache_.end() || !hit->second.penalised ? nlohmann::json(nullptr)
-                                                                 : nlohmann::json(reason_code(hit->second.reason))},
+        {"reason", hit == cache_.end() || !hit->second.penalised
+                       ? nlohmann::json(nullptr)
+                       : nlohmann::json(reason_code(hit->second.reason))},
         {"lift", fitness <= scenario_.lift_threshold},
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},
@@ -290,6 +336,7 @@ class Coordinator::Impl {
         {"unique_designs", cache_.size()},
         {"timeouts", timeouts_},
         {"crashes", crashes_},
+        {"lost", lost_},
         {"resumed", options_.resume},
         {"wall_time_s", std::chrono::duration<double>(Clock::now() - start_).count()},
         {"stop_reason", optimizer_->stop_reason()},
@@ -325,6 +372,7 @@ class Coordinator::Impl {
     if (job.holder.empty()) return;
     if (const auto w = workers_.find(job.holder); w != workers_.end()) w->second.in_flight.erase(job.id);
     job.holder.clear();
+    job.holder_incarnation = 0;
   }
 
   void finish(JobState& job, const EvalResult& result) {
@@ -354,9 +402,16 @@ class Coordinator::Impl {
 
   void dispatch() {
     if (queue_.empty() || workers_.empty()) return;
+    // Workers dropped for unanswered deadlines before get jobs only when no other worker can.
+    const bool regular = std::any_of(workers_.begin(), workers_.end(), [](const auto& e) {
+      return !e.second.disabled && !e.second.last_resort;
+    });
+    const auto skipped = [regular](const WorkerState& w) {
+      return w.disabled || (w.last_resort && regular);
+    };
     std::size_t total_slots = 0, in_flight = 0;
     for (const auto& [id, w] : workers_) {
-      if (w.disabled) continue;
+      if (skipped(w)) continue;
       total_slots += static_cast<std::size_t>(w.slots);
       in_flight += w.in_flight.size();
     }
@@ -370,7 +425,7 @@ class Coordinator::Impl {
         lru_.pop_front();
         lru_.push_back(identity);
         WorkerState& w = workers_.at(identity);
-        if (w.disabled) continue;
+        if (skipped(w)) continue;
         const std::size_t limit = limit_of(w);
         if (w.in_flight.size() >= limit) continue;
         const std::size_t outstanding = queue_.size() + in_flight;
@@ -395,7 +450,8 @@ class Coordinator::Impl {
     std::vector<PreparedJob> msg_jobs;
     std::vector<std::uint64_t> kept;  // jobs that crashed on w wait for another worker
     std::string lines;
-    std::size_t bytes = 0;
+    // Exact size of the message so far: it must fit max_message_bytes with the scenario in it.
+    std::size_t bytes = jobs_header_bytes_ + (w.knows_scenario ? 0 : scenario_bytes_);
     const auto now = Clock::now();
     const auto deadline_step = std::chrono::duration<double>(scenario_.timeout_s);
     while (!queue_.empty() && msg_jobs.size() < count) {
@@ -409,17 +465,19 @@ class Coordinator::Impl {
         job.queued = true;
         continue;
       }
-      bytes += job.genes_json.size() + 32;
-      if (!msg_jobs.empty() && bytes > options_.max_message_bytes / 2) {
+      const std::size_t entry = job_entry_bytes(job.genes_json);
+      if (!msg_jobs.empty() && bytes + entry > options_.max_message_bytes) {
         queue_.push_front(id);
         job.queued = true;
         break;
       }
+      bytes += entry;
       const std::size_t ahead = w.in_flight.size() / static_cast<std::size_t>(w.slots);
       job.deadline = now + std::chrono::duration_cast<Clock::duration>(
                                deadline_step * static_cast<double>(ahead + 1) +
                                std::chrono::duration<double>(options_.deadline_slack_s));
       job.holder = w.identity;
+      job.holder_incarnation = w.incarnation;
       job.assignees.insert(w.identity);
       ++job.dispatches;
       w.in_flight.insert(id);
@@ -541,6 +599,8 @@ class Coordinator::Impl {
     w.name = hello.host + ":" + std::to_string(hello.pid);
     w.slots = hello.slots;
     w.protocol = version;
+    w.incarnation = ++incarnations_;
+    w.last_resort = dropped_names_.contains(w.name);
     w.last_heard = now;
     workers_.emplace(identity, std::move(w));
     lru_.push_front(identity);
@@ -569,7 +629,8 @@ class Coordinator::Impl {
     lru_.erase(std::remove(lru_.begin(), lru_.end(), identity), lru_.end());
   }
 
-  JobState* job_given_to(const WorkerState& w, std::uint64_t job_id, const char* what) {
+  /// The job if `w` (this connection, since its last hello) holds it now; otherwise logs why not.
+  JobState* job_held_by(const WorkerState& w, std::uint64_t job_id, const char* what) {
     const auto it = jobs_.find(job_id);
     if (it == jobs_.end() || !it->second.assignees.contains(w.identity)) {
       log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " + w.name +
@@ -578,6 +639,13 @@ class Coordinator::Impl {
     }
     if (it->second.done) {
       log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) + " from " + w.name);
+      return nullptr;
+    }
+    // An answer from an earlier hello on this connection, or for a job re-queued since, may be
+    // stale or forged: only the current holder answers.
+    if (it->second.holder != w.identity || it->second.holder_incarnation != w.incarnation) {
+      log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " +
+          w.name + ": not assigned to this connection now (re-queued or given to another worker)");
       return nullptr;
     }
     return &it->second;
@@ -590,8 +658,9 @@ class Coordinator::Impl {
     std::vector<JobState*> retries;
     std::string lines;
     for (const auto& r : msg.results) {
-      JobState* job = job_given_to(w, r.job_id, "result");
+      JobState* job = job_held_by(w, r.job_id, "result");
       if (job == nullptr) continue;
+      w.missed_deadlines = 0;
       if (job->answered_in_message == message_serial_) {
         log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
         continue;
@@ -630,7 +699,7 @@ class Coordinator::Impl {
 
   void on_reject(WorkerState& w, const RejectMsg& msg) {
     for (std::uint64_t id : msg.job_ids) {
-      JobState* job = job_given_to(w, id, "reject");
+      JobState* job = job_held_by(w, id, "reject");
       if (job == nullptr) continue;
       if (msg.error == "unknown_scenario") {
         w.knows_scenario = false;
@@ -681,12 +750,41 @@ class Coordinator::Impl {
       }
     }
     std::sort(late.rbegin(), late.rend());
+    std::vector<std::string> to_drop;
     for (std::uint64_t job_id : late) {
       JobState& job = jobs_.at(job_id);
-      log("job " + std::to_string(job_id) + " on " + worker_name(job.holder) + " passed its deadline; re-queued");
+      WorkerState& w = workers_.at(job.holder);
       release(job);
+      job.excluded.insert(w.identity);
+      if (++w.missed_deadlines == options_.drop_after_deadlines) to_drop.push_back(w.identity);
+      if (++job.requeues > options_.max_requeues) {
+        lose(job, w.name);
+        continue;
+      }
+      log("job " + std::to_string(job_id) + " on " + w.name + " passed its deadline; re-queued (" +
+          std::to_string(job.requeues) + " of " + std::to_string(options_.max_requeues) +
+          " re-queues)");
       enqueue(job, /*front=*/true);
     }
+    for (const std::string& identity : to_drop) {
+      log(worker_name(identity) + " let " + std::to_string(options_.drop_after_deadlines) +
+          " job deadlines pass in a row without answering; dropped (if it joins again, it"
+          " gets jobs only when no other worker can take them)");
+      dropped_names_.insert(worker_name(identity));
+      remove_worker(identity);
+    }
+  }
+
+  /// A job no worker answered in time, max_requeues + 1 times: final, scored like a timeout.
+  void lose(JobState& job, const std::string& last_worker) {
+    EvalResult result =
+        penalty_result(Reason::kLost, scenario_.penalties.timeout, scenario_.lift_threshold);
+    log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
+        std::to_string(job.requeues) + " times; scored lost (penalties.timeout " +
+        format(result.fitness) + ")");
+    journal_->append(
+        Journal::result_line(job.id, job.genes_json, last_worker, /*final=*/true, result));
+    finish(job, result);
   }
 
   Scenario scenario_;
@@ -717,6 +815,11 @@ class Coordinator::Impl {
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};
   std::size_t generations_written_{0};
   std::uint64_t message_serial_{0};
+  std::uint64_t incarnations_{0};
+  std::set<std::string> dropped_names_;  ///< host:pid of workers dropped for missed deadlines
+  long long lost_{0};
+  std::size_t jobs_header_bytes_{0};  ///< a jobs message with no job and no scenario
+  std::size_t scenario_bytes_{0};     ///< what the scenario document adds to it
   Clock::time_point start_{Clock::now()};
   Clock::time_point last_deadline_check_{};
 };
