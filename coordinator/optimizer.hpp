@@ -15,6 +15,9 @@ namespace gripfarm {
 
 using GeneVector = std::vector<double>;
 
+class StateWriter;  // coordinator/optimizers/state_io.hpp
+class StateReader;
+
 struct Individual {
   std::uint64_t id{0};  ///< unique per run, increasing in ask order
   GeneVector genes;
@@ -26,7 +29,7 @@ struct GenerationRecord {
   double best_fitness{std::numeric_limits<double>::infinity()};  ///< best of this generation
   double mean_fitness{0};
   double worst_fitness{0};
-  GeneVector best_genes;    ///< best found so far (over all generations)
+  GeneVector best_genes;  ///< best found so far (over all generations)
   double best_so_far{std::numeric_limits<double>::infinity()};
   long long evaluations{0};  ///< results told so far, cumulative
 };
@@ -43,11 +46,21 @@ class Optimizer {
   virtual void tell(std::uint64_t id, double fitness) = 0;
 
   virtual bool done() const = 0;
-  /// Why the run stopped ("generations", "fitness_limit", "stall", "max_evaluations"); "" if running.
+  /// Why the run stopped ("generations", "fitness_limit", "stall", "max_evaluations"); "" if
+  /// running.
   virtual std::string stop_reason() const = 0;
   virtual double best_fitness() const = 0;
   virtual GeneVector best_genes() const = 0;
   virtual const std::vector<GenerationRecord>& history() const = 0;
+
+  /// Individuals asked but not yet told, in ask order (what a restored optimiser still waits for).
+  virtual std::vector<Individual> outstanding() const = 0;
+  /// Writes the whole mutable state (engine included), exact to the bit: restore() of it into an
+  /// optimiser made with the same options, bounds and seed continues exactly as this one would.
+  virtual void checkpoint(StateWriter& out) const = 0;
+  /// Replaces the state by one checkpoint() wrote. Throws std::runtime_error for a state that
+  /// does not fit (another algorithm, dimension or population), leaving this optimiser unusable.
+  virtual void restore(StateReader& in) = 0;
 };
 
 /// Builds the optimiser named by options.algorithm. Deterministic for a given seed and given

@@ -8,6 +8,7 @@
 
 #include "coordinator/optimizers/check_options.hpp"
 #include "coordinator/optimizers/gene_bounds.hpp"
+#include "coordinator/optimizers/state_io.hpp"
 
 namespace gripfarm {
 
@@ -198,6 +199,81 @@ void Cmaes::complete_generation(std::vector<Scored> population) {
     return start_run(2 * p_.lambda);
   }
   sample_generation();
+}
+
+namespace {
+
+void put_matrix(StateWriter& out, const Eigen::MatrixXd& m) {
+  out.put_int(m.rows());
+  out.put_int(m.cols());
+  for (Eigen::Index i = 0; i < m.size(); ++i) out.put(m.data()[i]);
+}
+
+Eigen::MatrixXd get_matrix(StateReader& in, int n) {
+  const long long rows = in.get_int(), cols = in.get_int();
+  if (rows != n || cols != n)
+    throw std::runtime_error("optimiser state: cmaes matrix of another dimension");
+  Eigen::MatrixXd m(n, n);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = in.get_double();
+  return m;
+}
+
+void put_vector(StateWriter& out, const Eigen::VectorXd& v) {
+  out.put(std::vector<double>(v.data(), v.data() + v.size()));
+}
+
+Eigen::VectorXd get_vector(StateReader& in, int n) {
+  const std::vector<double> v = in.get_vector();
+  if (static_cast<int>(v.size()) != n)
+    throw std::runtime_error("optimiser state: cmaes vector of another dimension");
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), n);
+}
+
+}  // namespace
+
+void Cmaes::checkpoint_state(StateWriter& out) const {
+  out.tag("cmaes");
+  out.put(engine_);
+  out.put_int(p_.lambda);
+  put_vector(out, mean_);
+  put_vector(out, p_sigma_);
+  put_vector(out, p_c_);
+  out.put(sigma_);
+  put_matrix(out, c_);
+  put_matrix(out, b_);
+  put_vector(out, d_);
+  out.put_int(generation_);
+  out.put_uint(samples_.size());
+  for (const auto& u : samples_) put_vector(out, u);
+  out.put(recent_best_);
+  out.put(run_best_);
+  out.put_int(run_best_generation_);
+  out.put_int(restarts_done_);
+  out.put_string(last_restart_reason_);
+}
+
+void Cmaes::restore_state(StateReader& in) {
+  in.tag("cmaes");
+  in.get(engine_);
+  const long long lambda = in.get_int();
+  if (lambda < 2 || lambda > (1LL << 30))
+    throw std::runtime_error("optimiser state: cmaes lambda out of range");
+  p_ = CmaesParameters::make(n_, static_cast<int>(lambda));
+  mean_ = get_vector(in, n_);
+  p_sigma_ = get_vector(in, n_);
+  p_c_ = get_vector(in, n_);
+  sigma_ = in.get_double();
+  c_ = get_matrix(in, n_);
+  b_ = get_matrix(in, n_);
+  d_ = get_vector(in, n_);
+  generation_ = static_cast<int>(in.get_int());
+  samples_.resize(in.get_size());
+  for (auto& u : samples_) u = get_vector(in, n_);
+  recent_best_ = in.get_vector();
+  run_best_ = in.get_double();
+  run_best_generation_ = static_cast<int>(in.get_int());
+  restarts_done_ = static_cast<int>(in.get_int());
+  last_restart_reason_ = in.get_string();
 }
 
 }  // namespace gripfarm

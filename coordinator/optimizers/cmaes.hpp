@@ -50,6 +50,8 @@ class Cmaes final : public GenerationalOptimizer {
 
  private:
   void complete_generation(std::vector<Scored> population) override;
+  void checkpoint_state(StateWriter& out) const override;
+  void restore_state(StateReader& in) override;
   void start_run(int lambda);
   void sample_generation();
   void update(const std::vector<Scored>& population);

@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "coordinator/optimizers/state_io.hpp"
+
 namespace gripfarm {
 
 std::vector<Individual> GenerationalOptimizer::ask(std::size_t max_count) {
@@ -31,6 +33,66 @@ void GenerationalOptimizer::tell(std::uint64_t id, double fitness) {
   ++told_;
   ++evaluations_;
   if (told_ == fresh_.size()) finish_generation();
+}
+
+std::vector<Individual> GenerationalOptimizer::outstanding() const {
+  std::vector<Individual> out;
+  for (std::size_t i = 0; i < handed_out_; ++i) {
+    if (!fresh_fitness_[i]) out.push_back(Individual{first_id_ + i, fresh_[i]});
+  }
+  return out;
+}
+
+void GenerationalOptimizer::checkpoint(StateWriter& out) const {
+  out.tag("generational");
+  out.put_uint(carried_.size());
+  for (const Scored& s : carried_) {
+    out.put(s.genes);
+    out.put(s.fitness);
+  }
+  out.put_uint(fresh_.size());
+  for (std::size_t i = 0; i < fresh_.size(); ++i) {
+    out.put(fresh_[i]);
+    out.put(fresh_fitness_[i]);
+  }
+  out.put_uint(first_id_);
+  out.put_uint(next_id_);
+  out.put_uint(handed_out_);
+  out.put_uint(told_);
+  out.put_int(evaluations_);
+  out.put_string(stop_reason_);
+  out.put(history_);
+  out.put(best_genes_);
+  out.put(best_fitness_);
+  checkpoint_state(out);
+}
+
+void GenerationalOptimizer::restore(StateReader& in) {
+  in.tag("generational");
+  carried_.resize(in.get_size());
+  for (Scored& s : carried_) {
+    s.genes = in.get_vector();
+    s.fitness = in.get_double();
+  }
+  fresh_.resize(in.get_size());
+  fresh_fitness_.resize(fresh_.size());
+  for (std::size_t i = 0; i < fresh_.size(); ++i) {
+    fresh_[i] = in.get_vector();
+    fresh_fitness_[i] = in.get_optional();
+  }
+  first_id_ = in.get_uint();
+  next_id_ = in.get_uint();
+  handed_out_ = in.get_size();
+  told_ = in.get_size();
+  if (handed_out_ > fresh_.size() || told_ > handed_out_) {
+    throw std::runtime_error("optimiser state: generation counters out of range");
+  }
+  evaluations_ = in.get_int();
+  stop_reason_ = in.get_string();
+  history_ = in.get_history();
+  best_genes_ = in.get_vector();
+  best_fitness_ = in.get_optional();
+  restore_state(in);
 }
 
 double GenerationalOptimizer::best_fitness() const {

@@ -29,8 +29,17 @@ class GenerationalOptimizer : public Optimizer {
   double best_fitness() const override;
   GeneVector best_genes() const override { return best_genes_; }
   const std::vector<GenerationRecord>& history() const override { return history_; }
+  std::vector<Individual> outstanding() const override;
+  /// The shared bookkeeping, then the derived class's state (checkpoint_state()).
+  void checkpoint(StateWriter& out) const final;
+  void restore(StateReader& in) final;
 
  protected:
+  /// The derived class's mutable state (engine, adaptive steps, ...), as in
+  /// Optimizer::checkpoint().
+  virtual void checkpoint_state(StateWriter& out) const = 0;
+  virtual void restore_state(StateReader& in) = 0;
+
   /// Starts the next generation: `carried` members (elites) keep their fitness and are not asked
   /// again; `fresh` genes get new ids and are handed out by ask().
   void begin_generation(std::vector<Scored> carried, std::vector<GeneVector> fresh);
@@ -54,10 +63,10 @@ class GenerationalOptimizer : public Optimizer {
   std::vector<Scored> carried_;
   std::vector<GeneVector> fresh_;
   std::vector<std::optional<double>> fresh_fitness_;
-  std::uint64_t first_id_{0};   ///< id of fresh_[0]
-  std::uint64_t next_id_{0};    ///< id the next fresh member of any generation gets
-  std::size_t handed_out_{0};   ///< fresh members of this generation already asked
-  std::size_t told_{0};         ///< fresh members of this generation already told
+  std::uint64_t first_id_{0};  ///< id of fresh_[0]
+  std::uint64_t next_id_{0};   ///< id the next fresh member of any generation gets
+  std::size_t handed_out_{0};  ///< fresh members of this generation already asked
+  std::size_t told_{0};        ///< fresh members of this generation already told
   long long evaluations_{0};
   std::string stop_reason_;
   std::vector<GenerationRecord> history_;

@@ -3,11 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
-#include "coordinator/optimizers/crossover.hpp"
 #include "coordinator/optimizers/check_options.hpp"
+#include "coordinator/optimizers/crossover.hpp"
 #include "coordinator/optimizers/gene_bounds.hpp"
 #include "coordinator/optimizers/selection.hpp"
 #include "coordinator/optimizers/stall.hpp"
+#include "coordinator/optimizers/state_io.hpp"
 
 namespace gripfarm {
 
@@ -40,8 +41,7 @@ void IvakpourGa::complete_generation(std::vector<Scored> population) {
   // 1. Stop criteria.
   const int generation = completed_generations();  // index of the generation to breed
   if (history().back().best_so_far <= options_.fitness_limit) return stop("fitness_limit");
-  if (generation >= kMinGenerations &&
-      stalled(history(), kStallWindow, kStallTolerance, 0.0)) {
+  if (generation >= kMinGenerations && stalled(history(), kStallWindow, kStallTolerance, 0.0)) {
     return stop("stall");
   }
   if (generation >= options_.generations) return stop("generations");
@@ -59,7 +59,8 @@ void IvakpourGa::complete_generation(std::vector<Scored> population) {
   const std::vector<double> weights = inverse_fitness_weights(fitness);
 
   std::vector<Scored> carried;
-  for (int r = 0; r < elites; ++r) carried.push_back(population[order[static_cast<std::size_t>(r)]]);
+  for (int r = 0; r < elites; ++r)
+    carried.push_back(population[order[static_cast<std::size_t>(r)]]);
 
   // 3. Fresh members in a fixed order: crossover children, Gaussian mutants, newcomers.
   std::vector<GeneVector> fresh;
@@ -82,6 +83,16 @@ void IvakpourGa::complete_generation(std::vector<Scored> population) {
   }
   for (int k = 0; k < newcomers; ++k) fresh.push_back(random_point(bounds_, engine_));
   begin_generation(std::move(carried), std::move(fresh));
+}
+
+void IvakpourGa::checkpoint_state(StateWriter& out) const {
+  out.tag("ivakpour");
+  out.put(engine_);
+}
+
+void IvakpourGa::restore_state(StateReader& in) {
+  in.tag("ivakpour");
+  in.get(engine_);
 }
 
 }  // namespace gripfarm

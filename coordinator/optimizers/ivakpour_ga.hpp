@@ -35,8 +35,8 @@ class IvakpourGa final : public GenerationalOptimizer {
 
   static constexpr int kElites = 2;
   static constexpr int kGaussianMutants = 2;
-  static constexpr int kRandomNewcomers = 2;  ///< in generations 1-9; one fewer every 10
-  static constexpr double kInitialSigma = 0.1;  ///< fraction of each gene's width
+  static constexpr int kRandomNewcomers = 2;     ///< in generations 1-9; one fewer every 10
+  static constexpr double kInitialSigma = 0.1;   ///< fraction of each gene's width
   static constexpr double kSigmaDivisor = 1.05;  ///< per generation
   static constexpr int kStallWindow = 5;
   static constexpr double kStallTolerance = 1e-3;
@@ -44,6 +44,8 @@ class IvakpourGa final : public GenerationalOptimizer {
 
  private:
   void complete_generation(std::vector<Scored> population) override;
+  void checkpoint_state(StateWriter& out) const override;
+  void restore_state(StateReader& in) override;
 
   GaOptions options_;
   Bounds bounds_;

@@ -7,6 +7,7 @@
 #include "coordinator/optimizers/gene_bounds.hpp"
 #include "coordinator/optimizers/selection.hpp"
 #include "coordinator/optimizers/stall.hpp"
+#include "coordinator/optimizers/state_io.hpp"
 
 namespace gripfarm {
 
@@ -87,12 +88,29 @@ void MatlabGa::complete_generation(std::vector<Scored> population) {
   first_mutant_ = carried.size() + fresh.size();
   for (std::size_t k = 0; k < n_mutation; ++k) {
     const Scored& parent = population[parents[2 * n_crossover + k]];
-    fresh.push_back(mutation_ == MutationKind::kGaussian
-                        ? gaussian_mutation(parent.genes, sigma, bounds_, engine_)
-                        : adaptive_feasible_mutation(parent.genes, step_.length(), bounds_, engine_));
+    fresh.push_back(
+        mutation_ == MutationKind::kGaussian
+            ? gaussian_mutation(parent.genes, sigma, bounds_, engine_)
+            : adaptive_feasible_mutation(parent.genes, step_.length(), bounds_, engine_));
     mutant_parent_fitness_.push_back(parent.fitness);
   }
   begin_generation(std::move(carried), std::move(fresh));
+}
+
+void MatlabGa::checkpoint_state(StateWriter& out) const {
+  out.tag("ga");
+  out.put(engine_);
+  out.put(step_.length());
+  out.put_uint(first_mutant_);
+  out.put(mutant_parent_fitness_);
+}
+
+void MatlabGa::restore_state(StateReader& in) {
+  in.tag("ga");
+  in.get(engine_);
+  step_.set_length(in.get_double());
+  first_mutant_ = in.get_size();
+  mutant_parent_fitness_ = in.get_vector();
 }
 
 }  // namespace gripfarm

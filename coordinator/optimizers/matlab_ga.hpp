@@ -27,6 +27,8 @@ class MatlabGa final : public GenerationalOptimizer {
 
  private:
   void complete_generation(std::vector<Scored> population) override;
+  void checkpoint_state(StateWriter& out) const override;
+  void restore_state(StateReader& in) override;
   std::vector<std::size_t> select_parents(const std::vector<double>& fitness, std::size_t count);
 
   GaOptions options_;

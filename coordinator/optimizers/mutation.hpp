@@ -31,6 +31,8 @@ class AdaptiveStep {
   explicit AdaptiveStep(double initial_length = 0.25, double grow = 2.0, double min_length = 1e-9);
 
   double length() const { return length_; }
+  /// For restoring a checkpoint: the length a previous length() returned.
+  void set_length(double length) { length_ = length; }
   /// `successes` of `trials` mutants were strictly better than their parent; no-op if trials == 0.
   void update(int successes, int trials);
 

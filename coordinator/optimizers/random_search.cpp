@@ -4,6 +4,7 @@
 
 #include "coordinator/optimizers/check_options.hpp"
 #include "coordinator/optimizers/gene_bounds.hpp"
+#include "coordinator/optimizers/state_io.hpp"
 
 namespace gripfarm {
 
@@ -30,6 +31,16 @@ void RandomSearch::complete_generation(std::vector<Scored>) {
   if (history().back().best_so_far <= options_.fitness_limit) return stop("fitness_limit");
   if (evaluations() >= budget_) return stop("max_evaluations");
   begin_batch();
+}
+
+void RandomSearch::checkpoint_state(StateWriter& out) const {
+  out.tag("random");
+  out.put(engine_);
+}
+
+void RandomSearch::restore_state(StateReader& in) {
+  in.tag("random");
+  in.get(engine_);
 }
 
 }  // namespace gripfarm

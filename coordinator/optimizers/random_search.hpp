@@ -17,6 +17,8 @@ class RandomSearch final : public GenerationalOptimizer {
 
  private:
   void complete_generation(std::vector<Scored> population) override;
+  void checkpoint_state(StateWriter& out) const override;
+  void restore_state(StateReader& in) override;
   void begin_batch();
 
   GaOptions options_;

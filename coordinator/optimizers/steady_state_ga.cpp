@@ -9,6 +9,7 @@
 #include "coordinator/optimizers/check_options.hpp"
 #include "coordinator/optimizers/gene_bounds.hpp"
 #include "coordinator/optimizers/selection.hpp"
+#include "coordinator/optimizers/state_io.hpp"
 
 namespace gripfarm {
 
@@ -115,8 +116,8 @@ void SteadyStateGa::close_window() {
   record.generation = static_cast<int>(history_.size());
   record.best_fitness = *std::min_element(window_.begin(), window_.end());
   record.worst_fitness = *std::max_element(window_.begin(), window_.end());
-  record.mean_fitness = std::accumulate(window_.begin(), window_.end(), 0.0) /
-                        static_cast<double>(window_.size());
+  record.mean_fitness =
+      std::accumulate(window_.begin(), window_.end(), 0.0) / static_cast<double>(window_.size());
   record.best_genes = best_genes_;
   record.best_so_far = best_fitness_;
   record.evaluations = evaluations_;
@@ -125,6 +126,66 @@ void SteadyStateGa::close_window() {
   window_.clear();
   window_successes_ = 0;
   window_mutants_ = 0;
+}
+
+std::vector<Individual> SteadyStateGa::outstanding() const {
+  std::vector<Individual> out;
+  for (const auto& [id, pending] : outstanding_) out.push_back(Individual{id, pending.genes});
+  return out;
+}
+
+void SteadyStateGa::checkpoint(StateWriter& out) const {
+  out.tag("steady_state");
+  out.put(engine_);
+  out.put(step_.length());
+  out.put_uint(next_id_);
+  out.put_uint(outstanding_.size());
+  for (const auto& [id, pending] : outstanding_) {
+    out.put_uint(id);
+    out.put(pending.genes);
+    out.put(pending.parent_fitness);
+  }
+  out.put_uint(population_.size());
+  for (const Scored& s : population_) {
+    out.put(s.genes);
+    out.put(s.fitness);
+  }
+  out.put_int(evaluations_);
+  out.put(window_);
+  out.put_int(window_successes_);
+  out.put_int(window_mutants_);
+  out.put(best_fitness_);
+  out.put(best_genes_);
+  out.put_string(stop_reason_);
+  out.put(history_);
+}
+
+void SteadyStateGa::restore(StateReader& in) {
+  in.tag("steady_state");
+  in.get(engine_);
+  step_.set_length(in.get_double());
+  next_id_ = in.get_uint();
+  outstanding_.clear();
+  for (std::size_t i = 0, n = in.get_size(); i < n; ++i) {
+    const std::uint64_t id = in.get_uint();
+    Pending pending;
+    pending.genes = in.get_vector();
+    pending.parent_fitness = in.get_optional();
+    outstanding_.emplace(id, std::move(pending));
+  }
+  population_.resize(in.get_size());
+  for (Scored& s : population_) {
+    s.genes = in.get_vector();
+    s.fitness = in.get_double();
+  }
+  evaluations_ = in.get_int();
+  window_ = in.get_vector();
+  window_successes_ = static_cast<int>(in.get_int());
+  window_mutants_ = static_cast<int>(in.get_int());
+  best_fitness_ = in.get_double();
+  best_genes_ = in.get_vector();
+  stop_reason_ = in.get_string();
+  history_ = in.get_history();
 }
 
 }  // namespace gripfarm

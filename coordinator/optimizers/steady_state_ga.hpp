@@ -37,6 +37,9 @@ class SteadyStateGa final : public Optimizer {
   double best_fitness() const override { return best_fitness_; }
   GeneVector best_genes() const override { return best_genes_; }
   const std::vector<GenerationRecord>& history() const override { return history_; }
+  std::vector<Individual> outstanding() const override;
+  void checkpoint(StateWriter& out) const override;
+  void restore(StateReader& in) override;
   /// The current population: results in the order they entered, at most population_size.
   const std::vector<Scored>& population() const { return population_; }
 

@@ -22,6 +22,9 @@ class StuckOptimizer final : public Optimizer {
   double best_fitness() const override { return 0; }
   GeneVector best_genes() const override { return {}; }
   const std::vector<GenerationRecord>& history() const override { return history_; }
+  std::vector<Individual> outstanding() const override { return {}; }
+  void checkpoint(StateWriter&) const override {}
+  void restore(StateReader&) override {}
   int told() const { return told_; }
 
  private:
@@ -33,7 +36,9 @@ class StuckOptimizer final : public Optimizer {
 
 TEST(Drive, TellsEverythingAskedInBatchesAndThrowsWhenTheOptimiserWaitsForever) {
   StuckOptimizer stuck(7);
-  EXPECT_THROW(drive(stuck, [](std::span<const double>) { return 1.0; }, 3), std::logic_error);
+  EXPECT_THROW(drive(
+                   stuck, [](std::span<const double>) { return 1.0; }, 3),
+               std::logic_error);
   EXPECT_EQ(stuck.told(), 7);
 }
 
@@ -44,7 +49,9 @@ TEST(Drive, RunsARealOptimiserToCompletionAndCountsItsEvaluations) {
   o.max_evaluations = 35;
   o.fitness_limit = -1;
   auto optimizer = make_optimizer(o, Bounds{{0.0}, {1.0}}, 1);
-  EXPECT_EQ(drive(*optimizer, [](std::span<const double> x) { return x[0]; }, 4), 35);
+  EXPECT_EQ(drive(
+                *optimizer, [](std::span<const double> x) { return x[0]; }, 4),
+            35);
   EXPECT_TRUE(optimizer->done());
 }
 
