@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <random>
@@ -16,8 +17,11 @@
 
 #include <zmq.hpp>
 
+#include "coordinator/checkpoint.hpp"
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
+#include "coordinator/optimizers/state_io.hpp"
+#include "coordinator/result_cache.hpp"
 #include "coordinator/run_record.hpp"
 
 namespace gripfarm {
@@ -39,6 +43,7 @@ struct JobState {
   Clock::time_point deadline;
   bool queued{false};
   bool done{false};
+  bool journaled{false};  ///< its genes are in the journal (written with its first dispatch)
   std::uint64_t answered_in_message{0};  ///< serial of the last results message that answered it
 };
 
@@ -79,9 +84,12 @@ class Coordinator::Impl {
         options_(std::move(options)),
         optimizer_(std::move(optimizer)),
         paths_{options_.run_dir},
-        hash_(scenario_hash(scenario_)) {
+        hash_(scenario_hash(scenario_)),
+        cache_(std::max<std::size_t>(options_.cache_designs, 1)) {
     if (options_.run_dir.empty()) throw std::runtime_error("--run-dir: required");
     if (!optimizer_) throw std::invalid_argument("coordinator: no optimiser");
+    if (options_.repair && !options_.resume)
+      throw std::invalid_argument("--repair: only with --resume");
     // Bound before the run directory is touched, so a bad endpoint leaves nothing behind.
     router_.set(zmq::sockopt::linger, 0);
     router_.set(zmq::sockopt::router_mandatory, 1);
@@ -97,24 +105,52 @@ class Coordinator::Impl {
     }
     endpoint_ = router_.get(zmq::sockopt::last_endpoint);
     JournalReplay replay;
+    std::string snapshot_crc;
+    bool restored = false, checkpoint_ignored = false;
     if (options_.resume) {
-      replay = read_journal(paths_.journal());
-      run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
-      cache_ = std::move(replay.results);
+      snapshot_crc = scenario_snapshot_crc(paths_);
+      JournalReadOptions read_options;
+      read_options.repair = options_.repair;
+      try {
+        restored = restore_checkpoint(replay, read_options);
+      } catch (const JournalError& e) {
+        if (!options_.repair) throw;
+        log(std::string("--repair: ignoring the checkpoint: ") + e.what());
+        checkpoint_ignored = true;
+        replay = JournalReplay{};
+        read_options.offset = 0;
+        told_ = timeouts_ = crashes_ = unique_designs_ = 0;
+        cache_.clear();
+        optimizer_ = make_optimizer(scenario_.ga, scenario_.bounds, scenario_.seed);
+      }
+      read_journal(paths_.journal(), read_options, cache_, replay);
+      if (run_id_.empty()) run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
+      unique_designs_ += replay.results;
       replay_crashes_ = std::move(replay.crash_attempts);
-      log("resuming run " + run_id_ + ": " + std::to_string(cache_.size()) + " journaled results, " +
-          std::to_string(replay.skipped_lines) + " unreadable lines skipped");
+      log("resuming run " + run_id_ + ": " +
+          (restored ? "checkpoint at journal byte " + std::to_string(read_options.offset) + " (" +
+                          std::to_string(optimizer_->history().size()) + " generations), "
+                    : std::string("no checkpoint, ")) +
+          std::to_string(replay.results) + " results read from the journal, " +
+          std::to_string(replay.repaired_lines) + " damaged lines skipped");
     } else {
       prepare_fresh_run_dir(paths_);
-      write_scenario_snapshot(paths_, scenario_);
+      std::filesystem::remove(paths_.checkpoint());  // a stale one must never be restored
+      snapshot_crc = write_scenario_snapshot(paths_, scenario_);
       run_id_ = random_run_id();
     }
-    next_job_id_ = replay.max_job_id + 1;
+    next_job_id_ = std::max(next_job_id_, replay.max_job_id + 1);
     journal_ = std::make_unique<Journal>(paths_.journal(), replay.valid_bytes);
-    journal_->append(Journal::start_line(run_id_, hash_, scenario_.seed, options_.resume));
+    journal_->append(
+        Journal::start_line(run_id_, hash_, snapshot_crc, scenario_.seed, options_.resume));
     journal_->sync();
     history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
-
+    // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
+    if (replay.repaired_lines > 0 || checkpoint_ignored) write_checkpoint_now();
+    // A restored optimiser may wait for individuals it asked before the checkpoint.
+    if (restored) {
+      for (Individual& ind : optimizer_->outstanding()) submit(std::move(ind));
+    }
   }
 
   std::string endpoint() const { return endpoint_; }
@@ -124,7 +160,9 @@ class Coordinator::Impl {
     start_ = Clock::now();
     auto last_tick = start_;
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
+    last_checkpoint_ = start_;
     while (!optimizer_->done() && !stop) {
+      maybe_checkpoint();
       refill();
       // Dispatch before the per-generation fdatasync in write_new_generations(): workers start
       // on the next generation while the journal is being synced (the history line for a
@@ -144,6 +182,7 @@ class Coordinator::Impl {
     }
     write_new_generations();
     journal_->sync();
+    if (options_.checkpoint_s > 0) write_checkpoint_now();
     RunOutcome outcome;
     if (!optimizer_->done()) {
       log("stopped before the end; resume with --resume (run dir " + paths_.dir + ")");
@@ -159,6 +198,85 @@ class Coordinator::Impl {
 
  private:
   void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
+
+  // ---- checkpoints (coordinator/checkpoint.hpp) -------------------------------------------
+
+  /// Restores the run dir's checkpoint, if any, and points `read_options` past what it covers.
+  /// Throws JournalError for a damaged one or one that does not fit this run.
+  bool restore_checkpoint(JournalReplay& replay, JournalReadOptions& read_options) {
+    CheckpointState state;
+    if (!read_checkpoint(paths_.checkpoint(), state, cache_)) return false;
+    const std::string where = paths_.checkpoint() + ": ";
+    if (state.scenario_hash != hash_) {
+      throw JournalError(where + "written for scenario " + state.scenario_hash +
+                         ", not this run's " + hash_);
+    }
+    std::error_code ec;
+    const auto journal_size = std::filesystem::file_size(paths_.journal(), ec);
+    if (ec || journal_size < state.journal_offset) {
+      throw JournalError(where + "covers " + std::to_string(state.journal_offset) +
+                         " journal bytes but " + paths_.journal() + " has " +
+                         (ec ? std::string("none") : std::to_string(journal_size)));
+    }
+    try {
+      StateReader in(state.optimizer_state);
+      optimizer_->restore(in);
+      in.finish();
+    } catch (const std::runtime_error& e) {
+      throw JournalError(where + "damaged checkpoint (" + e.what() + ")");
+    }
+    run_id_ = state.run_id;
+    told_ = state.told;
+    timeouts_ = state.timeouts;
+    crashes_ = state.crashes;
+    unique_designs_ = state.unique_designs;
+    next_job_id_ = state.next_job_id;
+    replay.open_jobs = std::move(state.open_jobs);
+    replay.crash_attempts = std::move(state.crash_attempts);
+    replay.max_job_id = next_job_id_ - 1;
+    read_options.offset = state.journal_offset;
+    return true;
+  }
+
+  /// At the top of the loop, where every received result has been told: a checkpoint once a
+  /// generation ended and checkpoint_s passed since the last one.
+  void maybe_checkpoint() {
+    if (options_.checkpoint_s <= 0 || optimizer_->history().size() <= checkpointed_generations_)
+      return;
+    if (std::chrono::duration<double>(Clock::now() - last_checkpoint_).count() <
+        options_.checkpoint_s)
+      return;
+    write_checkpoint_now();
+  }
+
+  void write_checkpoint_now() {
+    journal_->sync();  // the checkpoint never covers journal bytes a power cut could lose
+    CheckpointState state;
+    state.run_id = run_id_;
+    state.scenario_hash = hash_;
+    state.journal_offset = journal_->size();
+    state.next_job_id = next_job_id_;
+    state.told = told_;
+    state.timeouts = timeouts_;
+    state.crashes = crashes_;
+    state.unique_designs = unique_designs_;
+    StateWriter out;
+    optimizer_->checkpoint(out);
+    state.optimizer_state = out.text();
+    for (const auto& [id, job] : jobs_) {
+      if (job.done) continue;
+      state.open_jobs.emplace(id, job.key);
+      if (job.crash_attempts > 0) state.crash_attempts[job.key] = job.crash_attempts;
+    }
+    for (const auto& [key, attempts] : replay_crashes_) state.crash_attempts.emplace(key, attempts);
+    try {
+      write_checkpoint(paths_.checkpoint(), state, cache_);
+    } catch (const std::exception& e) {  // the journal alone still resumes the run
+      log(std::string("checkpoint not written: ") + e.what());
+    }
+    checkpointed_generations_ = optimizer_->history().size();
+    last_checkpoint_ = Clock::now();
+  }
 
   static std::string format(double v) {
     char buf[32];
@@ -213,8 +331,8 @@ class Coordinator::Impl {
 
   void submit(Individual ind) {
     GeneKey key = gene_key(ind.genes);
-    if (const auto hit = cache_.find(key); hit != cache_.end()) {
-      tell(ind.id, hit->second);
+    if (const CachedResult* hit = cache_.find(key)) {
+      tell(ind.id, *hit);
       return;
     }
     if (const auto active = active_by_key_.find(key); active != active_by_key_.end()) {
@@ -225,7 +343,10 @@ class Coordinator::Impl {
     job.id = next_job_id_++;
     job.genes_json = genes_to_json_text(ind.genes);
     job.genes = std::move(ind.genes);
-    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) job.crash_attempts = c->second;
+    if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) {
+      job.crash_attempts = c->second;  // the crash limit survives a resume
+      job.dispatches = c->second;
+    }
     job.key = key;
     active_by_key_.emplace(std::move(key), job.id);
     waiting_[job.id].push_back(ind.id);
@@ -234,7 +355,7 @@ class Coordinator::Impl {
     enqueue(jobs_.at(id), /*front=*/false);
   }
 
-  void tell(std::uint64_t individual, const EvalResult& result) {
+  void tell(std::uint64_t individual, const CachedResult& result) {
     optimizer_->tell(individual, result.fitness);
     ++told_;
     if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
@@ -266,7 +387,7 @@ class Coordinator::Impl {
     const auto names = gene_names(scenario_);
     nlohmann::json genes = nlohmann::json::object();
     for (std::size_t i = 0; i < best.size() && i < names.size(); ++i) genes[names[i]] = best[i];
-    const auto hit = cache_.find(gene_key(best));
+    const CachedResult* hit = cache_.find(gene_key(best));
     const double fitness = optimizer_->best_fitness();
     nlohmann::json doc{
         {"run_id", run_id_},
@@ -277,15 +398,14 @@ class Coordinator::Impl {
         {"seed", scenario_.seed},
         {"best_genes", genes},
         {"best_fitness", fitness},
-        {"status", hit == cache_.end() ? "unknown" : (hit->second.penalised ? "penalty" : "ok")},
-        {"reason", hit == cache_.end() || !hit->second.penalised ? nlohmann::json(nullptr)
-                                                                 : nlohmann::json(reason_code(hit->second.reason))},
+        {"status", hit == nullptr ? "unknown" : (hit->penalised ? "penalty" : "ok")},
+        {"reason", hit == nullptr || !hit->penalised ? nlohmann::json(nullptr) : nlohmann::json(reason_code(hit->reason))},
         {"lift", fitness <= scenario_.lift_threshold},
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},
         {"evaluations", told_},
         {"simulated", simulated_},
-        {"unique_designs", cache_.size()},
+        {"unique_designs", unique_designs_},
         {"timeouts", timeouts_},
         {"crashes", crashes_},
         {"resumed", options_.resume},
@@ -294,9 +414,9 @@ class Coordinator::Impl {
     };
     if (scenario_.is_gripper()) {
       doc["fitness_kind"] = to_string(scenario_.fitness_kind);
-      if (hit != cache_.end() && hit->second.simulated) {
+      if (hit != nullptr && hit->simulated) {
         // What the best design holds, whichever fitness the run minimised (docs/model.md).
-        const EvalResult& r = hit->second;
+        const CachedResult& r = *hit;
         doc["f_hold_n"] = r.f_hold_n;
         doc["safety_factor"] = r.safety_factor;
         doc["holds_2d"] = r.holds_2d;
@@ -328,11 +448,12 @@ class Coordinator::Impl {
   void finish(JobState& job, const EvalResult& result) {
     job.done = true;
     release(job);
-    cache_.emplace(job.key, result);
+    const CachedResult cached = CachedResult::of(result);
+    if (cache_.insert(job.key, cached)) ++unique_designs_;
     active_by_key_.erase(job.key);
     const auto waiting = waiting_.find(job.id);
     if (waiting != waiting_.end()) {
-      for (std::uint64_t individual : waiting->second) tell(individual, result);
+      for (std::uint64_t individual : waiting->second) tell(individual, cached);
       waiting_.erase(waiting);
     }
     job.genes.clear();
@@ -392,7 +513,7 @@ class Coordinator::Impl {
   std::size_t send_jobs(WorkerState& w, std::size_t count) {
     std::vector<PreparedJob> msg_jobs;
     std::vector<std::uint64_t> kept;  // jobs that crashed on w wait for another worker
-    std::string lines;
+    std::vector<Journal::Dispatch> journaled;
     std::size_t bytes = 0;
     const auto now = Clock::now();
     const auto deadline_step = std::chrono::duration<double>(scenario_.timeout_s);
@@ -421,12 +542,14 @@ class Coordinator::Impl {
       job.assignees.insert(w.identity);
       ++job.dispatches;
       w.in_flight.insert(id);
-      lines += Journal::dispatch_line(id, job.genes_json, w.name, job.dispatches);
+      journaled.push_back(Journal::Dispatch{id, job.genes_json, job.dispatches, !job.journaled});
+      job.journaled = true;
       msg_jobs.push_back(PreparedJob{id, job.genes_json});
     }
     for (auto it = kept.rbegin(); it != kept.rend(); ++it) queue_.push_front(*it);
     if (msg_jobs.empty()) return 0;
-    journal_->append(lines);  // on disk before the worker can answer
+    journal_->append(
+        Journal::dispatch_line(w.name, journaled));  // on disk before the worker can answer
     const std::size_t sent = msg_jobs.size();
     const std::string payload = encode_jobs(run_id_, hash_, w.knows_scenario ? nullptr : &scenario_.source, msg_jobs);
     if (!send_payload(w.identity, payload)) return 0;
@@ -571,7 +694,9 @@ class Coordinator::Impl {
     ++message_serial_;
     std::vector<std::pair<JobState*, EvalResult>> finals;
     std::vector<JobState*> retries;
-    std::string lines;
+    std::vector<Journal::Result> journaled;
+    std::vector<EvalResult> penalties;  // stable storage for the results journaled by pointer
+    penalties.reserve(msg.results.size());
     for (const auto& r : msg.results) {
       JobState* job = job_given_to(w, r.job_id, "result");
       if (job == nullptr) continue;
@@ -585,7 +710,7 @@ class Coordinator::Impl {
         eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
       }
       if (crashed && job->crash_attempts < 1) {
-        lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/false, r.result);
+        journaled.push_back(Journal::Result{job->id, /*final=*/false, &r.result});
         retries.push_back(job);
         continue;
       }
@@ -594,10 +719,11 @@ class Coordinator::Impl {
         result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         result.wall_time_s = r.result.wall_time_s;
       }
-      lines += Journal::result_line(job->id, job->genes_json, w.name, /*final=*/true, result);
+      penalties.push_back(result);
+      journaled.push_back(Journal::Result{job->id, /*final=*/true, &penalties.back()});
       finals.emplace_back(job, std::move(result));
     }
-    if (!lines.empty()) journal_->append(lines);
+    if (!journaled.empty()) journal_->append(Journal::result_line(w.name, journaled));
     for (JobState* job : retries) {
       ++job->crash_attempts;
       job->excluded.insert(w.identity);
@@ -681,7 +807,11 @@ class Coordinator::Impl {
   std::unique_ptr<Journal> journal_;
   std::unique_ptr<HistoryWriter> history_;
 
-  std::unordered_map<GeneKey, EvalResult, GeneKeyHash> cache_;
+  ResultCache cache_;
+  long long unique_designs_{
+      0};  ///< designs entered into the cache (one evicted and simulated again counts twice)
+  std::size_t checkpointed_generations_{0};
+  Clock::time_point last_checkpoint_{};
   std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
   std::unordered_map<std::uint64_t, JobState> jobs_;
   std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;

@@ -32,6 +32,13 @@ struct CoordinatorOptions {
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
   bool progress{true};  ///< one line per generation on stderr
   bool verbose{false};  ///< log every worker join and re-queue
+  /// Resume: skip damaged journal lines and a damaged checkpoint (their designs are simulated
+  /// again) instead of refusing to continue (docs/journal.md).
+  bool repair{false};
+  /// Seconds between checkpoints (written at a generation's end; also when the run ends); 0: none.
+  double checkpoint_s{30.0};
+  /// Designs the result cache holds at most (the oldest are evicted beyond).
+  std::size_t cache_designs{1'000'000};
 };
 
 /// How a run ended.

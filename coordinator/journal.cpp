@@ -6,80 +6,235 @@
 #include <cerrno>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 #include <system_error>
 
 #include "common/protocol.hpp"
+#include "coordinator/crc32c.hpp"
 
 namespace gripfarm {
 
 namespace {
 
+constexpr std::string_view kCrcField = R"(,"crc":")";
+constexpr std::size_t kSealLength = kCrcField.size() + 8 + 2;  // ,"crc":"xxxxxxxx"}
+
+/// The body of a sealed line (without the checksum field and closing brace), or an error text.
+bool unseal(std::string_view line, std::string_view& body, std::string& error) {
+  if (line.size() < kSealLength + 1 || line.substr(line.size() - 2) != "\"}" ||
+      line.substr(line.size() - kSealLength, kCrcField.size()) != kCrcField) {
+    error = "no checksum field";
+    return false;
+  }
+  body = line.substr(0, line.size() - kSealLength);
+  const std::string recorded(line.substr(line.size() - 10, 8));
+  const std::string actual = crc32c_hex(crc32c(body));
+  if (recorded != actual) {
+    error = "checksum mismatch (recorded " + recorded + ", computed " + actual + ")";
+    return false;
+  }
+  return true;
+}
+
 std::vector<double> genes_of(const nlohmann::json& v) {
   if (!v.is_array()) throw std::invalid_argument("genes: must be an array");
   std::vector<double> out;
+  out.reserve(v.size());
   for (const auto& x : v) out.push_back(x.get<double>());
   return out;
 }
 
+/// One entry of a result line: its job, whether it is final, and the result.
+struct ResultEntry {
+  std::uint64_t job_id{0};
+  bool final{true};
+  CachedResult result;
+};
+
+ResultEntry result_entry(const nlohmann::json& e) {
+  ResultEntry out;
+  if (e.is_array()) {  // [id, fitness, wall_time_s] or [id, fitness, wall_time_s, reason(, final)]
+    if (e.size() < 3 || e.size() > 5) throw std::invalid_argument("result entry: 3 to 5 elements");
+    out.job_id = e.at(0).get<std::uint64_t>();
+    out.result.fitness = e.at(1).get<double>();
+    if (e.size() >= 4) {
+      const auto reason = reason_from_code(e.at(3).get<std::string>());
+      if (!reason || *reason == Reason::kNone)
+        throw std::invalid_argument("result entry: unknown reason");
+      out.result.reason = *reason;
+      out.result.penalised = true;
+    }
+    if (e.size() == 5) out.final = e.at(4).get<bool>();
+    return out;
+  }
+  nlohmann::json wire = e;
+  out.final = wire.at("final").get<bool>();
+  wire.erase("final");
+  const JobResult r = job_result_from_json(wire);
+  out.job_id = r.job_id;
+  out.result = CachedResult::of(r.result);
+  return out;
+}
+
+[[noreturn]] void refuse(const std::string& where, const std::string& what) {
+  throw JournalError(where + ": " + what);
+}
+
 }  // namespace
 
-JournalReplay read_journal(const std::string& path) {
-  JournalReplay replay;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return replay;
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw std::runtime_error(path + ": cannot read journal");
-  const std::string text = buffer.str();
+void read_journal(const std::string& path, const JournalReadOptions& options, ResultCache& cache,
+                  JournalReplay& replay) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) {
+    if (options.offset > 0)
+      refuse(path, "missing, but the checkpoint covers " + std::to_string(options.offset) +
+                       " bytes of it");
+    return;
+  }
+  const auto size = static_cast<std::uint64_t>(in.tellg());
+  if (size < options.offset) {
+    refuse(path, "is " + std::to_string(size) + " bytes, shorter than the " +
+                     std::to_string(options.offset) +
+                     " bytes the checkpoint covers (the journal lost data); resume with --repair "
+                     "to ignore the "
+                     "checkpoint and replay what the journal holds");
+  }
+  std::string text(static_cast<std::size_t>(size - options.offset), '\0');
+  in.seekg(static_cast<std::streamoff>(options.offset));
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (!in) throw JournalError(path + ": cannot read journal");
+  replay.valid_bytes = options.offset;
   std::size_t pos = 0;
   long long line_number = 0;
   while (pos < text.size()) {
     const std::size_t end = text.find('\n', pos);
     if (end == std::string::npos) {  // torn last line: the coordinator died mid-write
-      ++replay.skipped_lines;
-      std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos) << " bytes)\n";
+      replay.torn_last_line = true;
+      std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
+                << " bytes)\n";
       break;
     }
     ++line_number;
     const std::string_view line(text.data() + pos, end - pos);
     pos = end + 1;
-    replay.valid_bytes = pos;
+    replay.valid_bytes = options.offset + pos;
+    const std::string where = path + ":" + std::to_string(line_number) +
+                              (options.offset > 0 ? " (after the checkpoint)" : "");
+    std::string error;
+    std::string_view body;
+    bool sealed = unseal(line, body, error);
+    if (!sealed && options.offset == 0 && line_number == 1) {
+      const nlohmann::json old = nlohmann::json::parse(line, nullptr, false);
+      if (old.is_object() && old.value("type", "") == "start" && !old.contains("crc")) {
+        refuse(path, "journal format " + std::to_string(old.value("format", 1)) +
+                         " (written by an older gripfarm without checksums); this gripfarm reads "
+                         "journal format " +
+                         std::to_string(kJournalFormat) +
+                         " only: finish that run with the version that started it");
+      }
+    }
     try {
-      const nlohmann::json j = nlohmann::json::parse(line);
+      if (!sealed) throw std::invalid_argument(error);
+      std::string object(body);
+      object += '}';
+      const nlohmann::json j = nlohmann::json::parse(object);
       const std::string type = j.at("type").get<std::string>();
       if (type == "start") {
-        if (replay.run_id.empty()) replay.run_id = j.at("run_id").get<std::string>();
-      } else if (type == "dispatch") {
-        ++replay.dispatches;
-        replay.max_job_id = std::max(replay.max_job_id, j.at("job_id").get<std::uint64_t>());
-      } else if (type == "result") {
-        const auto job_id = j.at("job_id").get<std::uint64_t>();
-        replay.max_job_id = std::max(replay.max_job_id, job_id);
-        nlohmann::json wire = j.at("result");
-        wire["job_id"] = job_id;
-        const EvalResult result = job_result_from_json(wire).result;
-        const GeneKey key = gene_key(genes_of(j.at("genes")));
-        ++replay.result_lines;
-        if (j.at("final").get<bool>()) {
-          replay.results.emplace(key, result);  // first final result wins, as it did live
-        } else {
-          ++replay.crash_attempts[key];
+        const int format = j.at("format").get<int>();
+        if (format != kJournalFormat) {
+          refuse(where, "journal format " + std::to_string(format) +
+                            "; this gripfarm reads journal format " +
+                            std::to_string(kJournalFormat));
         }
+        if (replay.run_id.empty()) {
+          replay.run_id = j.at("run_id").get<std::string>();
+          replay.scenario_crc = j.at("scenario_crc").get<std::string>();
+        }
+      } else if (type == "dispatch") {
+        ++replay.dispatch_lines;
+        for (const auto& job : j.value("jobs", nlohmann::json::array())) {
+          const auto id = job.at(0).get<std::uint64_t>();
+          replay.max_job_id = std::max(replay.max_job_id, id);
+          replay.open_jobs[id] = gene_key(genes_of(job.at(1)));
+        }
+        for (const auto& job : j.value("again", nlohmann::json::array())) {
+          replay.max_job_id = std::max(replay.max_job_id, job.at(0).get<std::uint64_t>());
+        }
+      } else if (type == "result") {
+        ++replay.result_lines;
+        std::vector<ResultEntry> entries;
+        for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
+        for (const auto& e : entries) {  // the whole line was read: apply it
+          const auto open = replay.open_jobs.find(e.job_id);
+          if (open == replay.open_jobs.end()) {
+            if (!options.repair) {
+              refuse(where, "result for job " + std::to_string(e.job_id) +
+                                " that no dispatch line names (a damaged or missing dispatch "
+                                "line); resume with "
+                                "--repair to simulate its design again");
+            }
+            std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
+                      << e.job_id << " (no dispatch line)\n";
+            continue;
+          }
+          if (e.final) {
+            if (cache.insert(open->second, e.result))
+              ++replay.results;  // the first final result wins, as live
+            replay.crash_attempts.erase(open->second);
+            replay.open_jobs.erase(open);
+          } else {
+            ++replay.crash_attempts[open->second];
+          }
+        }
+      } else {
+        throw std::invalid_argument("unknown line type \"" + type + "\"");
       }
+    } catch (const JournalError&) {
+      throw;
     } catch (const std::exception& e) {
-      ++replay.skipped_lines;
-      std::cerr << "gripfarm: " << path << ":" << line_number << ": skipping unreadable line (" << e.what() << ")\n";
+      if (!options.repair) {
+        refuse(where, std::string("damaged line (") + e.what() +
+                          "): the journal was changed or corrupted. Nothing was trusted; resume "
+                          "with --repair "
+                          "to skip such lines (their designs are simulated again)");
+      }
+      ++replay.repaired_lines;
+      std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
+                << ")\n";
     }
   }
-  return replay;
 }
 
-Journal::Journal(const std::string& path, std::uint64_t valid_bytes) : path_(path) {
+std::string journal_scenario_crc(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!in || !std::getline(in, line) || in.eof()) return "";  // empty, or only a torn first line
+  std::string_view body;
+  std::string error;
+  if (!unseal(line, body, error)) {
+    const nlohmann::json old = nlohmann::json::parse(line, nullptr, false);
+    if (old.is_object() && old.value("type", "") == "start" && !old.contains("crc")) {
+      throw JournalError(
+          path +
+          ": journal format 1 (written by an older gripfarm without checksums); this "
+          "gripfarm reads journal format " +
+          std::to_string(kJournalFormat) + " only");
+    }
+    throw JournalError(path + ":1: damaged start line (" + error +
+                       "); the scenario snapshot cannot be checked");
+  }
+  const nlohmann::json j = nlohmann::json::parse(std::string(body) + "}", nullptr, false);
+  if (!j.is_object() || !j.contains("scenario_crc") || !j["scenario_crc"].is_string()) {
+    throw JournalError(path + ":1: start line without a scenario checksum");
+  }
+  return j["scenario_crc"].get<std::string>();
+}
+
+Journal::Journal(const std::string& path, std::uint64_t valid_bytes)
+    : path_(path), size_(valid_bytes) {
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw std::system_error(errno, std::generic_category(), path + ": cannot open journal");
-  if (::ftruncate(fd_, static_cast<off_t>(valid_bytes)) != 0 ||
-      ::lseek(fd_, 0, SEEK_END) < 0) {
+  if (fd_ < 0)
+    throw std::system_error(errno, std::generic_category(), path + ": cannot open journal");
+  if (::ftruncate(fd_, static_cast<off_t>(valid_bytes)) != 0 || ::lseek(fd_, 0, SEEK_END) < 0) {
     const int err = errno;
     ::close(fd_);
     throw std::system_error(err, std::generic_category(), path + ": cannot prepare journal");
@@ -104,69 +259,94 @@ void Journal::append(const std::string& lines) {
     }
     p += n;
     left -= static_cast<std::size_t>(n);
+    size_ += static_cast<std::uint64_t>(n);
   }
 }
 
 void Journal::sync() { ::fdatasync(fd_); }
 
+std::string Journal::seal(std::string body) {
+  const std::string crc = crc32c_hex(crc32c(body));
+  body += kCrcField;
+  body += crc;
+  body += "\"}\n";
+  return body;
+}
+
 std::string Journal::start_line(const std::string& run_id, const std::string& scenario_hash,
-                                std::uint64_t seed, bool resumed) {
-  return nlohmann::json{{"type", "start"}, {"run_id", run_id}, {"scenario_hash", scenario_hash},
-                        {"seed", seed}, {"resumed", resumed}, {"pid", ::getpid()}}
-             .dump() +
-         "\n";
+                                const std::string& scenario_crc, std::uint64_t seed, bool resumed) {
+  std::string text = nlohmann::json{
+      {"type", "start"},
+      {"format", kJournalFormat},
+      {"run_id", run_id},
+      {"scenario_hash", scenario_hash},
+      {"scenario_crc", scenario_crc},
+      {"seed", seed},
+      {"resumed", resumed},
+      {"pid",
+       ::getpid()}}.dump();
+  text.pop_back();  // the closing brace: seal() adds it after the checksum
+  return seal(std::move(text));
 }
 
-namespace {
-/// `{"type":TYPE,"job_id":..,"genes":..,"worker":..` — the start every job line shares; written
-/// by hand because it is on the per-result path.
-std::string job_line_start(const char* type, std::uint64_t job_id, const std::string& genes_json,
-                           const std::string& worker) {
-  std::string line = R"({"type":")";
-  line += type;
-  line += R"(","job_id":)";
-  line += std::to_string(job_id);
-  line += R"(,"genes":)";
-  line += genes_json;
-  line += R"(,"worker":)";
+std::string Journal::dispatch_line(const std::string& worker, const std::vector<Dispatch>& jobs) {
+  std::string line = R"({"type":"dispatch","worker":)";
   line += nlohmann::json(worker).dump();
-  return line;
-}
-}  // namespace
-
-std::string Journal::dispatch_line(std::uint64_t job_id, const std::string& genes_json,
-                                   const std::string& worker, int attempt) {
-  std::string line = job_line_start("dispatch", job_id, genes_json, worker);
-  line += R"(,"attempt":)";
-  line += std::to_string(attempt);
-  line += "}\n";
-  return line;
-}
-
-std::string Journal::result_line(std::uint64_t job_id, const std::string& genes_json,
-                                 const std::string& worker, bool final, const EvalResult& result) {
-  std::string line = job_line_start("result", job_id, genes_json, worker);
-  line += final ? R"(,"final":true,"result":)" : R"(,"final":false,"result":)";
-  if (has_diagnostics(result)) {
-    nlohmann::json wire = job_result_to_json(JobResult{job_id, result});
-    wire.erase("job_id");
-    line += wire.dump();
-  } else {  // the common case, formatted directly: this runs once per evaluation
-    line += R"({"status":)";
-    if (result.penalised) {
-      line += R"("penalty","reason":)";
-      line += nlohmann::json(reason_code(result.reason)).dump();
-    } else {
-      line += R"("ok","reason":null)";
+  // Written by hand: this runs for every evaluation. "jobs": [id, genes(, attempt)] for a job's
+  // first dispatch, "again": [id, attempt] for a later one.
+  for (const bool with_genes : {true, false}) {
+    bool first = true;
+    for (const Dispatch& d : jobs) {
+      if (d.with_genes != with_genes) continue;
+      line += first ? (with_genes ? R"(,"jobs":[[)" : R"(,"again":[[)") : ",[";
+      first = false;
+      line += std::to_string(d.job_id);
+      if (with_genes) {
+        line += ',';
+        line += d.genes_json;
+      }
+      if (!with_genes || d.attempt > 1) {
+        line += ',';
+        line += std::to_string(d.attempt);
+      }
+      line += ']';
     }
-    line += R"(,"fitness":)";
-    line += json_number_text(result.fitness);
-    line += R"(,"wall_time_s":)";
-    line += json_number_text(result.wall_time_s);
-    line += '}';
+    if (!first) line += ']';
   }
-  line += "}\n";
-  return line;
+  return seal(std::move(line));
+}
+
+std::string Journal::result_line(const std::string& worker, const std::vector<Result>& results) {
+  std::string line = R"({"type":"result","worker":)";
+  line += nlohmann::json(worker).dump();
+  line += R"(,"results":[)";
+  bool first = true;
+  for (const Result& r : results) {
+    if (!first) line += ',';
+    first = false;
+    const EvalResult& e = *r.result;
+    if (has_diagnostics(e)) {
+      nlohmann::json wire = job_result_to_json(JobResult{r.job_id, e});
+      wire["final"] = r.final;
+      line += wire.dump();
+      continue;
+    }
+    // The common case, formatted directly: [id, fitness, wall_time_s(, reason(, false))].
+    line += '[';
+    line += std::to_string(r.job_id);
+    line += ',';
+    line += json_number_text(e.fitness);
+    line += ',';
+    line += json_number_text(e.wall_time_s);
+    if (e.penalised || !r.final) {
+      line += ',';
+      line += nlohmann::json(reason_code(e.penalised ? e.reason : Reason::kCrashed)).dump();
+    }
+    if (!r.final) line += ",false";
+    line += ']';
+  }
+  line += ']';
+  return seal(std::move(line));
 }
 
 }  // namespace gripfarm

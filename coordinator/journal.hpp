@@ -1,35 +1,66 @@
 #pragma once
-// The run journal (run-dir/journal.jsonl): one JSON object per line, append-only, recording every
-// job dispatched and every result accepted. Each group of lines reaches the kernel before the
-// coordinator acts on it, so a SIGKILL loses nothing; sync() makes it durable (once per
-// generation). Reading tolerates a torn last line and cuts it off before appending resumes.
+// The run journal (run-dir/journal.jsonl), format 2 (docs/journal.md): one JSON object per line,
+// append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`). A dispatch line lists
+// the jobs one message sent (a job's genes appear once, in its first dispatch); a result line
+// lists the results one message brought, by job id. Each group of lines reaches the kernel
+// before the coordinator acts on it, so a SIGKILL loses nothing; sync() makes it durable (once
+// per generation). Reading tolerates a torn last line and cuts it off before appending resumes;
+// any other damaged line is refused (JournalError) unless the reader is told to repair.
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <vector>
 
 #include "common/eval_result.hpp"
 #include "coordinator/gene_key.hpp"
+#include "coordinator/result_cache.hpp"
 
 namespace gripfarm {
 
-/// What a journal holds for resuming: the final result per genes, crash attempts of unfinished
-/// genes, and the ids used so far.
-struct JournalReplay {
-  std::string run_id;
-  std::unordered_map<GeneKey, EvalResult, GeneKeyHash> results;
-  std::unordered_map<GeneKey, int, GeneKeyHash> crash_attempts;
-  std::uint64_t max_job_id{0};
-  long long dispatches{0};
-  long long result_lines{0};
-  long long skipped_lines{0};      ///< unreadable lines (a torn last line counts here too)
-  std::uint64_t valid_bytes{0};    ///< length up to the last complete line
+inline constexpr int kJournalFormat = 2;
+
+/// A damaged or unreadable journal, checkpoint or snapshot: the CLI refuses to continue (exit 2).
+class JournalError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
-/// Reads a journal; a missing file gives an empty replay. Throws std::runtime_error when the
-/// file exists but cannot be read.
-JournalReplay read_journal(const std::string& path);
+struct JournalReadOptions {
+  std::uint64_t offset{0};  ///< start here: a checkpoint covers the lines before
+  bool repair{
+      false};  ///< skip damaged lines (their designs get simulated again) instead of refusing
+};
+
+/// What reading a journal adds to a resume.
+struct JournalReplay {
+  std::string run_id;        ///< of the first start line read ("" if none)
+  std::string scenario_crc;  ///< CRC-32C of scenario.json recorded by the first start line read
+  /// Crash attempts of designs without a final result (in: those known at the offset).
+  std::unordered_map<GeneKey, int, GeneKeyHash> crash_attempts;
+  /// Jobs dispatched without a final result yet: id -> design (in: those open at the offset).
+  std::unordered_map<std::uint64_t, GeneKey> open_jobs;
+  std::uint64_t max_job_id{0};
+  long long dispatch_lines{0};
+  long long result_lines{0};
+  long long results{0};         ///< final results that entered the cache (designs not in it yet)
+  long long repaired_lines{0};  ///< damaged lines skipped under repair
+  bool torn_last_line{false};
+  std::uint64_t valid_bytes{0};  ///< length up to the last complete line
+};
+
+/// Reads `path` from options.offset, entering final results into `cache` in journal order.
+/// A missing file reads as empty. Throws JournalError for a damaged line (naming file and
+/// line) unless options.repair, for a journal of another format, or when the file is shorter
+/// than the offset.
+void read_journal(const std::string& path, const JournalReadOptions& options, ResultCache& cache,
+                  JournalReplay& replay);
+
+/// The scenario checksum the journal's first line records; "" when there is none (empty
+/// journal). Throws JournalError when that line is damaged or of another format.
+std::string journal_scenario_crc(const std::string& path);
 
 class Journal {
  public:
@@ -44,17 +75,34 @@ class Journal {
   void append(const std::string& lines);
   /// fdatasync: everything appended so far survives a power cut.
   void sync();
+  /// Bytes in the file (what a checkpoint covers).
+  std::uint64_t size() const { return size_; }
 
   static std::string start_line(const std::string& run_id, const std::string& scenario_hash,
-                                std::uint64_t seed, bool resumed);
-  static std::string dispatch_line(std::uint64_t job_id, const std::string& genes_json,
-                                   const std::string& worker, int attempt);
-  static std::string result_line(std::uint64_t job_id, const std::string& genes_json,
-                                 const std::string& worker, bool final, const EvalResult& result);
+                                const std::string& scenario_crc, std::uint64_t seed, bool resumed);
+
+  struct Dispatch {
+    std::uint64_t job_id{0};
+    std::string_view genes_json;
+    int attempt{1};
+    bool with_genes{true};  ///< the job's first dispatch line: its genes are written (once)
+  };
+  static std::string dispatch_line(const std::string& worker, const std::vector<Dispatch>& jobs);
+
+  struct Result {
+    std::uint64_t job_id{0};
+    bool final{true};
+    const EvalResult* result{nullptr};
+  };
+  static std::string result_line(const std::string& worker, const std::vector<Result>& results);
+
+  /// `body` (a JSON object without its closing brace) with its checksum field and "}\n".
+  static std::string seal(std::string body);
 
  private:
   int fd_{-1};
   std::string path_;
+  std::uint64_t size_{0};
 };
 
 }  // namespace gripfarm

@@ -22,14 +22,23 @@ struct RunPaths {
   std::string history_jsonl() const { return dir + "/history.jsonl"; }
   std::string history_csv() const { return dir + "/history.csv"; }
   std::string result() const { return dir + "/result.json"; }
+  std::string checkpoint() const { return dir + "/checkpoint.bin"; }
 };
 
 /// Creates `dir` (and parents) for a fresh run. Throws std::runtime_error if it already holds a
 /// journal with content (resume it or choose another directory) or cannot be created.
 void prepare_fresh_run_dir(const RunPaths& paths);
-/// Writes the snapshot atomically (temporary file + rename).
-void write_scenario_snapshot(const RunPaths& paths, const Scenario& scenario);
-/// Loads the snapshot of an existing run. Throws ConfigError / std::runtime_error.
+/// Writes `text` to `path` atomically: temporary file, fsync, rename. Throws std::runtime_error
+/// naming the file and the system's reason.
+void write_file_atomically(const std::string& path, const std::string& text);
+/// Writes the snapshot atomically; returns its CRC-32C (8 hex digits), which the journal's start
+/// line records.
+std::string write_scenario_snapshot(const RunPaths& paths, const Scenario& scenario);
+/// The CRC-32C of the snapshot file as it is now. Throws std::runtime_error if unreadable.
+std::string scenario_snapshot_crc(const RunPaths& paths);
+/// Loads the snapshot of an existing run after checking it against the checksum the journal
+/// recorded. Throws JournalError for a changed or damaged snapshot, ConfigError /
+/// std::runtime_error otherwise.
 Scenario load_scenario_snapshot(const RunPaths& paths);
 
 /// Gene names: kGeneNames for the gripper, x0..x{n-1} for analytic objectives.
@@ -42,10 +51,11 @@ class HistoryWriter {
   ~HistoryWriter();
   HistoryWriter(const HistoryWriter&) = delete;
   HistoryWriter& operator=(const HistoryWriter&) = delete;
-  /// `timeouts`, `crashes`: evaluations so far with that reason; `elapsed_s`: coordinator wall time.
-  /// `simulated`: evaluations actually run by workers so far (cache hits excluded); jsonl only.
-  void write(const GenerationRecord& record, long long timeouts, long long crashes, double elapsed_s,
-             long long simulated = -1);
+  /// `timeouts`, `crashes`: evaluations so far with that reason; `elapsed_s`: coordinator wall
+  /// time. `simulated`: evaluations actually run by workers so far (cache hits excluded); jsonl
+  /// only.
+  void write(const GenerationRecord& record, long long timeouts, long long crashes,
+             double elapsed_s, long long simulated = -1);
 
  private:
   std::vector<std::string> names_;

@@ -20,7 +20,7 @@ std::vector<Individual> GenerationalOptimizer::ask(std::size_t max_count) {
 }
 
 void GenerationalOptimizer::tell(std::uint64_t id, double fitness) {
-  if (id < first_id_ || id >= first_id_ + handed_out_) {
+  if (id < first_id_ || id >= first_id_ + handed_out_ || id - first_id_ >= fresh_fitness_.size()) {
     throw std::invalid_argument("tell: id " + std::to_string(id) +
                                 " is not an individual awaiting its result");
   }
@@ -37,7 +37,7 @@ void GenerationalOptimizer::tell(std::uint64_t id, double fitness) {
 
 std::vector<Individual> GenerationalOptimizer::outstanding() const {
   std::vector<Individual> out;
-  for (std::size_t i = 0; i < handed_out_; ++i) {
+  for (std::size_t i = 0; i < handed_out_ && i < fresh_fitness_.size(); ++i) {  // none once done
     if (!fresh_fitness_[i]) out.push_back(Individual{first_id_ + i, fresh_[i]});
   }
   return out;
@@ -84,7 +84,7 @@ void GenerationalOptimizer::restore(StateReader& in) {
   next_id_ = in.get_uint();
   handed_out_ = in.get_size();
   told_ = in.get_size();
-  if (handed_out_ > fresh_.size() || told_ > handed_out_) {
+  if ((!fresh_.empty() && handed_out_ > fresh_.size()) || told_ > handed_out_) {
     throw std::runtime_error("optimiser state: generation counters out of range");
   }
   evaluations_ = in.get_int();

@@ -119,6 +119,26 @@ TEST_P(Checkpoint, ARestoredFreshInstanceContinuesBitForBitLikeTheUninterruptedR
   }
 }
 
+TEST_P(Checkpoint, AFinishedRunRestoresAsFinishedWithNothingOutstanding) {
+  const GaOptions options = options_for(GetParam());
+  auto done = make_optimizer(options, kCube, 42);
+  Trace t;
+  drive(*done, t, -1, nullptr);
+  ASSERT_TRUE(done->done());
+  StateWriter out;
+  done->checkpoint(out);
+  auto fresh = make_optimizer(options, kCube, 7);
+  StateReader in(out.text());
+  fresh->restore(in);
+  in.finish();
+  EXPECT_TRUE(fresh->done());
+  EXPECT_EQ(fresh->stop_reason(), done->stop_reason());
+  EXPECT_TRUE(fresh->outstanding().empty());
+  EXPECT_TRUE(fresh->ask(5).empty());
+  EXPECT_EQ(bits(fresh->best_fitness()), bits(done->best_fitness()));
+  EXPECT_EQ(fresh->history().size(), done->history().size());
+}
+
 TEST_P(Checkpoint, ATruncatedOrAnotherAlgorithmsStateIsRefused) {
   const GaOptions options = options_for(GetParam());
   auto o = make_optimizer(options, kCube, 42);

@@ -16,6 +16,7 @@
 #include <functional>
 #include <optional>
 #include <regex>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -190,13 +191,51 @@ inline std::string read_file(const std::string& path) {
 
 inline nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_file(path)); }
 
-/// Every complete line of a journal, parsed.
+/// Every complete line of a journal, parsed, with the batched format-2 lines (docs/journal.md)
+/// expanded into one object per job: dispatch {type, job_id, genes, worker, attempt}, result
+/// {type, job_id, genes, worker, final, result{status, reason, fitness, wall_time_s, ...}}.
 inline std::vector<nlohmann::json> read_journal_lines(const std::string& path) {
   std::vector<nlohmann::json> out;
+  std::map<std::uint64_t, nlohmann::json> genes_of_job;
   std::istringstream in(read_file(path));
   for (std::string line; std::getline(in, line);) {
     auto j = nlohmann::json::parse(line, nullptr, false);
-    if (!j.is_discarded()) out.push_back(std::move(j));
+    if (j.is_discarded() || !j.is_object()) continue;
+    const std::string type = j.value("type", "");
+    if (type == "dispatch") {
+      for (const auto& d : j.value("jobs", nlohmann::json::array())) {
+        genes_of_job[d[0].get<std::uint64_t>()] = d[1];
+        out.push_back({{"type", "dispatch"}, {"job_id", d[0]}, {"genes", d[1]}, {"worker", j["worker"]},
+                       {"attempt", d.size() > 2 ? d[2] : nlohmann::json(1)}});
+      }
+      for (const auto& d : j.value("again", nlohmann::json::array())) {
+        out.push_back({{"type", "dispatch"}, {"job_id", d[0]}, {"genes", genes_of_job[d[0].get<std::uint64_t>()]},
+                       {"worker", j["worker"]}, {"attempt", d[1]}});
+      }
+    } else if (type == "result") {
+      for (const auto& r : j.value("results", nlohmann::json::array())) {
+        nlohmann::json e{{"type", "result"}, {"worker", j["worker"]}};
+        if (r.is_array()) {
+          e["job_id"] = r[0];
+          e["final"] = r.size() < 5 || r[4].get<bool>();
+          e["result"] = {{"status", r.size() > 3 ? "penalty" : "ok"},
+                         {"reason", r.size() > 3 ? r[3] : nlohmann::json(nullptr)},
+                         {"fitness", r[1]},
+                         {"wall_time_s", r[2]}};
+        } else {
+          e["job_id"] = r["job_id"];
+          e["final"] = r["final"];
+          nlohmann::json wire = r;
+          wire.erase("job_id");
+          wire.erase("final");
+          e["result"] = wire;
+        }
+        e["genes"] = genes_of_job[e["job_id"].get<std::uint64_t>()];
+        out.push_back(std::move(e));
+      }
+    } else {
+      out.push_back(std::move(j));
+    }
   }
   return out;
 }

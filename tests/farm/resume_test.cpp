@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "coordinator/crc32c.hpp"
+#include "coordinator/journal.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"
 
@@ -16,11 +18,13 @@ TEST(FarmResume, AKilledRunResumesToTheUninterruptedResultWithoutReDispatchingJo
   TempDir dir;
   const auto scenario = sphere_scenario(16, 10, 0.003);
   write_file(dir.path("s.json"), scenario.dump());
-  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir", dir.path("ref"), "--quiet"});
+  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                         dir.path("ref"), "--quiet"});
   ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
 
   {
-    FarmProcess doomed({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir", dir.path("run")});
+    FarmProcess doomed(
+        {"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir", dir.path("run")});
     ASSERT_TRUE(doomed.wait_for_line("gen 3/")) << doomed.all_output();
     doomed.signal(SIGKILL);
     ASSERT_EQ(doomed.wait_exit(10s), std::optional<int>(128 + SIGKILL));
@@ -34,6 +38,8 @@ TEST(FarmResume, AKilledRunResumesToTheUninterruptedResultWithoutReDispatchingJo
   FarmProcess resumed({"run", "--resume", dir.path("run"), "--workers", "2"});
   ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
   EXPECT_GE(resumed.count_lines("torn last line"), 1u) << resumed.all_output();
+  EXPECT_GE(resumed.count_lines("no checkpoint"), 1u)
+      << "killed before the first (30 s) checkpoint";
 
   const auto expected = read_json(dir.path("ref/result.json"));
   const auto actual = read_json(dir.path("run/result.json"));
@@ -64,14 +70,267 @@ TEST(FarmResume, AKilledRunResumesToTheUninterruptedResultWithoutReDispatchingJo
 TEST(FarmResume, AResumeWithADifferentScenarioIsRefused) {
   TempDir dir;
   write_file(dir.path("s.json"), sphere_scenario(6, 2).dump());
-  FarmProcess first({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run"), "--quiet"});
+  FarmProcess first({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir",
+                     dir.path("run"), "--quiet"});
   ASSERT_EQ(first.wait_exit(60s), std::optional<int>(0)) << first.all_output();
-  FarmProcess again({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
+  FarmProcess again(
+      {"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
   EXPECT_NE(again.wait_exit(20s).value_or(0), 0) << "a fresh run must not overwrite a run dir";
-  FarmProcess changed({"coordinator", "--scenario", dir.path("s.json"), "--set", "seed=99", "--run-dir",
-                       dir.path("run"), "--resume", "--bind", "tcp://127.0.0.1:*"});
+  FarmProcess changed({"coordinator", "--scenario", dir.path("s.json"), "--set", "seed=99",
+                       "--run-dir", dir.path("run"), "--resume", "--bind", "tcp://127.0.0.1:*"});
   EXPECT_NE(changed.wait_exit(20s).value_or(0), 0);
   EXPECT_GE(changed.count_lines("differs from the run's snapshot"), 1u) << changed.all_output();
+}
+
+// ---- checksums, damage, repair, checkpoints (docs/journal.md) -------------------------------
+
+TEST(Crc32c, MatchesThePublishedCheckValueAndSeesEveryBitFlip) {
+  EXPECT_EQ(crc32c("123456789"), 0xE3069283U);
+  EXPECT_EQ(crc32c(""), 0U);
+  EXPECT_EQ(crc32c_hex(0xE3069283U), "e3069283");
+  // Continuing over pieces equals one pass (the slicing loop and the byte loop agree).
+  const std::string text = "a longer text that crosses several eight-byte blocks";
+  EXPECT_EQ(crc32c(text.substr(13), crc32c(text.substr(0, 13))), crc32c(text));
+  for (std::size_t bit = 0; bit < text.size() * 8; ++bit) {
+    std::string flipped = text;
+    flipped[bit / 8] = static_cast<char>(flipped[bit / 8] ^ (1 << (bit % 8)));
+    ASSERT_NE(crc32c(flipped), crc32c(text)) << bit;
+  }
+}
+
+/// The byte offset of the first character of the `nth` number after `marker` on the first line
+/// containing it (numbers separated by , [ ]).
+std::size_t digit_after(const std::string& journal, const std::string& marker, int nth) {
+  std::size_t pos = journal.find(marker);
+  if (pos == std::string::npos) throw std::runtime_error("no " + marker + " in the journal");
+  pos += marker.size();
+  for (int k = 0; k < nth; ++k) pos = journal.find_first_of(",", pos) + 1;
+  pos = journal.find_first_of("0123456789", pos);
+  return pos;
+}
+
+/// Line number (1-based) of byte `offset`.
+long long line_of(const std::string& text, std::size_t offset) {
+  return 1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(offset), '\n');
+}
+
+void flip_low_bit(const std::string& path, std::size_t offset) {
+  std::string text = read_file(path);
+  text.at(offset) = static_cast<char>(text.at(offset) ^ 1);  // a digit stays a digit: '1' <-> '0'
+  write_file(path, text);
+}
+
+class FarmDamage : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    write_file(dir_->path("s.json"), sphere_scenario(12, 6).dump());
+    FarmProcess reference({"run", "--scenario", dir_->path("s.json"), "--workers", "2", "--run-dir",
+                           dir_->path("ref"), "--quiet", "--checkpoint-s", "0"});
+    ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
+    ASSERT_FALSE(std::filesystem::exists(dir_->path("ref/checkpoint.bin")));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  /// A copy of the finished reference run to damage.
+  static std::string copy(const std::string& name) {
+    std::filesystem::copy(dir_->path("ref"), dir_->path(name),
+                          std::filesystem::copy_options::recursive);
+    return dir_->path(name);
+  }
+  /// Resuming `run` is refused (exit 2, naming `where` and --repair); with --repair it ends with
+  /// the reference's result, simulating `resimulated_at_least` designs again.
+  static void refused_then_repaired(const std::string& run, const std::string& where,
+                                    int resimulated_at_least) {
+    FarmProcess refused({"run", "--resume", run, "--workers", "1", "--quiet"});
+    ASSERT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
+    EXPECT_GE(refused.count_lines(where), 1u) << refused.all_output();
+    EXPECT_GE(refused.count_lines("--repair"), 1u) << refused.all_output();
+
+    FarmProcess repaired({"run", "--resume", run, "--workers", "1", "--quiet", "--repair"});
+    ASSERT_EQ(repaired.wait_exit(60s), std::optional<int>(0)) << repaired.all_output();
+    const auto expected = read_json(dir_->path("ref/result.json"));
+    const auto actual = read_json(run + "/result.json");
+    EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
+    EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
+    EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+    EXPECT_GE(actual.at("simulated").get<long long>(), resimulated_at_least)
+        << repaired.all_output();
+    // The repair left a checkpoint past the damage: the next resume neither refuses nor simulates.
+    FarmProcess again({"run", "--resume", run, "--workers", "1", "--quiet"});
+    ASSERT_EQ(again.wait_exit(60s), std::optional<int>(0)) << again.all_output();
+    EXPECT_EQ(read_json(run + "/result.json").at("simulated").get<long long>(), 0);
+  }
+  static TempDir* dir_;
+};
+
+TempDir* FarmDamage::dir_ = nullptr;
+
+TEST_F(FarmDamage, AnUntouchedFinishedRunResumesWithoutSimulatingAnything) {
+  const std::string run = copy("untouched");
+  FarmProcess resumed({"run", "--resume", run, "--workers", "1", "--quiet"});
+  ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
+  EXPECT_EQ(read_json(run + "/result.json").at("simulated").get<long long>(), 0);
+  EXPECT_EQ(read_json(run + "/result.json").at("best_fitness"),
+            read_json(dir_->path("ref/result.json")).at("best_fitness"));
+}
+
+TEST_F(FarmDamage, ABitFlipInAResultsFitnessIsRefusedAndRepaired) {
+  const std::string run = copy("fitness");
+  const std::string journal = read_file(run + "/journal.jsonl");
+  const std::size_t at = digit_after(journal, R"("results":[[)", 1);
+  flip_low_bit(run + "/journal.jsonl", at);
+  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+}
+
+TEST_F(FarmDamage, ABitFlipInAResultsJobIdIsRefusedAndRepaired) {
+  const std::string run = copy("job-id");
+  const std::string journal = read_file(run + "/journal.jsonl");
+  const std::size_t at = digit_after(journal, R"("results":[[)", 0);
+  flip_low_bit(run + "/journal.jsonl", at);
+  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+}
+
+TEST_F(FarmDamage, ABitFlipInADispatchedGeneIsRefusedAndRepaired) {
+  const std::string run = copy("genes");
+  const std::string journal = read_file(run + "/journal.jsonl");
+  const std::size_t at = digit_after(journal, R"("jobs":[[)", 1) + 3;  // inside the first gene
+  ASSERT_TRUE(std::isdigit(static_cast<unsigned char>(journal.at(at))))
+      << journal.substr(at - 10, 30);
+  flip_low_bit(run + "/journal.jsonl", at);
+  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+}
+
+TEST_F(FarmDamage, AChangedSnapshotIsRefused) {
+  const std::string run = copy("snapshot");
+  std::string snapshot = read_file(run + "/scenario.json");
+  const std::size_t at = snapshot.find("farm-test");
+  ASSERT_NE(at, std::string::npos);
+  snapshot[at] = 'F';  // still valid JSON, and a valid scenario: only the checksum sees it
+  write_file(run + "/scenario.json", snapshot);
+  FarmProcess refused({"run", "--resume", run, "--workers", "1", "--quiet"});
+  EXPECT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
+  EXPECT_GE(refused.count_lines("scenario.json: checksum mismatch"), 1u) << refused.all_output();
+}
+
+TEST_F(FarmDamage, AJournalOfTheFormerFormatIsRefusedNamingItsFormat) {
+  const std::string run = copy("format1");
+  write_file(
+      run + "/journal.jsonl",
+      R"({"type":"start","run_id":"x","scenario_hash":"y","seed":11,"resumed":false,"pid":1})"
+      "\n");
+  FarmProcess refused({"run", "--resume", run, "--workers", "1", "--quiet"});
+  EXPECT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
+  EXPECT_GE(refused.count_lines("journal format 1"), 1u) << refused.all_output();
+}
+
+TEST_F(FarmDamage, ACheckpointedRunResumesFromItsCheckpointAndADamagedOneIsRefusedAndRepaired) {
+  write_file(dir_->path("c.json"), sphere_scenario(12, 6).dump());
+  FarmProcess run({"run", "--scenario", dir_->path("c.json"), "--workers", "2", "--run-dir",
+                   dir_->path("ck"), "--quiet", "--checkpoint-s", "0.000001"});
+  ASSERT_EQ(run.wait_exit(120s), std::optional<int>(0)) << run.all_output();
+  EXPECT_EQ(read_json(dir_->path("ck/result.json")).at("best_fitness"),
+            read_json(dir_->path("ref/result.json")).at("best_fitness"));
+  const std::string checkpoint = dir_->path("ck/checkpoint.bin");
+  ASSERT_TRUE(std::filesystem::exists(checkpoint));
+  {
+    FarmProcess resumed({"run", "--resume", dir_->path("ck"), "--workers", "1"});
+    ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
+    EXPECT_GE(resumed.count_lines("checkpoint at journal byte"), 1u) << resumed.all_output();
+    EXPECT_EQ(read_json(dir_->path("ck/result.json")).at("simulated").get<long long>(), 0);
+  }
+  const auto size = std::filesystem::file_size(checkpoint);
+  flip_low_bit(checkpoint, static_cast<std::size_t>(size / 2));
+  FarmProcess refused({"run", "--resume", dir_->path("ck"), "--workers", "1", "--quiet"});
+  ASSERT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
+  EXPECT_GE(refused.count_lines("checkpoint.bin: damaged checkpoint"), 1u) << refused.all_output();
+  EXPECT_GE(refused.count_lines("--repair"), 1u) << refused.all_output();
+  FarmProcess repaired({"run", "--resume", dir_->path("ck"), "--workers", "1", "--repair"});
+  ASSERT_EQ(repaired.wait_exit(60s), std::optional<int>(0)) << repaired.all_output();
+  EXPECT_GE(repaired.count_lines("ignoring the checkpoint"), 1u) << repaired.all_output();
+  EXPECT_EQ(read_json(dir_->path("ck/result.json")).at("best_genes"),
+            read_json(dir_->path("ref/result.json")).at("best_genes"));
+}
+
+TEST(FarmResume, AKilledRunResumesFromAMidRunCheckpointToTheUninterruptedResult) {
+  TempDir dir;
+  const auto scenario = sphere_scenario(16, 12, 0.002);
+  write_file(dir.path("s.json"), scenario.dump());
+  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                         dir.path("ref"), "--quiet"});
+  ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
+  {
+    FarmProcess doomed({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                        dir.path("run"), "--checkpoint-s", "0.000001"});
+    ASSERT_TRUE(doomed.wait_for_line("gen 5/")) << doomed.all_output();
+    doomed.signal(SIGKILL);
+    ASSERT_EQ(doomed.wait_exit(10s), std::optional<int>(128 + SIGKILL));
+  }
+  ASSERT_TRUE(std::filesystem::exists(dir.path("run/checkpoint.bin")));
+  FarmProcess resumed(
+      {"run", "--resume", dir.path("run"), "--workers", "2", "--checkpoint-s", "0.000001"});
+  ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
+  EXPECT_GE(resumed.count_lines("checkpoint at journal byte"), 1u) << resumed.all_output();
+  const auto expected = read_json(dir.path("ref/result.json"));
+  const auto actual = read_json(dir.path("run/result.json"));
+  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
+  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
+  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+  EXPECT_EQ(actual.at("unique_designs"), expected.at("unique_designs"));
+  EXPECT_EQ(actual.at("generations"), expected.at("generations"));
+}
+
+TEST(FarmResume, ADesignThatCrashedOnceBeforeTheKillIsOnItsLastAttemptAfterResume) {
+  TempDir dir;
+  auto scenario = sphere_scenario(12, 4);
+  scenario["fault"] = {
+      {"crash_probability", 0.2}};  // decided per genes: a crashing design always crashes
+  write_file(dir.path("s.json"), scenario.dump());
+  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                         dir.path("ref"), "--quiet", "--checkpoint-s", "0"});
+  ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
+  const auto expected = read_json(dir.path("ref/result.json"));
+  ASSERT_GT(expected.at("crashes").get<long long>(), 0);
+
+  // "Killed" right after the first line recording a crash that gets one more try.
+  std::filesystem::copy(dir.path("ref"), dir.path("run"), std::filesystem::copy_options::recursive);
+  std::filesystem::remove(dir.path("run/result.json"));
+  const std::string journal = read_file(dir.path("run/journal.jsonl"));
+  const std::size_t crash = journal.find(R"(,"crashed",false])");
+  ASSERT_NE(crash, std::string::npos);
+  const std::size_t cut = journal.find('\n', crash) + 1;
+  const std::size_t id_start = journal.rfind('[', crash) + 1;
+  const std::uint64_t crashed_job = std::stoull(journal.substr(id_start, crash - id_start));
+  write_file(dir.path("run/journal.jsonl"), journal.substr(0, cut));
+  nlohmann::json crashed_genes;
+  for (const auto& j : read_journal_lines(dir.path("run/journal.jsonl"))) {
+    if (j.at("type") == "dispatch" && j.at("job_id") == crashed_job) crashed_genes = j.at("genes");
+  }
+  ASSERT_FALSE(crashed_genes.is_null());
+
+  FarmProcess resumed({"run", "--resume", dir.path("run"), "--workers", "2", "--quiet"});
+  ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
+  int starts = 0, attempts_after = 0, results_after = 0;
+  for (const auto& j : read_journal_lines(dir.path("run/journal.jsonl"))) {
+    if (j.at("type") == "start") ++starts;
+    if (starts < 2 || j.value("genes", nlohmann::json()) != crashed_genes) continue;
+    if (j.at("type") == "dispatch") {
+      ++attempts_after;
+      EXPECT_EQ(j.at("attempt"), 2) << "the crash limit was reset by the resume";
+    }
+    if (j.at("type") == "result") {
+      ++results_after;
+      EXPECT_TRUE(j.at("final").get<bool>()) << "the design was given a third try";
+      EXPECT_EQ(j.at("result").at("reason"), "crashed");
+    }
+  }
+  EXPECT_EQ(attempts_after, 1);
+  EXPECT_EQ(results_after, 1);
+  const auto actual = read_json(dir.path("run/result.json"));
+  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
+  EXPECT_EQ(actual.at("crashes"), expected.at("crashes"));
 }
 
 }  // namespace

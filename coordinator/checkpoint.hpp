@@ -1,0 +1,40 @@
+#pragma once
+// The checkpoint of a run (run-dir/checkpoint.bin, docs/journal.md): the optimiser's state, the
+// result cache in insertion order, the counters and the jobs still open, as of a journal offset.
+// A resume restores it and replays only the journal after that offset. Written atomically
+// (temporary file, fsync, rename) after the journal is synced up to the offset, and sealed with
+// a CRC-32C over the whole file.
+
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+
+#include "coordinator/gene_key.hpp"
+#include "coordinator/result_cache.hpp"
+
+namespace gripfarm {
+
+inline constexpr int kCheckpointFormat = 1;
+
+struct CheckpointState {
+  std::string run_id;
+  std::string scenario_hash;
+  std::uint64_t journal_offset{0};  ///< the journal bytes this state includes
+  std::uint64_t next_job_id{1};
+  long long told{0}, timeouts{0}, crashes{0}, unique_designs{0};
+  std::string optimizer_state;  ///< Optimizer::checkpoint() text
+  /// Jobs dispatched at the offset without a final result: their results may follow in the journal.
+  std::unordered_map<std::uint64_t, GeneKey> open_jobs;
+  /// Crash attempts of designs without a final result (the crash limit survives a resume).
+  std::unordered_map<GeneKey, int, GeneKeyHash> crash_attempts;
+};
+
+/// Writes `path` atomically. Throws std::runtime_error naming the file and the system's reason.
+void write_checkpoint(const std::string& path, const CheckpointState& state,
+                      const ResultCache& cache);
+
+/// False when `path` does not exist. Throws JournalError (coordinator/journal.hpp) for a damaged
+/// or foreign file, naming it.
+bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCache& cache);
+
+}  // namespace gripfarm
