@@ -182,7 +182,7 @@ class Coordinator::Impl {
     }
     write_new_generations();
     journal_->sync();
-    if (options_.checkpoint_s > 0) write_checkpoint_now();
+    if (options_.checkpoint_s > 0 && told_ != checkpointed_told_) write_checkpoint_now();
     RunOutcome outcome;
     if (!optimizer_->done()) {
       log("stopped before the end; resume with --resume (run dir " + paths_.dir + ")");
@@ -235,6 +235,7 @@ class Coordinator::Impl {
     replay.crash_attempts = std::move(state.crash_attempts);
     replay.max_job_id = next_job_id_ - 1;
     read_options.offset = state.journal_offset;
+    checkpointed_told_ = told_;  // nothing new to checkpoint until something is told
     return true;
   }
 
@@ -275,6 +276,7 @@ class Coordinator::Impl {
       log(std::string("checkpoint not written: ") + e.what());
     }
     checkpointed_generations_ = optimizer_->history().size();
+    checkpointed_told_ = told_;
     last_checkpoint_ = Clock::now();
   }
 
@@ -811,6 +813,7 @@ class Coordinator::Impl {
   long long unique_designs_{
       0};  ///< designs entered into the cache (one evicted and simulated again counts twice)
   std::size_t checkpointed_generations_{0};
+  long long checkpointed_told_{-1};
   Clock::time_point last_checkpoint_{};
   std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
   std::unordered_map<std::uint64_t, JobState> jobs_;

@@ -1,0 +1,170 @@
+// The journal at scale: a Rastrigin run of about 950,000 evaluations through `gripfarm run`
+// (local workers), then
+//  1. journal bytes per unique design;
+//  2. `--resume` of the finished run (everything answered from the journal / checkpoint):
+//     wall time and peak resident memory (getrusage of the child), median of 3;
+//  3. a run SIGKILLed mid-way (checkpoints every second where the binary has --checkpoint-s),
+//     resumed to the end: that resume's wall time and peak memory, and whether its result is
+//     bit-identical to the uninterrupted run's.
+// Usage: journal_bench [GRIPFARM_BINARY] (default: this build's; give an older build's binary
+// for before/after figures).
+
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+extern char** environ;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+std::string g_binary = GRIPFARM_BINARY;
+
+struct Outcome {
+  int status{-1};
+  double wall_s{0};
+  double max_rss_mb{0};
+};
+
+pid_t spawn(std::vector<std::string> args, bool quiet_stderr) {
+  args.insert(args.begin(), g_binary);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (quiet_stderr) {
+      std::FILE* null = std::freopen("/dev/null", "w", stderr);
+      (void)null;
+    }
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+Outcome wait_for(pid_t pid, Clock::time_point start) {
+  Outcome o;
+  int status = 0;
+  rusage usage{};
+  ::wait4(pid, &status, 0, &usage);
+  o.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  o.status = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+  o.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
+  return o;
+}
+
+Outcome run(const std::vector<std::string>& args) {
+  const auto start = Clock::now();
+  return wait_for(spawn(args, true), start);
+}
+
+nlohmann::json read_json(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+bool supports_checkpoints() {
+  const std::string out = "/tmp/journal_bench_help.txt";
+  const std::string cmd = g_binary + " run --help > " + out + " 2>&1";
+  if (std::system(cmd.c_str()) != 0) return false;
+  std::ifstream in(out);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str().find("--checkpoint-s") != std::string::npos;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1) g_binary = argv[1];
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("journal_bench_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const nlohmann::json scenario{{"name", "journal-bench"},
+                                {"objective", "rastrigin"},
+                                {"dimension", 8},
+                                {"seed", 3},
+                                {"timeout_s", 5},
+                                {"ga",
+                                 {{"population_size", 100},
+                                  {"generations", 9600},
+                                  {"fitness_limit", -1},
+                                  {"stall_generations", 100000}}}};
+  std::ofstream(dir / "s.json") << scenario.dump();
+  const bool checkpoints = supports_checkpoints();
+  std::printf("binary %s (checkpoints: %s)\n", g_binary.c_str(), checkpoints ? "yes" : "no");
+
+  const std::vector<std::string> base{"run", "--scenario", (dir / "s.json").string(), "--workers", "2", "--quiet"};
+  auto args = base;
+  args.insert(args.end(), {"--run-dir", (dir / "full").string()});
+  const Outcome full = run(args);
+  if (full.status != 0) {
+    std::printf("the run failed (status %d)\n", full.status);
+    return 1;
+  }
+  const auto result = read_json(dir / "full" / "result.json");
+  const auto unique = result.at("unique_designs").get<long long>();
+  const auto journal_bytes = fs::file_size(dir / "full" / "journal.jsonl");
+  std::printf("run: %lld evaluations, %lld unique designs, %.2f s, peak RSS %.0f MB\n",
+              result.at("evaluations").get<long long>(), unique, full.wall_s, full.max_rss_mb);
+  std::printf("journal: %.1f MB, %.0f B per unique design", static_cast<double>(journal_bytes) / 1e6,
+              static_cast<double>(journal_bytes) / static_cast<double>(unique));
+  if (fs::exists(dir / "full" / "checkpoint.bin")) {
+    std::printf("; checkpoint %.1f MB", static_cast<double>(fs::file_size(dir / "full" / "checkpoint.bin")) / 1e6);
+  }
+  std::printf("\n");
+
+  std::vector<double> walls, rss;
+  bool same = true;
+  for (int i = 0; i < 3; ++i) {
+    const Outcome r = run({"run", "--resume", (dir / "full").string(), "--workers", "2", "--quiet"});
+    walls.push_back(r.wall_s);
+    rss.push_back(r.max_rss_mb);
+    const auto again = read_json(dir / "full" / "result.json");
+    same = same && r.status == 0 && again.at("best_fitness") == result.at("best_fitness") &&
+           again.at("best_genes") == result.at("best_genes");
+  }
+  std::printf("resume of the finished run: median %.2f s (%.2f .. %.2f), peak RSS median %.0f MB; result %s\n",
+              median(walls), *std::min_element(walls.begin(), walls.end()),
+              *std::max_element(walls.begin(), walls.end()), median(rss), same ? "identical" : "DIFFERS");
+
+  // Killed mid-way, resumed to the end.
+  auto killed_args = base;
+  killed_args.insert(killed_args.end(), {"--run-dir", (dir / "killed").string()});
+  if (checkpoints) killed_args.insert(killed_args.end(), {"--checkpoint-s", "1"});
+  const auto start = Clock::now();
+  const pid_t victim = spawn(killed_args, true);
+  std::this_thread::sleep_for(std::chrono::duration<double>(full.wall_s * 0.6));  // a bench: a fixed point in the run
+  ::kill(victim, SIGKILL);
+  (void)wait_for(victim, start);
+  auto resume_args = std::vector<std::string>{"run", "--resume", (dir / "killed").string(), "--workers", "2", "--quiet"};
+  const Outcome resumed = run(resume_args);
+  const auto after = read_json(dir / "killed" / "result.json");
+  const bool identical = resumed.status == 0 && after.at("best_fitness") == result.at("best_fitness") &&
+                         after.at("best_genes") == result.at("best_genes") &&
+                         after.at("evaluations") == result.at("evaluations");
+  std::printf("killed at %.1f s and resumed to the end: %.2f s, peak RSS %.0f MB, %lld simulated after resume; result %s\n",
+              full.wall_s * 0.6, resumed.wall_s, resumed.max_rss_mb, after.value("simulated", -1LL),
+              identical ? "bit-identical to the uninterrupted run" : "DIFFERS");
+  fs::remove_all(dir);
+  return 0;
+}
