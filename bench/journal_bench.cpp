@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
   const bool checkpoints = supports_checkpoints();
   std::printf("binary %s (checkpoints: %s)\n", g_binary.c_str(), checkpoints ? "yes" : "no");
 
-  const std::vector<std::string> base{"run", "--scenario", (dir / "s.json").string(), "--workers", "2", "--quiet"};
+  const std::vector<std::string> base{"run",       "--scenario", (dir / "s.json").string(),
+                                      "--workers", "2",          "--quiet"};
   auto args = base;
   args.insert(args.end(), {"--run-dir", (dir / "full").string()});
   const Outcome full = run(args);
@@ -126,26 +127,31 @@ int main(int argc, char** argv) {
   const auto journal_bytes = fs::file_size(dir / "full" / "journal.jsonl");
   std::printf("run: %lld evaluations, %lld unique designs, %.2f s, peak RSS %.0f MB\n",
               result.at("evaluations").get<long long>(), unique, full.wall_s, full.max_rss_mb);
-  std::printf("journal: %.1f MB, %.0f B per unique design", static_cast<double>(journal_bytes) / 1e6,
+  std::printf("journal: %.1f MB, %.0f B per unique design",
+              static_cast<double>(journal_bytes) / 1e6,
               static_cast<double>(journal_bytes) / static_cast<double>(unique));
   if (fs::exists(dir / "full" / "checkpoint.bin")) {
-    std::printf("; checkpoint %.1f MB", static_cast<double>(fs::file_size(dir / "full" / "checkpoint.bin")) / 1e6);
+    std::printf("; checkpoint %.1f MB",
+                static_cast<double>(fs::file_size(dir / "full" / "checkpoint.bin")) / 1e6);
   }
   std::printf("\n");
 
   std::vector<double> walls, rss;
   bool same = true;
   for (int i = 0; i < 3; ++i) {
-    const Outcome r = run({"run", "--resume", (dir / "full").string(), "--workers", "2", "--quiet"});
+    const Outcome r =
+        run({"run", "--resume", (dir / "full").string(), "--workers", "2", "--quiet"});
     walls.push_back(r.wall_s);
     rss.push_back(r.max_rss_mb);
     const auto again = read_json(dir / "full" / "result.json");
     same = same && r.status == 0 && again.at("best_fitness") == result.at("best_fitness") &&
            again.at("best_genes") == result.at("best_genes");
   }
-  std::printf("resume of the finished run: median %.2f s (%.2f .. %.2f), peak RSS median %.0f MB; result %s\n",
-              median(walls), *std::min_element(walls.begin(), walls.end()),
-              *std::max_element(walls.begin(), walls.end()), median(rss), same ? "identical" : "DIFFERS");
+  std::printf(
+      "resume of the finished run: median %.2f s (%.2f .. %.2f), peak RSS median %.0f MB; result "
+      "%s\n",
+      median(walls), *std::min_element(walls.begin(), walls.end()),
+      *std::max_element(walls.begin(), walls.end()), median(rss), same ? "identical" : "DIFFERS");
 
   // Killed mid-way, resumed to the end.
   auto killed_args = base;
@@ -153,18 +159,23 @@ int main(int argc, char** argv) {
   if (checkpoints) killed_args.insert(killed_args.end(), {"--checkpoint-s", "1"});
   const auto start = Clock::now();
   const pid_t victim = spawn(killed_args, true);
-  std::this_thread::sleep_for(std::chrono::duration<double>(full.wall_s * 0.6));  // a bench: a fixed point in the run
+  std::this_thread::sleep_for(
+      std::chrono::duration<double>(full.wall_s * 0.6));  // a bench: a fixed point in the run
   ::kill(victim, SIGKILL);
   (void)wait_for(victim, start);
-  auto resume_args = std::vector<std::string>{"run", "--resume", (dir / "killed").string(), "--workers", "2", "--quiet"};
+  auto resume_args = std::vector<std::string>{"run",       "--resume", (dir / "killed").string(),
+                                              "--workers", "2",        "--quiet"};
   const Outcome resumed = run(resume_args);
   const auto after = read_json(dir / "killed" / "result.json");
-  const bool identical = resumed.status == 0 && after.at("best_fitness") == result.at("best_fitness") &&
+  const bool identical = resumed.status == 0 &&
+                         after.at("best_fitness") == result.at("best_fitness") &&
                          after.at("best_genes") == result.at("best_genes") &&
                          after.at("evaluations") == result.at("evaluations");
-  std::printf("killed at %.1f s and resumed to the end: %.2f s, peak RSS %.0f MB, %lld simulated after resume; result %s\n",
-              full.wall_s * 0.6, resumed.wall_s, resumed.max_rss_mb, after.value("simulated", -1LL),
-              identical ? "bit-identical to the uninterrupted run" : "DIFFERS");
+  std::printf(
+      "killed at %.1f s and resumed to the end: %.2f s, peak RSS %.0f MB, %lld simulated after "
+      "resume; result %s\n",
+      full.wall_s * 0.6, resumed.wall_s, resumed.max_rss_mb, after.value("simulated", -1LL),
+      identical ? "bit-identical to the uninterrupted run" : "DIFFERS");
   fs::remove_all(dir);
   return 0;
 }

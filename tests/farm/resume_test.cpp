@@ -121,7 +121,7 @@ void flip_low_bit(const std::string& path, std::size_t offset) {
 }
 
 class FarmDamage : public ::testing::Test {
- protected:
+ public:
   static void SetUpTestSuite() {
     dir_ = new TempDir;
     write_file(dir_->path("s.json"), sphere_scenario(12, 6).dump());
@@ -135,7 +135,7 @@ class FarmDamage : public ::testing::Test {
     dir_ = nullptr;
   }
   /// A copy of the finished reference run to damage.
-  static std::string copy(const std::string& name) {
+  static std::string copy_of_reference(const std::string& name) {
     std::filesystem::copy(dir_->path("ref"), dir_->path(name),
                           std::filesystem::copy_options::recursive);
     return dir_->path(name);
@@ -169,7 +169,7 @@ class FarmDamage : public ::testing::Test {
 TempDir* FarmDamage::dir_ = nullptr;
 
 TEST_F(FarmDamage, AnUntouchedFinishedRunResumesWithoutSimulatingAnything) {
-  const std::string run = copy("untouched");
+  const std::string run = copy_of_reference("untouched");
   FarmProcess resumed({"run", "--resume", run, "--workers", "1", "--quiet"});
   ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
   EXPECT_EQ(read_json(run + "/result.json").at("simulated").get<long long>(), 0);
@@ -177,34 +177,38 @@ TEST_F(FarmDamage, AnUntouchedFinishedRunResumesWithoutSimulatingAnything) {
             read_json(dir_->path("ref/result.json")).at("best_fitness"));
 }
 
-TEST_F(FarmDamage, ABitFlipInAResultsFitnessIsRefusedAndRepaired) {
-  const std::string run = copy("fitness");
+/// A copy of the reference run whose journal has one bit flipped in a digit `shift` characters
+/// into the `nth` number after `marker`; returns the run dir and "journal.jsonl:LINE:".
+std::pair<std::string, std::string> flip_journal_digit(const std::string& name,
+                                                       const std::string& marker, int nth,
+                                                       std::size_t shift) {
+  const std::string run = FarmDamage::copy_of_reference(name);
   const std::string journal = read_file(run + "/journal.jsonl");
-  const std::size_t at = digit_after(journal, R"("results":[[)", 1);
+  const std::size_t at = digit_after(journal, marker, nth) + shift;
+  EXPECT_TRUE(std::isdigit(static_cast<unsigned char>(journal.at(at))))
+      << journal.substr(at - 10, 30);
   flip_low_bit(run + "/journal.jsonl", at);
-  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+  return {run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":"};
+}
+
+TEST_F(FarmDamage, ABitFlipInAResultsFitnessIsRefusedAndRepaired) {
+  const auto [run, where] = flip_journal_digit("fitness", R"("results":[[)", 1, 0);
+  refused_then_repaired(run, where, 1);
 }
 
 TEST_F(FarmDamage, ABitFlipInAResultsJobIdIsRefusedAndRepaired) {
-  const std::string run = copy("job-id");
-  const std::string journal = read_file(run + "/journal.jsonl");
-  const std::size_t at = digit_after(journal, R"("results":[[)", 0);
-  flip_low_bit(run + "/journal.jsonl", at);
-  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+  const auto [run, where] = flip_journal_digit("job-id", R"("results":[[)", 0, 0);
+  refused_then_repaired(run, where, 1);
 }
 
 TEST_F(FarmDamage, ABitFlipInADispatchedGeneIsRefusedAndRepaired) {
-  const std::string run = copy("genes");
-  const std::string journal = read_file(run + "/journal.jsonl");
-  const std::size_t at = digit_after(journal, R"("jobs":[[)", 1) + 3;  // inside the first gene
-  ASSERT_TRUE(std::isdigit(static_cast<unsigned char>(journal.at(at))))
-      << journal.substr(at - 10, 30);
-  flip_low_bit(run + "/journal.jsonl", at);
-  refused_then_repaired(run, "journal.jsonl:" + std::to_string(line_of(journal, at)) + ":", 1);
+  const auto [run, where] =
+      flip_journal_digit("genes", R"("jobs":[[)", 1, 3);  // inside the first gene
+  refused_then_repaired(run, where, 1);
 }
 
 TEST_F(FarmDamage, AChangedSnapshotIsRefused) {
-  const std::string run = copy("snapshot");
+  const std::string run = copy_of_reference("snapshot");
   std::string snapshot = read_file(run + "/scenario.json");
   const std::size_t at = snapshot.find("farm-test");
   ASSERT_NE(at, std::string::npos);
@@ -216,7 +220,7 @@ TEST_F(FarmDamage, AChangedSnapshotIsRefused) {
 }
 
 TEST_F(FarmDamage, AJournalOfTheFormerFormatIsRefusedNamingItsFormat) {
-  const std::string run = copy("format1");
+  const std::string run = copy_of_reference("format1");
   write_file(
       run + "/journal.jsonl",
       R"({"type":"start","run_id":"x","scenario_hash":"y","seed":11,"resumed":false,"pid":1})"
