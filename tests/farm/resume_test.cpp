@@ -8,6 +8,7 @@
 
 #include "coordinator/crc32c.hpp"
 #include "coordinator/journal.hpp"
+#include "coordinator/result_cache.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"
 
@@ -335,6 +336,87 @@ TEST(FarmResume, ADesignThatCrashedOnceBeforeTheKillIsOnItsLastAttemptAfterResum
   const auto actual = read_json(dir.path("run/result.json"));
   EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
   EXPECT_EQ(actual.at("crashes"), expected.at("crashes"));
+}
+
+TEST(ResultCache, EvictsTheOldestBeyondItsBoundAndRoundTripsInInsertionOrder) {
+  ResultCache cache(3);
+  const auto key = [](double x) { return gene_key({x, -x}); };
+  const auto result = [](double f) {
+    CachedResult r;
+    r.fitness = f;
+    return r;
+  };
+  EXPECT_TRUE(cache.insert(key(1), result(10)));
+  EXPECT_TRUE(cache.insert(key(2), result(20)));
+  EXPECT_FALSE(cache.insert(key(1), result(99))) << "the first result of a design wins";
+  EXPECT_TRUE(cache.insert(key(3), result(30)));
+  EXPECT_EQ(cache.size(), 3u);
+  EXPECT_EQ(cache.evictions(), 0);
+  EXPECT_TRUE(cache.insert(key(4), result(40)));  // one over the bound: the oldest (1) goes
+  EXPECT_EQ(cache.size(), 3u);
+  EXPECT_EQ(cache.evictions(), 1);
+  EXPECT_EQ(cache.find(key(1)), nullptr);
+  ASSERT_NE(cache.find(key(2)), nullptr);
+  EXPECT_EQ(cache.find(key(2))->fitness, 20);
+
+  std::string bytes;
+  cache.write(bytes);
+  ResultCache copy(3);
+  std::string_view in(bytes);
+  copy.read(in);
+  EXPECT_TRUE(in.empty());
+  EXPECT_EQ(copy.size(), 3u);
+  EXPECT_TRUE(copy.insert(key(5), result(50)));  // the copy evicts what the original would: 2
+  EXPECT_EQ(copy.find(key(2)), nullptr);
+  EXPECT_NE(copy.find(key(3)), nullptr);
+  std::string_view cut(bytes.data(), bytes.size() - 1);
+  EXPECT_THROW(copy.read(cut), std::runtime_error);
+}
+
+TEST(FarmResume, ABoundedCacheEndsWithTheUnboundedResultAcrossAKillAndResume) {
+  TempDir dir;
+  write_file(dir.path("s.json"), sphere_scenario(16, 12, 0.002).dump());
+  FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                         dir.path("ref"), "--quiet"});
+  ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
+  const auto expected = read_json(dir.path("ref/result.json"));
+  {
+    FarmProcess doomed({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                        dir.path("run"), "--cache-designs", "8", "--checkpoint-s", "0.000001"});
+    ASSERT_TRUE(doomed.wait_for_line("gen 5/")) << doomed.all_output();
+    doomed.signal(SIGKILL);
+    ASSERT_EQ(doomed.wait_exit(10s), std::optional<int>(128 + SIGKILL));
+  }
+  FarmProcess resumed(
+      {"run", "--resume", dir.path("run"), "--workers", "2", "--quiet", "--cache-designs", "8"});
+  ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
+  const auto actual = read_json(dir.path("run/result.json"));
+  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
+  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
+  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+  // Elites come back every generation; with 8 designs cached some are evicted and simulated again.
+  EXPECT_GT(actual.at("unique_designs").get<long long>(),
+            expected.at("unique_designs").get<long long>());
+}
+
+TEST(FarmResume, ASteadyStateRunResumesFromACheckpointWithOutstandingJobsAndUsesItsWholeBudget) {
+  TempDir dir;
+  auto scenario = sphere_scenario(8, 30, 0.002);
+  scenario["ga"]["algorithm"] = "steady_state";
+  write_file(dir.path("s.json"), scenario.dump());
+  {
+    FarmProcess doomed({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--slots", "2",
+                        "--run-dir", dir.path("run"), "--checkpoint-s", "0.000001"});
+    ASSERT_TRUE(doomed.wait_for_line("gen 10/")) << doomed.all_output();
+    doomed.signal(SIGKILL);
+    ASSERT_EQ(doomed.wait_exit(10s), std::optional<int>(128 + SIGKILL));
+  }
+  FarmProcess resumed({"run", "--resume", dir.path("run"), "--workers", "2"});
+  ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
+  EXPECT_GE(resumed.count_lines("checkpoint at journal byte"), 1u) << resumed.all_output();
+  const auto actual = read_json(dir.path("run/result.json"));
+  EXPECT_EQ(actual.at("evaluations").get<long long>(), 8 * 30);
+  EXPECT_EQ(actual.at("stop_reason"), "max_evaluations");
 }
 
 }  // namespace
