@@ -696,9 +696,8 @@ class Coordinator::Impl {
     ++message_serial_;
     std::vector<std::pair<JobState*, EvalResult>> finals;
     std::vector<JobState*> retries;
-    std::vector<Journal::Result> journaled;
-    std::vector<EvalResult> penalties;  // stable storage for the results journaled by pointer
-    penalties.reserve(msg.results.size());
+    std::vector<Journal::Result> journaled;  // points into msg and finals: no reallocation
+    finals.reserve(msg.results.size());
     for (const auto& r : msg.results) {
       JobState* job = job_given_to(w, r.job_id, "result");
       if (job == nullptr) continue;
@@ -721,9 +720,8 @@ class Coordinator::Impl {
         result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
         result.wall_time_s = r.result.wall_time_s;
       }
-      penalties.push_back(result);
-      journaled.push_back(Journal::Result{job->id, /*final=*/true, &penalties.back()});
       finals.emplace_back(job, std::move(result));
+      journaled.push_back(Journal::Result{job->id, /*final=*/true, &finals.back().second});
     }
     if (!journaled.empty()) journal_->append(Journal::result_line(w.name, journaled));
     for (JobState* job : retries) {
@@ -810,8 +808,8 @@ class Coordinator::Impl {
   std::unique_ptr<HistoryWriter> history_;
 
   ResultCache cache_;
-  long long unique_designs_{
-      0};  ///< designs entered into the cache (one evicted and simulated again counts twice)
+  /// Designs entered into the cache (one evicted and simulated again counts twice).
+  long long unique_designs_{0};
   std::size_t checkpointed_generations_{0};
   long long checkpointed_told_{-1};
   Clock::time_point last_checkpoint_{};

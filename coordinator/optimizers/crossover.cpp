@@ -43,14 +43,9 @@ GeneVector crossover(CrossoverKind kind, const GeneVector& p1, const GeneVector&
                      const Bounds& bounds, Engine& engine) {
   GeneVector child;
   switch (kind) {
-    case CrossoverKind::kScattered:
-      child = scattered_crossover(p1, p2, engine);
-      break;
-    case CrossoverKind::kIntermediate:
-      child = intermediate_crossover(p1, p2, engine);
-      break;
-    case CrossoverKind::kBlend:
-      return blend_crossover(p1, p2, bounds, engine);
+    case CrossoverKind::kScattered: child = scattered_crossover(p1, p2, engine); break;
+    case CrossoverKind::kIntermediate: child = intermediate_crossover(p1, p2, engine); break;
+    case CrossoverKind::kBlend: return blend_crossover(p1, p2, bounds, engine);
   }
   clip_into(child, bounds);  // only rounding can leave a convex combination of feasible parents
   return child;

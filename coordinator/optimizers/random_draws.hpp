@@ -14,12 +14,12 @@ namespace gripfarm {
 using Engine = std::mt19937_64;
 
 /// Uniform in [0, 1), 53 random bits.
-inline double uniform01(Engine& engine) { return static_cast<double>(engine() >> 11) * 0x1.0p-53; }
+inline double uniform01(Engine& engine) {
+  return static_cast<double>(engine() >> 11) * 0x1.0p-53;
+}
 
 /// Uniform in [a, b) (a when a == b).
-inline double uniform(Engine& engine, double a, double b) {
-  return a + (b - a) * uniform01(engine);
-}
+inline double uniform(Engine& engine, double a, double b) { return a + (b - a) * uniform01(engine); }
 
 /// Uniform index in [0, n); n must be > 0.
 inline std::size_t uniform_index(Engine& engine, std::size_t n) {
