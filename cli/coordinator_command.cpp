@@ -46,11 +46,13 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
       ->capture_default_str();
   // The journal's options (docs/journal.md).
   cmd->add_flag("--repair", options.repair,
-                "With --resume: skip damaged journal lines and a damaged checkpoint (their designs are simulated again)");
+                "With --resume: skip damaged journal lines and a damaged checkpoint (their designs "
+                "are simulated again)");
   cmd->add_option("--checkpoint-s", options.checkpoint_s, "Seconds between checkpoints (0: none)")
       ->check(CLI::Range(0.0, 1e9))
       ->capture_default_str();
-  cmd->add_option("--cache-designs", options.cache_designs, "Designs the result cache holds at most")
+  cmd->add_option("--cache-designs", options.cache_designs,
+                  "Designs the result cache holds at most")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40))
       ->capture_default_str();
 }

@@ -401,7 +401,8 @@ class Coordinator::Impl {
         {"best_genes", genes},
         {"best_fitness", fitness},
         {"status", hit == nullptr ? "unknown" : (hit->penalised ? "penalty" : "ok")},
-        {"reason", hit == nullptr || !hit->penalised ? nlohmann::json(nullptr) : nlohmann::json(reason_code(hit->reason))},
+        {"reason", hit == nullptr || !hit->penalised ? nlohmann::json(nullptr)
+                                                     : nlohmann::json(reason_code(hit->reason))},
         {"lift", fitness <= scenario_.lift_threshold},
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},

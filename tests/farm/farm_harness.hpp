@@ -14,9 +14,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <optional>
 #include <regex>
-#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -205,12 +205,18 @@ inline std::vector<nlohmann::json> read_journal_lines(const std::string& path) {
     if (type == "dispatch") {
       for (const auto& d : j.value("jobs", nlohmann::json::array())) {
         genes_of_job[d[0].get<std::uint64_t>()] = d[1];
-        out.push_back({{"type", "dispatch"}, {"job_id", d[0]}, {"genes", d[1]}, {"worker", j["worker"]},
+        out.push_back({{"type", "dispatch"},
+                       {"job_id", d[0]},
+                       {"genes", d[1]},
+                       {"worker", j["worker"]},
                        {"attempt", d.size() > 2 ? d[2] : nlohmann::json(1)}});
       }
       for (const auto& d : j.value("again", nlohmann::json::array())) {
-        out.push_back({{"type", "dispatch"}, {"job_id", d[0]}, {"genes", genes_of_job[d[0].get<std::uint64_t>()]},
-                       {"worker", j["worker"]}, {"attempt", d[1]}});
+        out.push_back({{"type", "dispatch"},
+                       {"job_id", d[0]},
+                       {"genes", genes_of_job[d[0].get<std::uint64_t>()]},
+                       {"worker", j["worker"]},
+                       {"attempt", d[1]}});
       }
     } else if (type == "result") {
       for (const auto& r : j.value("results", nlohmann::json::array())) {
