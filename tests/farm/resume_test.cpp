@@ -419,5 +419,14 @@ TEST(FarmResume, ASteadyStateRunResumesFromACheckpointWithOutstandingJobsAndUses
   EXPECT_EQ(actual.at("stop_reason"), "max_evaluations");
 }
 
+TEST(FarmRunDir, ASnapshotThatCannotBeWrittenIsReportedWithTheSystemsReason) {
+  TempDir dir;
+  write_file(dir.path("s.json"), sphere_scenario(6, 2).dump());
+  std::filesystem::create_directories(dir.path("run/scenario.json.tmp"));  // open() fails: EISDIR
+  FarmProcess run({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
+  EXPECT_EQ(run.wait_exit(30s), std::optional<int>(2)) << run.all_output();
+  EXPECT_GE(run.count_lines("scenario.json.tmp: cannot write \\(Is a directory\\)"), 1u) << run.all_output();
+}
+
 }  // namespace
 }  // namespace gripfarm::test
