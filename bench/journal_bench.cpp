@@ -3,9 +3,9 @@
 //  1. journal bytes per unique design;
 //  2. `--resume` of the finished run (everything answered from the journal / checkpoint):
 //     wall time and peak resident memory (getrusage of the child), median of 3;
-//  3. a run SIGKILLed mid-way (checkpoints every second where the binary has --checkpoint-s),
-//     resumed to the end: that resume's wall time and peak memory, and whether its result is
-//     bit-identical to the uninterrupted run's.
+//  3. a run SIGKILLed at 60 % of its time (default checkpoint settings), resumed to the end:
+//     how long the resume takes to load (until it listens), its wall time to the end and peak
+//     memory, and whether its result is bit-identical to the uninterrupted run's.
 // Usage: journal_bench [GRIPFARM_BINARY] (default: this build's; give an older build's binary
 // for before/after figures).
 
@@ -39,13 +39,14 @@ struct Outcome {
   double max_rss_mb{0};
 };
 
-pid_t spawn(std::vector<std::string> args, bool quiet_stderr) {
+pid_t spawn(std::vector<std::string> args, bool quiet_stderr,
+            const char* stderr_path = "/dev/null") {
   args.insert(args.begin(), g_binary);
   const pid_t pid = ::fork();
   if (pid == 0) {
     if (quiet_stderr) {
-      std::FILE* null = std::freopen("/dev/null", "w", stderr);
-      (void)null;
+      std::FILE* sink = std::freopen(stderr_path, "w", stderr);
+      (void)sink;
     }
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -156,7 +157,7 @@ int main(int argc, char** argv) {
   // Killed mid-way, resumed to the end.
   auto killed_args = base;
   killed_args.insert(killed_args.end(), {"--run-dir", (dir / "killed").string()});
-  if (checkpoints) killed_args.insert(killed_args.end(), {"--checkpoint-s", "1"});
+  // Default checkpoint settings: the interval (30 s) or 32 MiB of journal, whichever comes first.
   const auto start = Clock::now();
   const pid_t victim = spawn(killed_args, true);
   std::this_thread::sleep_for(
@@ -165,16 +166,31 @@ int main(int argc, char** argv) {
   (void)wait_for(victim, start);
   auto resume_args = std::vector<std::string>{"run",       "--resume", (dir / "killed").string(),
                                               "--workers", "2",        "--quiet"};
-  const Outcome resumed = run(resume_args);
+  // How long the resume takes to load (checkpoint + journal tail) until it listens for workers.
+  const std::string log = (dir / "resume.log").string();
+  const auto resume_start = Clock::now();
+  const pid_t resuming = spawn(resume_args, true, log.c_str());
+  double load_s = -1;
+  while (load_s < 0 && Clock::now() - resume_start < std::chrono::seconds(120)) {
+    std::ifstream in(log);
+    std::stringstream text;
+    text << in.rdbuf();
+    if (text.str().find("listening on") != std::string::npos) {
+      load_s = std::chrono::duration<double>(Clock::now() - resume_start).count();
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));  // polling a log: a bench
+    }
+  }
+  const Outcome resumed = wait_for(resuming, resume_start);
   const auto after = read_json(dir / "killed" / "result.json");
   const bool identical = resumed.status == 0 &&
                          after.at("best_fitness") == result.at("best_fitness") &&
                          after.at("best_genes") == result.at("best_genes") &&
                          after.at("evaluations") == result.at("evaluations");
   std::printf(
-      "killed at %.1f s and resumed to the end: %.2f s, peak RSS %.0f MB, %lld simulated after "
-      "resume; result %s\n",
-      full.wall_s * 0.6, resumed.wall_s, resumed.max_rss_mb, after.value("simulated", -1LL),
+      "killed at %.1f s, resumed: loaded in %.2f s, to the end %.2f s, peak RSS %.0f MB, %lld "
+      "simulated after resume; result %s\n",
+      full.wall_s * 0.6, load_s, resumed.wall_s, resumed.max_rss_mb, after.value("simulated", -1LL),
       identical ? "bit-identical to the uninterrupted run" : "DIFFERS");
   fs::remove_all(dir);
   return 0;

@@ -236,16 +236,23 @@ class Coordinator::Impl {
     replay.max_job_id = next_job_id_ - 1;
     read_options.offset = state.journal_offset;
     checkpointed_told_ = told_;  // nothing new to checkpoint until something is told
+    checkpointed_offset_ = state.journal_offset;
     return true;
   }
 
+  /// Journal bytes after which a checkpoint is due whatever checkpoint_s says: bounds what a
+  /// resume replays (about 1.5 s of replay on the development VM).
+  static constexpr std::uint64_t kCheckpointJournalBytes = 32ULL << 20;
+
   /// At the top of the loop, where every received result has been told: a checkpoint once a
-  /// generation ended and checkpoint_s passed since the last one.
+  /// generation ended and checkpoint_s passed or kCheckpointJournalBytes were journaled since
+  /// the last one.
   void maybe_checkpoint() {
     if (options_.checkpoint_s <= 0 || optimizer_->history().size() <= checkpointed_generations_)
       return;
     if (std::chrono::duration<double>(Clock::now() - last_checkpoint_).count() <
-        options_.checkpoint_s)
+            options_.checkpoint_s &&
+        journal_->size() - checkpointed_offset_ < kCheckpointJournalBytes)
       return;
     write_checkpoint_now();
   }
@@ -277,6 +284,7 @@ class Coordinator::Impl {
     }
     checkpointed_generations_ = optimizer_->history().size();
     checkpointed_told_ = told_;
+    checkpointed_offset_ = state.journal_offset;
     last_checkpoint_ = Clock::now();
   }
 
@@ -813,6 +821,7 @@ class Coordinator::Impl {
   long long unique_designs_{0};
   std::size_t checkpointed_generations_{0};
   long long checkpointed_told_{-1};
+  std::uint64_t checkpointed_offset_{0};
   Clock::time_point last_checkpoint_{};
   std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
   std::unordered_map<std::uint64_t, JobState> jobs_;
