@@ -115,7 +115,10 @@ int main() {
         in_results = false;
       } else if (j.at("type") == "result") {
         in_results = true;
-        slowest.back() = std::max(slowest.back(), j.at("result").at("wall_time_s").get<double>());
+        for (const auto& r : j.at("results")) {  // journal format 2 (docs/journal.md)
+          const double wall = r.is_array() ? r[2].get<double>() : r.at("wall_time_s").get<double>();
+          slowest.back() = std::max(slowest.back(), wall);
+        }
       }
     }
     // history.front() is generation 0; the measured span covers generations 1 .. n-1, the last

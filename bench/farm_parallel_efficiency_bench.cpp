@@ -40,9 +40,13 @@ std::pair<double, int> evaluation_time(const std::filesystem::path& journal) {
   int n = 0;
   for (std::string line; std::getline(in, line);) {
     const auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded() || j.value("type", "") != "result" || !j.value("final", false)) continue;
-    sum += j["result"].value("wall_time_s", 0.0);
-    ++n;
+    if (j.is_discarded() || j.value("type", "") != "result") continue;
+    for (const auto& r : j.value("results", nlohmann::json::array())) {  // docs/journal.md
+      const bool final = r.is_array() ? r.size() < 5 || r[4].get<bool>() : r.value("final", false);
+      if (!final) continue;
+      sum += r.is_array() ? r[2].get<double>() : r.value("wall_time_s", 0.0);
+      ++n;
+    }
   }
   return {sum, n};
 }
