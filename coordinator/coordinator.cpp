@@ -187,6 +187,7 @@ class Coordinator::Impl {
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
     last_checkpoint_ = start_;
     while (!optimizer_->done() && !stop) {
+      forget_finished_jobs();
       maybe_checkpoint();
       refill();
       // Dispatch before the per-generation fdatasync in write_new_generations(): workers start
@@ -509,6 +510,7 @@ class Coordinator::Impl {
 
   void finish(JobState& job, const EvalResult& result) {
     job.done = true;
+    finished_jobs_.push_back(job.id);
     release(job);
     const CachedResult cached = CachedResult::of(result);
     if (cache_.insert(job.key, cached)) ++unique_designs_;
@@ -518,10 +520,23 @@ class Coordinator::Impl {
       for (std::uint64_t individual : waiting->second) tell(individual, cached);
       waiting_.erase(waiting);
     }
-    job.genes.clear();
-    job.genes.shrink_to_fit();
-    job.genes_json.clear();
-    job.genes_json.shrink_to_fit();
+  }
+
+  /// Drops finished jobs' state (at the top of the loop, where no JobState& is held): it is the
+  /// farm's largest per-design memory (450 MB for 900,000 jobs when kept), and the cache holds
+  /// their results. The last kRememberedFinished ids are kept to tell a late duplicate as such.
+  void forget_finished_jobs() {
+    constexpr std::size_t kRememberedFinished = 1 << 16;
+    for (std::uint64_t id : finished_jobs_) {
+      jobs_.erase(id);
+      recently_finished_.push_back(id);
+      recently_finished_set_.insert(id);
+      if (recently_finished_.size() > kRememberedFinished) {
+        recently_finished_set_.erase(recently_finished_.front());
+        recently_finished_.pop_front();
+      }
+    }
+    finished_jobs_.clear();
   }
 
   // ---- dispatch: load-balancing broker ----------------------------------------------------
@@ -590,7 +605,9 @@ class Coordinator::Impl {
     while (!queue_.empty() && msg_jobs.size() < count) {
       const std::uint64_t id = queue_.front();
       queue_.pop_front();
-      JobState& job = jobs_.at(id);
+      const auto found = jobs_.find(id);
+      if (found == jobs_.end()) continue;  // finished and forgotten
+      JobState& job = found->second;
       job.queued = false;
       if (job.done || !job.holder.empty()) continue;
       if (job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) {
@@ -767,6 +784,11 @@ class Coordinator::Impl {
   /// The job if `w` (this connection, since its last hello) holds it now; otherwise logs why not.
   JobState* job_held_by(const WorkerState& w, std::uint64_t job_id, const char* what) {
     const auto it = jobs_.find(job_id);
+    if (it == jobs_.end() && recently_finished_set_.contains(job_id)) {
+      log(std::string("ignored late duplicate ") + what + " for job " + std::to_string(job_id) +
+          " from " + w.name + " (the job is finished)");
+      return nullptr;
+    }
     if (it == jobs_.end() || !it->second.assignees.contains(w.identity)) {
       log(std::string("dropped ") + what + " for job " + std::to_string(job_id) + " from " + w.name +
           ": never given to it");
@@ -944,6 +966,9 @@ class Coordinator::Impl {
   std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;
   std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> individuals
   std::deque<std::uint64_t> queue_;
+  std::vector<std::uint64_t> finished_jobs_;  ///< finished since the loop's last turn
+  std::deque<std::uint64_t> recently_finished_;
+  std::unordered_set<std::uint64_t> recently_finished_set_;
   std::map<std::string, WorkerState> workers_;
   std::deque<std::string> lru_;
   std::uint64_t next_job_id_{1};
