@@ -8,6 +8,7 @@
 #include <iostream>
 #include <system_error>
 
+#include "common/json_limits.hpp"
 #include "common/protocol.hpp"
 #include "coordinator/crc32c.hpp"
 
@@ -134,6 +135,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
     }
     try {
       if (!sealed) throw std::invalid_argument(error);
+      if (json_nests_deeper_than(body)) throw std::invalid_argument(json_depth_problem());
       std::string object(body);
       object += '}';
       const nlohmann::json j = nlohmann::json::parse(object);

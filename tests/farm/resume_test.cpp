@@ -1,6 +1,7 @@
 // A coordinator SIGKILLed mid-run resumes from its journal: same result as an uninterrupted run,
 // and no evaluation with a journaled result is dispatched again.
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 
@@ -206,6 +207,21 @@ TEST_F(FarmDamage, ABitFlipInADispatchedGeneIsRefusedAndRepaired) {
   const auto [run, where] =
       flip_journal_digit("genes", R"("jobs":[[)", 1, 3);  // inside the first gene
   refused_then_repaired(run, where, 1);
+}
+
+// A line whose checksum is right but which nests 100,000 arrays deep (someone who can write the
+// run dir): refused by the depth limit before parsing, never a stack overflow.
+TEST_F(FarmDamage, ADeeplyNestedLineWithAValidChecksumIsRefusedByTheDepthLimit) {
+  const std::string run = copy_of_reference("nested");
+  const std::string journal = read_file(run + "/journal.jsonl");
+  const std::size_t lines =
+      static_cast<std::size_t>(std::count(journal.begin(), journal.end(), '\n'));
+  write_file(run + "/journal.jsonl",
+             journal + Journal::seal(R"({"type":"results","x":)" + std::string(100000, '[')));
+  FarmProcess refused({"run", "--resume", run, "--workers", "1", "--quiet"});
+  ASSERT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
+  EXPECT_EQ(refused.count_lines("nests deeper than 64 levels"), 1u) << refused.all_output();
+  refused_then_repaired(run, "journal.jsonl:" + std::to_string(lines + 1) + ":", 0);
 }
 
 TEST_F(FarmDamage, AChangedSnapshotIsRefused) {
@@ -423,9 +439,11 @@ TEST(FarmRunDir, ASnapshotThatCannotBeWrittenIsReportedWithTheSystemsReason) {
   TempDir dir;
   write_file(dir.path("s.json"), sphere_scenario(6, 2).dump());
   std::filesystem::create_directories(dir.path("run/scenario.json.tmp"));  // open() fails: EISDIR
-  FarmProcess run({"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
+  FarmProcess run(
+      {"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
   EXPECT_EQ(run.wait_exit(30s), std::optional<int>(2)) << run.all_output();
-  EXPECT_GE(run.count_lines("scenario.json.tmp: cannot write \\(Is a directory\\)"), 1u) << run.all_output();
+  EXPECT_GE(run.count_lines("scenario.json.tmp: cannot write \\(Is a directory\\)"), 1u)
+      << run.all_output();
 }
 
 }  // namespace
