@@ -37,22 +37,6 @@ double free_descent_mm(const HalfLayout& layout, const Scenario& s, const Object
   return std::max(0.0, clearance - s.simulation.approach_clearance_mm);
 }
 
-void check_genes(const Genes& g) {
-  const auto v = g.to_array();
-  for (std::size_t i = 0; i < kGeneCount; ++i) {
-    if (!std::isfinite(v[i]))
-      throw std::invalid_argument("genes." + std::string(kGeneNames[i]) + ": must be finite");
-    if (i < 6 && !(v[i] > 0)) {
-      throw std::invalid_argument("genes." + std::string(kGeneNames[i]) + " = " +
-                                  std::to_string(v[i]) + ": lengths and widths must be > 0 mm");
-    }
-  }
-  if (std::abs(g.alpha_deg) > 90 || std::abs(g.beta_deg) > 180) {
-    throw std::invalid_argument(
-        "genes: alpha must lie in [-90, 90] deg and beta in [-180, 180] deg");
-  }
-}
-
 }  // namespace
 
 EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSink& trace,
@@ -63,7 +47,7 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   };
   if (!s.is_gripper())
     throw std::invalid_argument("simulate_gripper: scenario objective is not gripper");
-  check_genes(genes);
+  check_gene_ranges(genes, "genes");  // direct callers (tests, benches) too, not only evaluate()
   if (const auto failed = precheck(s, genes))
     return penalty_result(failed->reason, failed->penalty, s.lift_threshold);
 
