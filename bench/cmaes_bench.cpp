@@ -22,6 +22,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -160,22 +161,27 @@ std::vector<Algorithm> algorithms() {
         o.max_evaluations = p.budget;
         return o;
       }));
-  a.push_back(ours("cmaes", "defaults: sigma0 0.3, lambda 10, IPOP <= 9 restarts", cmaes_options));
-  a.push_back(ours("cmaes", "sigma0 0.5, otherwise defaults", [](const Problem& p) {
+  a.push_back(ours("cmaes",
+                   "defaults: sigma0 0.5, lambda max(10, budget / 125), IPOP <= 9 restarts",
+                   cmaes_options));
+  a.push_back(
+      ours("cmaes", "tutorial: sigma0 0.3, lambda 10 (the defaults before)", [](const Problem& p) {
+        GaOptions o = cmaes_options(p);
+        o.sigma0 = 0.3;
+        o.lambda = 10;
+        return o;
+      }));
+  a.push_back(ours("cmaes", "active, lambda 10, otherwise defaults", [](const Problem& p) {
     GaOptions o = cmaes_options(p);
-    o.sigma0 = 0.5;
-    return o;
-  }));
-  a.push_back(ours("cmaes", "sigma0 0.5, lambda 160 (multimodal setting)", [](const Problem& p) {
-    GaOptions o = cmaes_options(p);
-    o.sigma0 = 0.5;
-    o.lambda = 160;
+    o.active = true;
+    o.lambda = 10;
     return o;
   }));
   a.back().analytic_only = true;
-  a.push_back(ours("cmaes", "defaults but tol_x = tol_fun = 0 (as pagmo's row below)",
+  a.push_back(ours("cmaes", "lambda 10, sigma0 0.5, tol_x = tol_fun = 0 (as pagmo's row below)",
                    [](const Problem& p) {
                      GaOptions o = cmaes_options(p);
+                     o.lambda = 10;
                      o.tol_x = 0;
                      o.tol_fun = 0;
                      return o;
@@ -217,15 +223,35 @@ std::vector<Algorithm> algorithms() {
 struct Cell {
   std::vector<double> best, f_hold;
   std::vector<double> evaluations;
+  std::vector<double> to_target;  ///< analytic: evaluations until f <= kTarget (inf: never)
 };
+
+/// The analytic problems' target for "evaluations to reach the optimum" (COCO-style running time).
+constexpr double kTarget = 1e-10;
+
+/// Runs `algo` on `problem` counting the evaluations until the objective first reaches kTarget.
+Outcome run_counted(const Algorithm& algo, const Problem& problem, int seed, double& to_target) {
+  auto calls = std::make_shared<long long>(0);
+  auto hit = std::make_shared<long long>(-1);
+  Problem counted = problem;
+  counted.objective = [f = problem.objective, calls, hit](std::span<const double> x) {
+    const double v = f(x);
+    ++*calls;
+    if (*hit < 0 && v <= kTarget) *hit = *calls;
+    return v;
+  };
+  const Outcome o = algo.run(counted, seed);
+  to_target = *hit < 0 ? std::numeric_limits<double>::infinity() : static_cast<double>(*hit);
+  return o;
+}
 
 void print_table(const std::vector<Problem>& problems, const std::vector<Algorithm>& algos,
                  std::map<std::pair<int, int>, Cell>& cells, bool gripper) {
   for (std::size_t p = 0; p < problems.size(); ++p) {
     std::printf("\n%s (budget %lld)\n", problems[p].name.c_str(), problems[p].budget);
     std::printf("| algorithm | settings | median | min | max |%s evals (median) |\n",
-                gripper ? " F_hold median (N) |" : "");
-    std::printf("|---|---|---|---|---|%s---|\n", gripper ? "---|" : "");
+                gripper ? " F_hold median (N) |" : " evals to 1e-10 (median) |");
+    std::printf("|---|---|---|---|---|---|---|\n");
     for (std::size_t a = 0; a < algos.size(); ++a) {
       Cell& c = cells[{static_cast<int>(a), static_cast<int>(p)}];
       std::printf("| %s | %s | %.3g | %.3g | %.3g |", algos[a].name.c_str(),
@@ -233,9 +259,37 @@ void print_table(const std::vector<Problem>& problems, const std::vector<Algorit
                   *std::min_element(c.best.begin(), c.best.end()),
                   *std::max_element(c.best.begin(), c.best.end()));
       if (gripper) std::printf(" %.4g |", median(c.f_hold));
+      if (!gripper) std::printf(" %.0f |", median(c.to_target));
       std::printf(" %.0f |\n", median(c.evaluations));
     }
   }
+}
+
+/// Two-sided p-value of the Mann-Whitney U test (normal approximation with continuity and tie
+/// corrections; adequate from about 8 samples a side): could a and b come from one distribution?
+double mann_whitney_p(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<std::pair<double, int>> all;
+  for (double v : a) all.push_back({v, 0});
+  for (double v : b) all.push_back({v, 1});
+  std::sort(all.begin(), all.end());
+  const double n = static_cast<double>(all.size());
+  double rank_sum_a = 0, ties = 0;
+  for (std::size_t i = 0; i < all.size();) {
+    std::size_t j = i;
+    while (j < all.size() && all[j].first == all[i].first) ++j;
+    const double t = static_cast<double>(j - i), mid_rank = (i + 1 + j) / 2.0;
+    for (std::size_t k = i; k < j; ++k) {
+      if (all[k].second == 0) rank_sum_a += mid_rank;
+    }
+    ties += t * t * t - t;
+    i = j;
+  }
+  const double na = static_cast<double>(a.size()), nb = static_cast<double>(b.size());
+  const double u = rank_sum_a - na * (na + 1) / 2, mean = na * nb / 2;
+  const double var = na * nb / 12 * ((n + 1) - ties / (n * (n - 1)));
+  if (var <= 0) return 1;
+  const double z = std::max(0.0, std::abs(u - mean) - 0.5) / std::sqrt(var);
+  return std::erfc(z / std::sqrt(2.0));
 }
 
 double med(std::map<std::pair<int, int>, Cell>& cells, int a, int p) {
@@ -251,6 +305,11 @@ int find(const std::vector<Algorithm>& algos, const std::string& name,
   }
   throw std::logic_error("no row " + name + " " + settings);
 }
+
+/// Medians below this are the optimum found to floating-point rounding (1e-30 against 1e-29 on
+/// Rosenbrock, 1e-131 against 1e-132 on the ellipsoid): compared as equal.
+constexpr double kSolved = 1e-20;
+double solved_floor(double f) { return std::max(f, kSolved); }
 
 void check(bool ok, const std::string& what) {
   std::printf("%s %s\n", ok ? "PASS" : "FAIL", what.c_str());
@@ -270,9 +329,11 @@ int analytic() {
     for (std::size_t p = 0; p < problems.size(); ++p) {
       Cell& c = cells[{static_cast<int>(a), static_cast<int>(p)}];
       for (int seed = 1; seed <= 10; ++seed) {
-        const Outcome o = algos[a].run(problems[p], seed);
+        double to_target = 0;
+        const Outcome o = run_counted(algos[a], problems[p], seed, to_target);
         c.best.push_back(o.best);
         c.evaluations.push_back(static_cast<double>(o.evaluations));
+        c.to_target.push_back(to_target);
       }
     }
   }
@@ -281,28 +342,40 @@ int analytic() {
 
   std::printf("\n");
   const int cm = find(algos, "cmaes", "defaults:");
-  const int cm_multi = find(algos, "cmaes", "sigma0 0.5, lambda 160");
   check(med(cells, cm, 0) <= 0.1, "cmaes (defaults) median <= 0.1 on Rastrigin-8");
-  check(med(cells, cm_multi, 0) <= 0.1,
-        "cmaes (lambda 160, sigma0 0.5) median <= 0.1 on Rastrigin-8");
 #ifdef GRIPFARM_HAVE_PAGMO
-  const int cm_tol0 = find(algos, "cmaes", "defaults but tol_x = tol_fun = 0");
+  const int cm_tol0 = find(algos, "cmaes", "lambda 10, sigma0 0.5, tol_x = tol_fun = 0");
   const int pc = find(algos, "pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 1e-6");
   const int pc_tol0 = find(algos, "pagmo2 cmaes", "pop 10, sigma0 0.5, ftol = xtol = 0");
   for (int p : {1, 2}) {
     check(
         med(cells, cm, p) <= med(cells, pc, p),
         "cmaes (defaults) median <= pagmo2 cmaes' (its default tolerances) on " + problems[p].name);
-    check(med(cells, cm_tol0, p) <= med(cells, pc_tol0, p),
-          "cmaes (tolerances 0) median <= pagmo2 cmaes' (tolerances 0) on " + problems[p].name);
+    check(solved_floor(med(cells, cm_tol0, p)) <= solved_floor(med(cells, pc_tol0, p)),
+          "cmaes (tolerances 0) median <= pagmo2 cmaes' (tolerances 0; below 1e-20 equal) on " +
+              problems[p].name);
   }
+  // "Beats": a lower median best; where both sides solve the problem to rounding, fewer
+  // evaluations (median) to reach 1e-10.
   for (int p = 0; p < 3; ++p) {
-    double best_ours = std::numeric_limits<double>::infinity(), best_pagmo = best_ours;
+    const double inf = std::numeric_limits<double>::infinity();
+    double best_ours = inf, best_pagmo = inf, fastest_ours = inf, fastest_pagmo = inf;
     for (std::size_t a = 0; a < algos.size(); ++a) {
-      double& best = algos[a].name.starts_with("pagmo2") ? best_pagmo : best_ours;
-      best = std::min(best, med(cells, static_cast<int>(a), p));
+      const bool pagmo = algos[a].name.starts_with("pagmo2");
+      double& best = pagmo ? best_pagmo : best_ours;
+      double& fastest = pagmo ? fastest_pagmo : fastest_ours;
+      best = std::min(best, solved_floor(med(cells, static_cast<int>(a), p)));
+      fastest = std::min(fastest, median(cells[{static_cast<int>(a), p}].to_target));
     }
-    check(best_ours < best_pagmo, "our best median < pagmo2's best on " + problems[p].name);
+    if (best_ours == kSolved && best_pagmo == kSolved) {
+      check(fastest_ours < fastest_pagmo,
+            "both solve " + problems[p].name +
+                " to rounding; ours in fewer evaluations to 1e-10 (" +
+                std::to_string(static_cast<long long>(fastest_ours)) + " vs " +
+                std::to_string(static_cast<long long>(fastest_pagmo)) + ")");
+    } else {
+      check(best_ours < best_pagmo, "our best median < pagmo2's best on " + problems[p].name);
+    }
   }
 #endif
   return 0;
@@ -385,16 +458,35 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
   std::printf("Gripper scenarios, best fitness (F_weight / F_hold, minimised) over seeds 1-%d\n",
               seeds);
   print_table(problems, algos, cells, true);
-  std::printf("\nbest median per scenario:");
+  // "Tied-best": not worse than the row with the best median by a Mann-Whitney test at 5 %.
+  std::printf("\nbest median, and the rows tied with it (Mann-Whitney p >= 0.05):\n");
+  std::vector<int> not_tied(algos.size(), 0);
   for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
     int best = 0;
     for (int a = 1; a < static_cast<int>(algos.size()); ++a) {
       if (med(cells, a, p) < med(cells, best, p)) best = a;
     }
-    std::printf(" %s: %s (%s);", problems[p].name.c_str(), algos[best].name.c_str(),
+    std::printf("  %s: best %s (%s); tied:", problems[p].name.c_str(), algos[best].name.c_str(),
                 algos[best].settings.c_str());
+    for (int a = 0; a < static_cast<int>(algos.size()); ++a) {
+      if (a == best) continue;
+      const double pv = mann_whitney_p(cells[{a, p}].best, cells[{best, p}].best);
+      if (pv >= 0.05) {
+        std::printf(" %s [%s] p %.2f;", algos[a].name.c_str(), algos[a].settings.c_str(), pv);
+      } else {
+        ++not_tied[a];
+      }
+    }
+    std::printf("\n");
   }
-  std::printf("\n");
+  const std::string chosen = GaOptions{}.algorithm;
+  const auto row = std::find_if(algos.begin(), algos.end(),
+                                [&](const Algorithm& a) { return a.name == chosen; });
+  if (row != algos.end()) {  // its first row: the default settings
+    const int n = not_tied[row - algos.begin()];
+    check(n == 0, "the default algorithm (" + chosen +
+                      ") is best or tied-best on every scenario (" + std::to_string(n) + " not)");
+  }
   return 0;
 }
 

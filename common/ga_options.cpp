@@ -63,6 +63,7 @@ GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   o.sigma0 = r.number("sigma0", o.sigma0, 0.0, 1.0, true);
   o.lambda = static_cast<int>(r.integer("lambda", o.lambda, 0, 1000000));
   if (o.lambda == 1) r.fail("lambda", "must be 0 (default) or >= 2");
+  o.active = r.boolean("active", o.active);
   o.restarts = static_cast<int>(r.integer("restarts", o.restarts, 0, 30));
   o.tol_x = r.number("tol_x", o.tol_x, 0.0);
   o.tol_fun = r.number("tol_fun", o.tol_fun, 0.0);

@@ -44,9 +44,14 @@ struct GaOptions {
   /// Evaluation budget for random search and steady-state (0: population_size * generations).
   long long max_evaluations{0};
   /// CMA-ES ("cmaes"): initial step size as a share of each gene's bound width.
-  double sigma0{0.3};
-  /// CMA-ES: offspring per generation of the first run; 0 = 4 + floor(3 ln n). IPOP doubles it.
+  double sigma0{0.5};
+  /// CMA-ES: offspring per generation of the first run; 0 = max(4 + floor(3 ln n), budget / 125)
+  /// (default_cmaes_lambda). IPOP doubles it.
   int lambda{0};
+  /// CMA-ES: active covariance update (the tutorial's negative weights for the worse half of
+  /// each generation): faster on ill-conditioned problems, but it halved the Rastrigin-8
+  /// successes (docs/optimizers.md), so off by default: positive weights only.
+  bool active{false};
   /// CMA-ES: IPOP restarts (each with twice the previous population) allowed after the first run.
   int restarts{9};
   /// CMA-ES restart criteria: step below tol_x (share of the width) on every axis, fitness range

@@ -11,7 +11,7 @@
 
 namespace gripfarm {
 
-CmaesParameters CmaesParameters::make(int n, int lambda) {
+CmaesParameters CmaesParameters::make(int n, int lambda, bool active) {
   CmaesParameters p;
   const double dn = n;
   p.lambda = lambda > 0 ? lambda : 4 + static_cast<int>(std::floor(3 * std::log(dn)));
@@ -34,7 +34,37 @@ CmaesParameters CmaesParameters::make(int n, int lambda) {
   p.c_mu =
       std::min(1 - p.c_1, 2 * (p.mu_eff - 2 + 1 / p.mu_eff) / ((dn + 2) * (dn + 2) + p.mu_eff));
   p.chi_n = std::sqrt(dn) * (1 - 1 / (4 * dn) + 1 / (21 * dn * dn));
+  if (!active) return p;
+  // Ranks mu+1..lambda: w'_i = ln((lambda + 1) / 2) - ln i <= 0, scaled so that they sum to
+  // -min(1 + c_1 / c_mu, 1 + 2 mu_eff- / (mu_eff + 2), (1 - c_1 - c_mu) / (n c_mu)).
+  double neg_sum = 0, neg_sq = 0;
+  for (int i = p.mu + 1; i <= p.lambda; ++i) {
+    p.negative_weights.push_back(std::log((p.lambda + 1) / 2.0) - std::log(static_cast<double>(i)));
+    neg_sum -= p.negative_weights.back();
+    neg_sq += p.negative_weights.back() * p.negative_weights.back();
+  }
+  if (neg_sum <= 0) {
+    p.negative_weights.clear();
+    return p;
+  }
+  const double mu_eff_neg = neg_sum * neg_sum / neg_sq;
+  const double alpha = std::min({1 + p.c_1 / p.c_mu, 1 + 2 * mu_eff_neg / (p.mu_eff + 2),
+                                 (1 - p.c_1 - p.c_mu) / (dn * p.c_mu)});
+  for (double& w : p.negative_weights) w *= alpha / neg_sum;
   return p;
+}
+
+double CmaesParameters::weight_sum() const {
+  double s = 0;
+  for (double w : weights) s += w;
+  for (double w : negative_weights) s += w;
+  return s;
+}
+
+int default_cmaes_lambda(int n, long long budget) {
+  const int tutorial = CmaesParameters::make(n, 0).lambda;
+  constexpr long long kLargest = 1000000;  // the ga.lambda key's own upper bound
+  return static_cast<int>(std::clamp<long long>(budget / kBudgetGenerations, tutorial, kLargest));
 }
 
 Cmaes::Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed)
@@ -61,7 +91,7 @@ Cmaes::Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed)
     init_lower_[i] = range.lower[i] / scale_[i];
     init_upper_[i] = range.upper[i] / scale_[i];
   }
-  start_run(options_.lambda);
+  start_run(options_.lambda > 0 ? options_.lambda : default_cmaes_lambda(n_, budget_));
 }
 
 GeneVector Cmaes::to_genes(const Eigen::VectorXd& u) const {
@@ -76,7 +106,7 @@ GeneVector Cmaes::to_genes(const Eigen::VectorXd& u) const {
 GeneVector Cmaes::mean() const { return to_genes(mean_); }
 
 void Cmaes::start_run(int lambda) {
-  p_ = CmaesParameters::make(n_, lambda);
+  p_ = CmaesParameters::make(n_, lambda, options_.active);
   mean_.resize(n_);
   for (int i = 0; i < n_; ++i) mean_[i] = uniform(engine_, init_lower_[i], init_upper_[i]);
   sigma_ = options_.sigma0;
@@ -95,6 +125,7 @@ void Cmaes::start_run(int lambda) {
 void Cmaes::sample_generation() {
   const long long size = std::min<long long>(p_.lambda, budget_ - evaluations());
   samples_.clear();
+  clipped_.clear();
   std::vector<GeneVector> fresh;
   Eigen::VectorXd z(n_);
   for (long long k = 0; k < size; ++k) {
@@ -104,7 +135,9 @@ void Cmaes::sample_generation() {
       u = mean_ + sigma_ * (b_ * d_.cwiseProduct(z));
       if ((u.array() >= lower_.array()).all() && (u.array() <= upper_.array()).all()) break;
     }
+    const Eigen::VectorXd drawn = u;
     u = u.cwiseMax(lower_).cwiseMin(upper_);  // repair after kResamples redraws: clip onto them
+    clipped_.push_back(u != drawn);
     fresh.push_back(to_genes(u));
     samples_.push_back(std::move(u));
   }
@@ -124,6 +157,7 @@ void Cmaes::update(const std::vector<Scored>& population) {
     y[i] = (samples_[order[i]] - mean_) / sigma_;
     y_w += p_.weights[i] * y[i];
   }
+  const Eigen::VectorXd mean_old = mean_;
   mean_ += sigma_ * y_w;  // c_m = 1
 
   const Eigen::MatrixXd c_inv_sqrt = b_ * d_.cwiseInverse().asDiagonal() * b_.transpose();
@@ -141,8 +175,20 @@ void Cmaes::update(const std::vector<Scored>& population) {
 
   Eigen::MatrixXd rank_mu = Eigen::MatrixXd::Zero(n_, n_);
   for (int i = 0; i < p_.mu; ++i) rank_mu += p_.weights[i] * y[i] * y[i].transpose();
-  c_ = (1 + p_.c_1 * delta_h - p_.c_1 - p_.c_mu) * c_ + p_.c_1 * p_c_ * p_c_.transpose() +
-       p_.c_mu * rank_mu;
+  // Active update: the worse ranks' directions shrink C, each weight rescaled by
+  // n / ||C^(-1/2) y||^2 (the old C) so that a long step cannot make C indefinite. A clipped
+  // sample is not a draw from N(m, sigma^2 C): shrinking C along it would collapse C onto the
+  // bound's face (and blow sigma up through C^(-1/2)), so clipped samples get no negative weight.
+  for (std::size_t j = 0; j < p_.negative_weights.size(); ++j) {
+    const int rank = p_.mu + static_cast<int>(j);
+    if (rank >= lambda) break;
+    if (clipped_[order[rank]]) continue;
+    const Eigen::VectorXd y_neg = (samples_[order[rank]] - mean_old) / sigma_;
+    const double norm_sq = (c_inv_sqrt * y_neg).squaredNorm();
+    if (norm_sq > 0) rank_mu += p_.negative_weights[j] * (n / norm_sq) * y_neg * y_neg.transpose();
+  }
+  c_ = (1 + p_.c_1 * delta_h - p_.c_1 - p_.c_mu * p_.weight_sum()) * c_ +
+       p_.c_1 * p_c_ * p_c_.transpose() + p_.c_mu * rank_mu;
   sigma_ *= std::exp((p_.c_sigma / p_.d_sigma) * (ps_norm / p_.chi_n - 1));
 
   c_ = (c_ + c_.transpose()) / 2;

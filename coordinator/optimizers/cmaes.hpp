@@ -18,13 +18,25 @@ struct CmaesParameters {
   int lambda{0};
   int mu{0};
   std::vector<double> weights;  ///< mu positive weights, summing to 1
+  /// Active CMA-ES: lambda - mu weights <= 0 for ranks mu+1..lambda (tutorial eq. 53), summing
+  /// to -min(alpha_mu-, alpha_mu_eff-, alpha_posdef-); empty when not active.
+  std::vector<double> negative_weights;
   double mu_eff{0};
   double c_sigma{0}, d_sigma{0}, c_c{0}, c_1{0}, c_mu{0};
   double chi_n{0};  ///< E||N(0, I)||, approximated as sqrt(n) (1 - 1/(4n) + 1/(21 n^2))
 
-  /// lambda = 0 takes the default 4 + floor(3 ln n).
-  static CmaesParameters make(int n, int lambda);
+  /// lambda = 0 takes the tutorial's default 4 + floor(3 ln n).
+  static CmaesParameters make(int n, int lambda, bool active = false);
+  /// Sum of all weights, positive and negative (the covariance's decay uses it).
+  double weight_sum() const;
 };
+
+/// The first run's population when ga.lambda = 0: the tutorial's 4 + floor(3 ln n), or more when
+/// the budget allows a run of kBudgetGenerations at a larger population (docs/optimizers.md:
+/// starting IPOP at 10 spends a 20,000-evaluation budget on small runs that multimodal problems
+/// trap; a unimodal one converges either way).
+int default_cmaes_lambda(int n, long long budget);
+inline constexpr long long kBudgetGenerations = 125;
 
 /// One generation = lambda samples m + sigma B D z (z ~ N(0, I) by random_draws.hpp, n draws per
 /// sample); a sample leaving the (scaled) bounds is redrawn up to kResamples times, then clipped
@@ -72,6 +84,7 @@ class Cmaes final : public GenerationalOptimizer {
   Eigen::VectorXd d_;      ///< square roots of C's eigenvalues
   int generation_{0};
   std::vector<Eigen::VectorXd> samples_;  ///< this generation's points, normalised, in id order
+  std::vector<bool> clipped_;             ///< samples_[k] was clipped onto the bounds
   std::vector<double> recent_best_;       ///< best fitness per generation of this run
   double run_best_{0};
   int run_best_generation_{0};

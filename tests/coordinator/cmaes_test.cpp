@@ -58,9 +58,13 @@ TEST(Cmaes, TutorialDefaultsForEightGenes) {
 
 // The first generation's mean, step size and covariance from the formulas, with the draws
 // replayed from the same engine: n uniforms for the mean, then n normals per sample.
-TEST(Cmaes, FirstGenerationUpdateMatchesTheFormulasByHand) {
+// With ga.active the worse half's directions enter C with negative weights (tutorial eq. 53), each
+// rescaled by n / ||C^(-1/2) y||^2 (= n / ||z||^2 while C = I).
+void check_first_generation_by_hand(bool active) {
+  SCOPED_TRACE(active ? "active" : "positive weights only");
   constexpr std::uint64_t kSeed = 42;
   GaOptions o = cmaes_options(1000);
+  o.active = active;
   o.init_lower = GeneVector(8, 1.0);  // the mean starts at 1.0 on every gene
   o.init_upper = GeneVector(8, 1.0);
   o.sigma0 = 0.01;  // 0.1024 in genes: no sample leaves the cube, none is redrawn
@@ -108,6 +112,24 @@ TEST(Cmaes, FirstGenerationUpdateMatchesTheFormulasByHand) {
       (1 - c1 - cmu + (h ? 0 : c1 * cc * (2 - cc))) * Eigen::MatrixXd::Identity(n, n) +
       c1 * pc * pc.transpose();
   for (int i = 0; i < mu; ++i) c += cmu * w[i] * z[order[i]] * z[order[i]].transpose();
+  if (active) {
+    double neg[lambda - mu], neg_sum = 0, neg_sq = 0;
+    for (int i = 0; i < lambda - mu; ++i) {
+      neg[i] = std::log(5.5) - std::log(mu + i + 1.0);
+      neg_sum -= neg[i];
+      neg_sq += neg[i] * neg[i];
+    }
+    const double mu_eff_neg = neg_sum * neg_sum / neg_sq;
+    const double alpha =
+        std::min({1 + c1 / cmu, 1 + 2 * mu_eff_neg / (mu_eff + 2), (1 - c1 - cmu) / (n * cmu)});
+    EXPECT_NEAR(alpha, 1 + c1 / cmu, 1e-12);  // the binding bound for n = 8, lambda = 10
+    // Sum of all weights: 1 - alpha; the decay (1 - c1 - cmu * sum w) replaces 1 - c1 - cmu.
+    c += cmu * alpha * Eigen::MatrixXd::Identity(n, n);
+    for (int i = 0; i < lambda - mu; ++i) {
+      const Eigen::VectorXd& zi = z[order[mu + i]];
+      c += cmu * (neg[i] * alpha / neg_sum) * (n / zi.squaredNorm()) * zi * zi.transpose();
+    }
+  }
   const double sigma1 = sigma * std::exp(cs / ds * (ps.norm() / chi - 1));
 
   const GeneVector mean = cmaes.mean();
@@ -115,6 +137,14 @@ TEST(Cmaes, FirstGenerationUpdateMatchesTheFormulasByHand) {
   EXPECT_NEAR(cmaes.sigma(), sigma1, 1e-15);
   EXPECT_LT((cmaes.covariance() - c).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_NE(sigma1, sigma);
+}
+
+TEST(Cmaes, FirstGenerationUpdateMatchesTheFormulasByHand) {
+  check_first_generation_by_hand(false);
+}
+
+TEST(Cmaes, FirstActiveGenerationUpdateMatchesTheFormulasByHand) {
+  check_first_generation_by_hand(true);
 }
 
 // E[z_(i:lambda)], the i-th largest of lambda standard normals, by quadrature.
@@ -166,6 +196,7 @@ TEST(Cmaes, ConvergesLinearlyOnTheSphereWithinAFactor3OfTheOptimalRate) {
   double mean_slope = 0;
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     GaOptions o = cmaes_options(10 * 200);
+    o.lambda = 10;  // the population the bound above is computed for
     o.restarts = 0;
     o.tol_x = 0;
     o.tol_fun = 0;
@@ -189,6 +220,7 @@ TEST(Cmaes, ConvergesLinearlyOnTheSphereWithinAFactor3OfTheOptimalRate) {
 TEST(Cmaes, LearnsTheCovarianceOfAnIllConditionedEllipsoid) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     GaOptions o = cmaes_options(100000);
+    o.lambda = 10;
     o.restarts = 0;
     Cmaes cmaes(o, kCube, seed);
     while (rotated_ellipsoid(cmaes.mean()) > 1e-14 && !cmaes.done()) {
@@ -210,10 +242,13 @@ TEST(Cmaes, LearnsTheCovarianceOfAnIllConditionedEllipsoid) {
 }
 
 // The optimum (10, ..., 10) lies outside the cube: every sample stays inside and the search ends
-// in the corner.
-TEST(Cmaes, NeverLeavesTheBoundsAndFindsAnOptimumOnThem) {
+// in the corner. Active: clipped samples get no negative weight, else C collapses onto the
+// bound's faces and sigma explodes (seen: sigma 340 and the corner missed by 0.2).
+void check_bounds_and_corner(bool active, double tolerance) {
+  SCOPED_TRACE(active ? "active" : "positive weights only");
   GaOptions o = cmaes_options(3000);
-  o.sigma0 = 0.5;
+  o.lambda = 10;  // 300 generations: time to settle into the corner
+  o.active = active;
   Cmaes cmaes(o, kCube, 3);
   const auto shifted = [](std::span<const double> x) {
     double s = 0;
@@ -229,12 +264,39 @@ TEST(Cmaes, NeverLeavesTheBoundsAndFindsAnOptimumOnThem) {
       cmaes.tell(ind.id, shifted(ind.genes));
     }
   }
-  for (double g : cmaes.best_genes()) EXPECT_NEAR(g, 5.12, 1e-6);
+  for (double g : cmaes.best_genes()) EXPECT_NEAR(g, 5.12, tolerance);
+}
+
+TEST(Cmaes, NeverLeavesTheBoundsAndFindsAnOptimumOnThem) {
+  check_bounds_and_corner(false, 1e-6);
+  check_bounds_and_corner(true, 2e-4);  // measured 6e-5: the clipped half learns nothing
+}
+
+// Active CMA-ES learns an ill-conditioned covariance faster: evaluations until the rotated
+// ellipsoid (condition 1e6) reaches 1e-10, summed over seeds 1-5.
+TEST(Cmaes, ActiveUpdateSolvesTheRotatedEllipsoidInFewerEvaluations) {
+  long long evaluations[2] = {0, 0};
+  for (const bool active : {false, true}) {
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+      GaOptions o = cmaes_options(100000);
+      o.lambda = 10;
+      o.active = active;
+      Cmaes cmaes(o, kCube, seed);
+      while (cmaes.best_fitness() > 1e-10 && !cmaes.done()) {
+        evaluations[active] +=
+            static_cast<long long>(one_generation(cmaes, &rotated_ellipsoid).size());
+      }
+      ASSERT_FALSE(cmaes.done());
+    }
+  }
+  std::printf("positive only %lld, active %lld evaluations\n", evaluations[0], evaluations[1]);
+  EXPECT_LT(evaluations[1], 0.85 * evaluations[0]);
 }
 
 // Rastrigin traps a single run; IPOP restarts it with 10, 20, 40, ... offspring per generation.
 TEST(Cmaes, IpopRestartsDoubleThePopulation) {
   GaOptions o = cmaes_options(1000000);
+  o.lambda = 10;
   o.restarts = 2;
   Cmaes cmaes(o, kCube, 1);
   std::vector<std::size_t> sizes;
@@ -250,6 +312,32 @@ TEST(Cmaes, IpopRestartsDoubleThePopulation) {
   }
   EXPECT_EQ(sizes.back(), 40u);
   EXPECT_NE(cmaes.last_restart_reason(), "");
+}
+
+// Without ga.lambda the first run gets the tutorial's 10 offspring, or budget / 125 when that is
+// more (so that the first run can last 125 generations of the budget).
+TEST(Cmaes, DefaultPopulationGrowsWithTheBudget) {
+  EXPECT_EQ(default_cmaes_lambda(8, 1000), 10);
+  EXPECT_EQ(default_cmaes_lambda(8, 1374), 10);  // 1374 / 125 = 10.99
+  EXPECT_EQ(default_cmaes_lambda(8, 1375), 11);
+  EXPECT_EQ(default_cmaes_lambda(8, 20000), 160);
+  EXPECT_EQ(default_cmaes_lambda(2, 100), 6);  // 4 + floor(3 ln 2)
+  EXPECT_EQ(default_cmaes_lambda(8, 1LL << 50), 1000000);
+  Cmaes cmaes(cmaes_options(20000), kCube, 1);
+  EXPECT_EQ(cmaes.ask(std::numeric_limits<std::size_t>::max()).size(), 160u);
+}
+
+// With its defaults (sigma0 0.5, lambda 160 from the budget, IPOP) CMA-ES finds Rastrigin-8's
+// global basin in most seeds at 20,000 evaluations; the next local minima lie at 0.995 and more.
+// Measured: 8 of seeds 1-10 below 1e-10. With the tutorial's lambda 10 the median was 1.99.
+TEST(Cmaes, DefaultsReachTheGlobalMinimumOfRastrigin8InMostSeeds) {
+  int solved = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    Cmaes cmaes(cmaes_options(20000), kCube, seed);
+    drive(cmaes, &rastrigin);
+    if (cmaes.best_fitness() < 0.1) ++solved;
+  }
+  EXPECT_GE(solved, 7);
 }
 
 TEST(Cmaes, StopsAtTheEvaluationBudgetCuttingTheLastGeneration) {
