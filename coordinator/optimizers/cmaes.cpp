@@ -291,6 +291,7 @@ void Cmaes::checkpoint_state(StateWriter& out) const {
   out.put_int(generation_);
   out.put_uint(samples_.size());
   for (const auto& u : samples_) put_vector(out, u);
+  for (const bool clipped : clipped_) out.put_uint(clipped ? 1 : 0);
   out.put(recent_best_);
   out.put(run_best_);
   out.put_int(run_best_generation_);
@@ -304,7 +305,7 @@ void Cmaes::restore_state(StateReader& in) {
   const long long lambda = in.get_int();
   if (lambda < 2 || lambda > (1LL << 30))
     throw std::runtime_error("optimiser state: cmaes lambda out of range");
-  p_ = CmaesParameters::make(n_, static_cast<int>(lambda));
+  p_ = CmaesParameters::make(n_, static_cast<int>(lambda), options_.active);
   mean_ = get_vector(in, n_);
   p_sigma_ = get_vector(in, n_);
   p_c_ = get_vector(in, n_);
@@ -315,6 +316,8 @@ void Cmaes::restore_state(StateReader& in) {
   generation_ = static_cast<int>(in.get_int());
   samples_.resize(in.get_size());
   for (auto& u : samples_) u = get_vector(in, n_);
+  clipped_.assign(samples_.size(), false);
+  for (std::size_t k = 0; k < clipped_.size(); ++k) clipped_[k] = in.get_uint() != 0;
   recent_best_ = in.get_vector();
   run_best_ = in.get_double();
   run_best_generation_ = static_cast<int>(in.get_int());

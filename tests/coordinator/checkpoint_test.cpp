@@ -20,9 +20,11 @@ namespace {
 using test::kCube;
 using test::rastrigin_of;
 
+/// An algorithm name, or "cmaes_active" (cmaes with ga.active: its clipped-sample flags are state).
 GaOptions options_for(const std::string& algorithm) {
   GaOptions o;
-  o.algorithm = algorithm;
+  o.algorithm = algorithm == "cmaes_active" ? "cmaes" : algorithm;
+  o.active = algorithm == "cmaes_active";
   o.population_size = 10;
   o.elite_count = 2;
   o.generations = 30;
@@ -165,7 +167,8 @@ TEST_P(Checkpoint, ATruncatedOrAnotherAlgorithmsStateIsRefused) {
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, Checkpoint,
-                         ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes"));
+                         ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes",
+                                           "cmaes_active"));
 
 TEST(StateIo, DoublesRoundTripExactlyIncludingSignedZeroAndInfinities) {
   const GeneVector values{0.1,
