@@ -14,6 +14,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(GRIPFARM_BUILD_TESTS "Build the test suite" ON)
 option(GRIPFARM_BUILD_BENCH "Build the benchmarks" ON)
+# Checking builds (docs/testing.md): each in a build directory of its own.
+option(GRIPFARM_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(GRIPFARM_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang only; implies GRIPFARM_SANITIZE)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -21,6 +24,19 @@ find_package(cppzmq REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
+
+if(GRIPFARM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "GRIPFARM_FUZZ needs clang (libFuzzer), e.g. -DCMAKE_CXX_COMPILER=clang++-14")
+endif()
+if(GRIPFARM_SANITIZE OR GRIPFARM_FUZZ)
+  # Every target, libraries included, so a bug is caught where it happens; UB aborts at once.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined)
+endif()
+if(GRIPFARM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage feedback in the code under test
+endif()
 
 # One interface target carries the warning flags for every project target.
 add_library(gripfarm_warnings INTERFACE)
