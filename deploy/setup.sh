@@ -1,14 +1,13 @@
 #!/usr/bin/env bash
 # Installs GripFarm's build and run dependencies from Debian 12 packages (needs root).
-# Extra arguments are more packages to install (deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's).
 # Idempotent: when every package is already installed it does nothing, not even apt-get update.
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
-  "$@"
 )
+packages+=("$@")  # more packages: deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
