@@ -1,6 +1,7 @@
 # One test executable per source folder; labels: unit (seconds) and integration (real processes).
 find_package(GTest REQUIRED)
 include(GoogleTest)
+add_subdirectory(fuzz)  # the fuzz harnesses; here they replay their corpus as tests
 
 function(gripfarm_test_suite name dir label)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
@@ -23,4 +24,3 @@ gripfarm_test_suite(cli_tests cli integration nlohmann_json::nlohmann_json)
 if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(farm_tests farm integration gripfarm_coordinator gripfarm_worker)
 endif()
-add_subdirectory(fuzz)
