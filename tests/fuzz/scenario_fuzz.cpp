@@ -3,9 +3,8 @@
 // newline cannot occur inside a JSON string, so the split never cuts a valid document).
 // Oracle: the only exception is a std::invalid_argument (a ConfigError, or the genes' own error
 // for example_genes), which the CLI reports with exit code 2; an accepted scenario's validated
-// document
-// (`source`, overrides applied) parses again to the same document and hash, with bounds of the
-// scenario's dimension and lower < upper.
+// document (`source`, overrides applied) parses again to the same document and hash, with bounds
+// of the scenario's dimension and lower < upper.
 
 #include <stdexcept>
 #include <string>
@@ -33,6 +32,7 @@ bool valid_utf8(const std::string& text) {
     return false;
   }
 }
+
 constexpr std::string_view kSetLine = "\n#set ";
 
 }  // namespace
