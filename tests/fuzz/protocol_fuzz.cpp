@@ -45,7 +45,9 @@ Outcome decode_outcome(std::string_view payload) {
 /// Checks the oracle for one payload.
 void check_paths_agree(std::string_view payload) {
   const Outcome first = decode_outcome(payload);
-  const Outcome general = decode_outcome(" " + std::string(payload));
+  std::string spaced(1, ' ');  // not " " + payload: GCC 12's -Wrestrict misfires on that
+  spaced += payload;
+  const Outcome general = decode_outcome(spaced);
   check(first.wire.has_value() == general.wire.has_value(),
         "fast scanner and nlohmann path disagree on accepting the payload");
   if (!first.wire) {
@@ -73,7 +75,7 @@ void check_number_texts(std::string_view input) {
                     R"(,"status":"ok","reason":null,"fitness":)" + at(1) + R"(,"wall_time_s":)" +
                     at(2) + "}]}");
   std::string genes = at(1);
-  for (std::size_t i = 2; i < t.size(); ++i) genes += "," + at(i);
+  for (std::size_t i = 2; i < t.size(); ++i) genes.append(",").append(at(i));
   check_paths_agree(R"({"type":"jobs","protocol":1,"run_id":"r","scenario_hash":"h","jobs":[)"
                     R"({"job_id":)" +
                     at(0) + R"(,"genes":[)" + genes + "]}]}");
