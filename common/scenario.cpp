@@ -109,6 +109,15 @@ void apply_override(nlohmann::json& doc, const std::string& assignment) {
   }
   const std::string path = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
+  try {  // a key or a raw-string value enters the document, whose dump() needs valid UTF-8
+    (void)nlohmann::json(assignment).dump();
+  } catch (const nlohmann::json::type_error&) {
+    std::string shown = assignment;  // printable whatever the terminal's encoding
+    for (char& c : shown) {
+      if (static_cast<unsigned char>(c) >= 0x80) c = '?';
+    }
+    throw ConfigError("--set '" + shown + "': not valid UTF-8");
+  }
   if (json_nests_deeper_than(text)) {
     throw ConfigError("--set " + path + ": value " + json_depth_problem());
   }

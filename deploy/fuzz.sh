@@ -19,7 +19,7 @@ declare -A max_len=([protocol]=8192 [scenario]=4096 [journal]=16384)
 
 bash deploy/setup.sh clang-14 libclang-rt-14-dev
 build=build-fuzz
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
   -DCMAKE_CXX_COMPILER=clang++-14 -DGRIPFARM_FUZZ=ON -DGRIPFARM_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)" --target "${harnesses[@]/%/_fuzz}"
 

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 bash deploy/setup.sh clang-14 libclang-rt-14-dev
 build=build-asan
 # -O1 (as the sanitizers' documentation recommends) with assertions on.
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -gline-tables-only" \
   -DCMAKE_CXX_COMPILER=clang++-14 -DGRIPFARM_SANITIZE=ON -DGRIPFARM_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)"
 logs="$PWD/$build/sanitizer-logs"

@@ -78,6 +78,15 @@ TEST(Scenario, SetOverridesAnyKeyBeforeValidation) {
   EXPECT_NE(error_of(minimal(), {"nonsense"}).find("expected dotted.key=value"), std::string::npos);
 }
 
+// A raw-string value or a key that is not UTF-8 would make every later dump() of the document
+// throw nlohmann's type_error (found by scenario_fuzz): refused as a --set error instead.
+TEST(Scenario, SetValuesAndKeysThatAreNotUtf8AreRefusedAsSuch) {
+  EXPECT_EQ(error_of(minimal(), {"fitness.kind=\xa0"}), "--set 'fitness.kind=?': not valid UTF-8");
+  EXPECT_EQ(error_of(minimal(), {"na\xffme=\"x\""}), "--set 'na?me=\"x\"': not valid UTF-8");
+  const Scenario s = parse_scenario(minimal(), {"name=\"caf\xc3\xa9\""});  // valid UTF-8: é
+  EXPECT_EQ(s.name, "caf\xc3\xa9");
+}
+
 TEST(Scenario, UnknownKeysAreRejectedWithTheirPath) {
   auto doc = minimal();
   doc["object"]["radius"] = 3;

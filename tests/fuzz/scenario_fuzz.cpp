@@ -20,19 +20,6 @@ using gripfarm::fuzz::check;
 
 constexpr std::size_t kMaxOverrides = 4;
 
-/// Known bug, to be fixed in apply_override (common/scenario.cpp): a --set value that is not JSON
-/// is kept as a raw string without checking its UTF-8, and the first dump() of it (an error
-/// message, the scenario hash, the run's snapshot) throws nlohmann's type_error 316 instead of
-/// a ConfigError naming the key. Such inputs are skipped until then; delete this when fixed.
-bool valid_utf8(const std::string& text) {
-  try {
-    (void)nlohmann::json(text).dump();
-    return true;
-  } catch (const nlohmann::json::type_error&) {
-    return false;
-  }
-}
-
 constexpr std::string_view kSetLine = "\n#set ";
 
 }  // namespace
@@ -46,7 +33,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::size_t start = cut + kSetLine.size();
     cut = input.find(kSetLine, start);
     overrides.emplace_back(input.substr(start, cut == std::string_view::npos ? cut : cut - start));
-    if (!valid_utf8(overrides.back())) return 0;
   }
 
   const nlohmann::json doc = nlohmann::json::parse(document, nullptr, /*allow_exceptions=*/false);
