@@ -1,7 +1,8 @@
 // Fuzzes journal replay (coordinator/journal.*): the input is written to a file and read back
-// with read_journal, as a resumed run does. Oracle: it never throws for a readable file,
-// valid_bytes is the length up to the last complete line, and it counts no more results than
-// result lines. Its complaints about unreadable lines are silenced.
+// with read_journal, as a resumed run does, with and without --repair. Oracle: only a
+// JournalError escapes (damage refused, another format); a journal read has valid_bytes up to
+// its last complete line, as many cached designs as results counted, no more lines counted than
+// it has, and skips lines only under --repair. Its complaints are silenced.
 
 #include <unistd.h>
 
@@ -14,6 +15,7 @@
 #include <string_view>
 
 #include "coordinator/journal.hpp"
+#include "coordinator/result_cache.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
 namespace {
@@ -36,6 +38,20 @@ const std::string& journal_path() {
 
 }  // namespace
 
+/// Reads the journal at `path` as a resume does (with or without --repair). Only a
+/// JournalError (a damaged line, another format) may escape: anything else is a bug.
+bool replay_journal(const std::string& path, bool repair, gripfarm::ResultCache& cache,
+                    gripfarm::JournalReplay& replay) {
+  gripfarm::JournalReadOptions options;
+  options.repair = repair;
+  try {
+    gripfarm::read_journal(path, options, cache, replay);
+    return true;
+  } catch (const gripfarm::JournalError&) {
+    return false;
+  }
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string& path = journal_path();
   {
@@ -43,18 +59,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
     check(static_cast<bool>(out), "cannot write the journal file");
   }
-  const gripfarm::JournalReplay replay = gripfarm::read_journal(path);
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   const std::size_t last_newline = text.rfind('\n');
   const std::uint64_t complete = last_newline == std::string_view::npos ? 0 : last_newline + 1;
-  check(replay.valid_bytes == complete,
-        "valid_bytes is not the length up to the last complete line");
-  check(static_cast<long long>(replay.results.size()) <= replay.result_lines,
-        "more results than result lines");
-  const auto lines = static_cast<long long>(std::count(text.begin(), text.end(), '\n')) +
-                     (complete < size ? 1 : 0);
-  // A line is a dispatch or a result or neither; an unreadable one may also be counted as skipped.
-  check(replay.dispatches + replay.result_lines <= lines && replay.skipped_lines <= lines,
-        "more lines counted than the journal has");
+  const auto lines = static_cast<long long>(std::count(text.begin(), text.end(), '\n'));
+  for (const bool repair : {false, true}) {
+    gripfarm::ResultCache cache(1000000);
+    gripfarm::JournalReplay replay;
+    if (!replay_journal(path, repair, cache, replay)) continue;
+    check(replay.valid_bytes == complete,
+          "valid_bytes is not the length up to the last complete line");
+    check(static_cast<long long>(cache.size()) == replay.results,
+          "the cache does not hold the results counted");
+    check(replay.dispatch_lines + replay.result_lines + replay.repaired_lines <= lines,
+          "more lines counted than the journal has");
+    check(repair || replay.repaired_lines == 0, "lines skipped without --repair");
+  }
   return 0;
 }
