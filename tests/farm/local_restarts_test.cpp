@@ -51,7 +51,10 @@ TEST(FarmLocalRestarts, WorkersThatKeepDyingStopTheRunWithExit3AndAResumeFinishe
   const auto until = std::chrono::steady_clock::now() + 60s;
   while (!(code = run.wait_exit(10ms)) && std::chrono::steady_clock::now() < until) {
     for (pid_t child : children_of(run.pid())) {
-      if (killed.contains(child)) continue;
+      // Only the budget's workers: past them a child may be LeakSanitizer's tracer at exit (ASan
+      // builds), and a replacement the budget does not allow shows as exit 0 and a fourth
+      // "starting another in" line below.
+      if (killed.contains(child) || killed.size() > static_cast<std::size_t>(kRestarts)) continue;
       ::kill(child, SIGKILL);
       killed.insert(child);
       if (!first_kill) first_kill = std::chrono::steady_clock::now();
