@@ -7,7 +7,8 @@
 //   sphere, the
 //     cylinder's twin, and prism45, which nothing holds), simulated in-process in two forked
 //     processes; best fitness and the best design's F_hold. GRIPFARM_BENCH_ALGOS="ga,cmaes"
-//     keeps only the rows of those names.
+//     keeps only the rows of those names; GRIPFARM_BENCH_RESULTS=DIR keeps each run's result
+//     there and continues an interrupted invocation.
 //   build/bench/cmaes_bench            build/bench/cmaes_bench --gripper 500 10 box polygon
 // Without pagmo2 at configure time its rows are left out.
 
@@ -15,14 +16,17 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
 #include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -407,23 +411,58 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
       return list.find("," + a.name + ",") == std::string::npos;
     });
   }
+  // Each finished run is one line "algorithm-row problem seed best f_hold evaluations" in a file
+  // per process under the results directory; with GRIPFARM_BENCH_RESULTS=DIR an interrupted
+  // invocation with the same rows and scenarios continues there (runs are deterministic, so a
+  // line already there is what the run would give again).
+  const char* results_env = std::getenv("GRIPFARM_BENCH_RESULTS");
+  const std::filesystem::path dir =
+      results_env ? results_env : "/tmp/cmaes_bench." + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  struct Line {
+    int a{}, p{}, seed{};
+    double best{}, f_hold{};
+    long long evaluations{};
+  };
+  const auto read_lines = [&dir] {
+    std::vector<Line> lines;
+    for (const auto& file : std::filesystem::directory_iterator(dir)) {
+      std::ifstream in(file.path());
+      std::string text;
+      while (std::getline(in, text)) {
+        std::istringstream l(text);
+        Line line;
+        std::string best, hold;
+        if (l >> line.a >> line.p >> line.seed >> best >> hold >> line.evaluations) {
+          line.best = std::strtod(best.c_str(), nullptr);
+          line.f_hold = std::strtod(hold.c_str(), nullptr);
+          lines.push_back(line);
+        }
+      }
+    }
+    return lines;
+  };
+  std::set<std::array<int, 3>> done;
+  for (const Line& l : read_lines()) done.insert({l.a, l.p, l.seed});
   struct Task {
     int a, p, seed;
   };
   std::vector<Task> tasks;
   for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
     for (int a = 0; a < static_cast<int>(algos.size()); ++a) {
-      for (int seed = 1; seed <= seeds; ++seed) tasks.push_back({a, p, seed});
+      for (int seed = 1; seed <= seeds; ++seed) {
+        if (!done.contains({a, p, seed})) tasks.push_back({a, p, seed});
+      }
     }
   }
+  std::printf("results in %s: %zu runs there, %zu to do\n", dir.c_str(), done.size(), tasks.size());
+  std::fflush(stdout);
   constexpr int kProcesses = 2;
-  const std::string dir = "/tmp/cmaes_bench." + std::to_string(getpid());
-  std::system(("mkdir -p " + dir).c_str());
   std::vector<pid_t> children;
   for (int k = 0; k < kProcesses; ++k) {
     const pid_t pid = fork();
     if (pid == 0) {
-      std::ofstream out(dir + "/" + std::to_string(k));
+      std::ofstream out(dir / (std::to_string(getppid()) + "." + std::to_string(k)));
       for (std::size_t t = k; t < tasks.size(); t += kProcesses) {
         const Task& task = tasks[t];
         const Outcome o = algos[task.a].run(problems[task.p], task.seed);
@@ -440,27 +479,22 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
   }
   for (pid_t pid : children) waitpid(pid, nullptr, 0);
   std::map<std::pair<int, int>, Cell> cells;
-  for (int k = 0; k < kProcesses; ++k) {
-    std::ifstream in(dir + "/" + std::to_string(k));
-    std::string line;
-    while (std::getline(in, line)) {
-      std::istringstream l(line);
-      int a = 0, p = 0, seed = 0;
-      std::string best, hold;
-      long long evals = 0;
-      l >> a >> p >> seed >> best >> hold >> evals;
-      Cell& c = cells[{a, p}];
-      c.best.push_back(std::strtod(best.c_str(), nullptr));
-      c.f_hold.push_back(std::strtod(hold.c_str(), nullptr));
-      c.evaluations.push_back(static_cast<double>(evals));
+  for (const Line& l : read_lines()) {
+    if (l.a >= static_cast<int>(algos.size()) || l.p >= static_cast<int>(problems.size()) ||
+        l.seed > seeds) {
+      continue;  // from an invocation with more rows, scenarios or seeds
     }
+    Cell& c = cells[{l.a, l.p}];
+    c.best.push_back(l.best);
+    c.f_hold.push_back(l.f_hold);
+    c.evaluations.push_back(static_cast<double>(l.evaluations));
   }
   std::printf("Gripper scenarios, best fitness (F_weight / F_hold, minimised) over seeds 1-%d\n",
               seeds);
   print_table(problems, algos, cells, true);
   // "Tied-best": not worse than the row with the best median by a Mann-Whitney test at 5 %.
   std::printf("\nbest median, and the rows tied with it (Mann-Whitney p >= 0.05):\n");
-  std::vector<int> not_tied(algos.size(), 0);
+  std::vector<std::vector<bool>> tied_best(problems.size(), std::vector<bool>(algos.size(), true));
   for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
     int best = 0;
     for (int a = 1; a < static_cast<int>(algos.size()); ++a) {
@@ -474,19 +508,26 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
       if (pv >= 0.05) {
         std::printf(" %s [%s] p %.2f;", algos[a].name.c_str(), algos[a].settings.c_str(), pv);
       } else {
-        ++not_tied[a];
+        tied_best[p][a] = false;
       }
     }
     std::printf("\n");
   }
-  const std::string chosen = GaOptions{}.algorithm;
-  const auto row = std::find_if(algos.begin(), algos.end(),
-                                [&](const Algorithm& a) { return a.name == chosen; });
-  if (row != algos.end()) {  // its first row: the default settings
-    const int n = not_tied[row - algos.begin()];
-    check(n == 0, "the default algorithm (" + chosen +
-                      ") is best or tied-best on every scenario (" + std::to_string(n) + " not)");
+  // The default is what each bundled scenario names in its ga block; its first row is the
+  // algorithm's default settings.
+  int not_default_tied = 0;
+  std::string chosen;
+  for (int p = 0; p < static_cast<int>(problems.size()); ++p) {
+    const std::string& algorithm = scenarios[p].ga.algorithm;
+    chosen += (p ? ", " : "") + problems[p].name + ": " + algorithm;
+    const auto row = std::find_if(algos.begin(), algos.end(),
+                                  [&](const Algorithm& a) { return a.name == algorithm; });
+    if (row == algos.end()) continue;  // not run in this invocation (GRIPFARM_BENCH_ALGOS)
+    if (!tied_best[p][row - algos.begin()]) ++not_default_tied;
   }
+  check(not_default_tied == 0, "each scenario's default algorithm (" + chosen +
+                                   ") is best or tied-best on it (" +
+                                   std::to_string(not_default_tied) + " not)");
   return 0;
 }
 
