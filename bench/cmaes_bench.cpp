@@ -424,8 +424,9 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
     double best{}, f_hold{};
     long long evaluations{};
   };
-  const auto read_lines = [&dir] {
+  const auto read_lines = [&dir] {  // a run found twice (an earlier invocation's) counts once
     std::vector<Line> lines;
+    std::set<std::array<int, 3>> seen;
     for (const auto& file : std::filesystem::directory_iterator(dir)) {
       std::ifstream in(file.path());
       std::string text;
@@ -436,7 +437,7 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
         if (l >> line.a >> line.p >> line.seed >> best >> hold >> line.evaluations) {
           line.best = std::strtod(best.c_str(), nullptr);
           line.f_hold = std::strtod(hold.c_str(), nullptr);
-          lines.push_back(line);
+          if (seen.insert({line.a, line.p, line.seed}).second) lines.push_back(line);
         }
       }
     }
