@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "cli/commands.hpp"
+#include "common/build_info.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"GripFarm: evolve passive hot-melt-adhesive grippers in simulation"};
@@ -10,6 +11,11 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   gripfarm::cli::register_eval_command(app, exit_code);
   gripfarm::cli::register_farm_commands(app, exit_code);
+  // `--version` on the top level and on every subcommand, e.g. `gripfarm worker --version`.
+  const std::string version = gripfarm::build_info_text();
+  app.set_version_flag("--version", version);
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    sub->set_version_flag("--version", version);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
