@@ -9,5 +9,7 @@ namespace gripfarm::cli {
 void register_eval_command(CLI::App& app, int& exit_code);
 /// `gripfarm worker`, `gripfarm coordinator` and `gripfarm run`: the evaluation farm.
 void register_farm_commands(CLI::App& app, int& exit_code);
+/// `gripfarm status RUN_DIR_OR_ENDPOINT`: connected workers and the run's progress.
+void register_status_command(CLI::App& app, int& exit_code);
 
 }  // namespace gripfarm::cli

@@ -3,6 +3,7 @@
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "cli/farm_support.hpp"
 #include "coordinator/coordinator.hpp"
@@ -17,11 +18,15 @@ struct CoordinatorArgs {
   CoordinatorOptions options;
   int heartbeat_ms{1000};
   bool quiet{false};
+  std::optional<long long> seed;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
   args.options.progress = !args.quiet;
+  // Workers that call while the run is ending (e.g. reconnecting) still hear `finished`.
+  args.options.finished_linger_s = static_cast<double>(args.heartbeat_ms) / 1000.0;
+  if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
   Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir,
                                        args.options.resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
@@ -83,6 +88,7 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--set", args->overrides,
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_flag("--resume", args->options.resume, "Continue the run in --run-dir from its journal");
+  cmd->add_option("--seed", args->seed, "Override the scenario seed");
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_coordinator(*args); });

@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   gripfarm::cli::register_eval_command(app, exit_code);
   gripfarm::cli::register_farm_commands(app, exit_code);
+  gripfarm::cli::register_status_command(app, exit_code);
   // `--version` on the top level and on every subcommand, e.g. `gripfarm worker --version`.
   const std::string version = gripfarm::build_info_text();
   app.set_version_flag("--version", version);

@@ -201,6 +201,7 @@ class LocalWorkers {
     w.heartbeat = std::chrono::milliseconds(heartbeat_ms_);
     w.liveness = options_.liveness;
     w.max_message_bytes = options_.max_message_bytes;
+    w.exit_when_finished = true;  // the run is over for local workers too
     int code = 0;
     try {
       code = run_worker(w, g_stop_requested);
@@ -225,7 +226,8 @@ class LocalWorkers {
                                   "--liveness",
                                   std::to_string(options_.liveness),
                                   "--max-message-bytes",
-                                  std::to_string(options_.max_message_bytes)};
+                                  std::to_string(options_.max_message_bytes),
+                                  "--exit-when-finished"};
     std::vector<char*> args;
     for (auto& a : argv) args.push_back(a.data());
     args.push_back(nullptr);

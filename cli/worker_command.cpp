@@ -28,8 +28,20 @@ void register_worker_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
   cmd->add_flag("--verbose", options->verbose, "Log joins");
-  cmd->callback([options, heartbeat_ms, &exit_code] {
+  cmd->add_flag("--exit-when-finished", options->exit_when_finished,
+                "Exit 0 when the coordinator says the run is finished (e.g. under SLURM) instead "
+                "of idling until a coordinator welcomes it again");
+  auto backoff_ms = std::make_shared<long long>(options->finished_backoff_max.count());
+  cmd->add_option("--finished-backoff-max-ms", *backoff_ms,
+                  "After a finished run: the longest wait between calls (ms; they start at the "
+                  "heartbeat period and double)")
+      ->check(CLI::Range(1LL, 86400000LL))
+      ->capture_default_str();
+  // Test only (docs/protocol.md): announce another physics id to provoke a refusal.
+  cmd->add_option("--test-physics", options->test_physics)->group("");
+  cmd->callback([options, heartbeat_ms, backoff_ms, &exit_code] {
     options->heartbeat = std::chrono::milliseconds(*heartbeat_ms);
+    options->finished_backoff_max = std::chrono::milliseconds(*backoff_ms);
     install_stop_handlers();
     exit_code = run_worker(*options, g_stop_requested);
   });

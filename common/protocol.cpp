@@ -283,6 +283,10 @@ std::string message_type(const Message& message) {
                         [](const RejectMsg&) { return "reject"; },
                         [](const ByeMsg&) { return "bye"; },
                         [](const ReconnectMsg&) { return "reconnect"; },
+                        [](const RefusedMsg&) { return "refused"; },
+                        [](const FinishedMsg&) { return "finished"; },
+                        [](const StatusRequestMsg&) { return "status_request"; },
+                        [](const StatusMsg&) { return "status"; },
                     },
                     message);
 }
@@ -428,6 +432,16 @@ std::string encode(const Message& message, int version) {
                    j["host"] = m.host;
                    j["pid"] = m.pid;
                    j["slots"] = m.slots;
+                   if (version >= 3) {  // versions 1 and 2 have no build id and no range
+                     if (!m.build) fail("hello.build", "required in protocol 3");
+                     j["build"] = to_json(*m.build);
+                     if (m.protocol_min < 1 || m.protocol_min > m.protocol_max ||
+                         version < m.protocol_min || version > m.protocol_max) {
+                       fail("hello.protocol_min", "the range must hold the hello's version");
+                     }
+                     j["protocol_min"] = m.protocol_min;
+                     j["protocol_max"] = m.protocol_max;
+                   }
                  },
                  [&](const WelcomeMsg& m) {
                    j["run_id"] = m.run_id;
@@ -469,6 +483,13 @@ std::string encode(const Message& message, int version) {
                  },
                  [&](const ByeMsg&) {},
                  [&](const ReconnectMsg&) {},
+                 [&](const RefusedMsg& m) { j["reason"] = m.reason; },
+                 [&](const FinishedMsg& m) { j["run_id"] = m.run_id; },
+                 [&](const StatusRequestMsg&) {},
+                 [&](const StatusMsg& m) {
+                   if (!m.status.is_object()) fail("status.status", "must be an object");
+                   j["status"] = m.status;
+                 },
              },
              message);
   return fast.empty() ? j.dump() : fast;
@@ -508,12 +529,55 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
   if (version != nullptr) *version = static_cast<int>(given.get<long long>());
 
   if (type == "hello") {
-    only_keys(j, type, {"type", "protocol", "host", "pid", "slots"});
+    const int v = static_cast<int>(given.get<long long>());
+    if (v >= 3) {
+      only_keys(
+          j, type,
+          {"type", "protocol", "host", "pid", "slots", "build", "protocol_min", "protocol_max"});
+    } else {
+      only_keys(j, type, {"type", "protocol", "host", "pid", "slots"});
+    }
     HelloMsg m;
     m.host = text(j, type, "host");
     m.pid = integer(j, type, "pid", 0, std::numeric_limits<long long>::max());
     m.slots = static_cast<int>(integer(j, type, "slots", 1, 100000));
+    m.build.reset();
+    m.protocol_min = m.protocol_max = v;
+    if (v >= 3) {
+      const json& b = field(j, type, "build");
+      if (!b.is_object()) fail("hello.build", "must be an object");
+      only_keys(b, "hello.build", {"version", "commit", "build_type", "physics"});
+      BuildInfo info{text(b, "hello.build", "version"), text(b, "hello.build", "commit"),
+                     text(b, "hello.build", "build_type"), text(b, "hello.build", "physics")};
+      if (info.physics.empty()) fail("hello.build.physics", "must not be empty");
+      m.build = std::move(info);
+      m.protocol_min = static_cast<int>(integer(j, type, "protocol_min", 1, 1000000));
+      m.protocol_max = static_cast<int>(integer(j, type, "protocol_max", 1, 1000000));
+      if (m.protocol_min > v || m.protocol_max < v) {
+        fail("hello.protocol_min", "the range [" + std::to_string(m.protocol_min) + ", " +
+                                       std::to_string(m.protocol_max) +
+                                       "] must hold the hello's version " + std::to_string(v));
+      }
+    }
     return m;
+  }
+  if (type == "refused") {
+    only_keys(j, type, {"type", "protocol", "reason"});
+    return RefusedMsg{text(j, type, "reason")};
+  }
+  if (type == "finished") {
+    only_keys(j, type, {"type", "protocol", "run_id"});
+    return FinishedMsg{text(j, type, "run_id")};
+  }
+  if (type == "status_request") {
+    only_keys(j, type, {"type", "protocol"});
+    return StatusRequestMsg{};
+  }
+  if (type == "status") {
+    only_keys(j, type, {"type", "protocol", "status"});
+    const json& doc = field(j, type, "status");
+    if (!doc.is_object()) fail("status.status", "must be an object");
+    return StatusMsg{doc};
   }
   if (type == "welcome") {
     only_keys(j, type,
@@ -583,6 +647,25 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
     return m;
   }
   fail("message.type", "unknown type \"" + type + "\"");
+}
+
+std::optional<std::string> hello_problem(std::string_view payload, std::size_t max_bytes,
+                                         int* version) {
+  if (version != nullptr) *version = kProtocolVersion;
+  if (payload.size() > max_bytes || json_nests_deeper_than(payload)) return std::nullopt;
+  const json j = json::parse(payload.begin(), payload.end(), nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object() || j.value("type", json()) != "hello") return std::nullopt;
+  const auto p = j.find("protocol");
+  if (version != nullptr && p != j.end() && p->is_number_integer() &&
+      p->get<long long>() >= kOldestProtocolVersion && p->get<long long>() <= kProtocolVersion) {
+    *version = static_cast<int>(p->get<long long>());
+  }
+  try {
+    (void)decode(payload, max_bytes);
+  } catch (const ProtocolError& e) {
+    return std::string(e.what());
+  }
+  return std::nullopt;
 }
 
 }  // namespace gripfarm

@@ -13,15 +13,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/build_info.hpp"
 #include "common/eval_result.hpp"
 
 namespace gripfarm {
 
 struct Scenario;
 
-/// Version every message carries in its "protocol" field (docs/protocol.md). Version 2 fixed the
-/// scenario hash's FNV-1a offset basis; version 1 had a digit missing from it.
-inline constexpr int kProtocolVersion = 2;
+/// Version every message carries in its "protocol" field (docs/protocol.md). Version 3 added the
+/// build id and protocol range to `hello` and the `refused`, `finished` and status messages;
+/// version 2 fixed the scenario hash's FNV-1a offset basis (version 1 had a digit missing).
+inline constexpr int kProtocolVersion = 3;
 /// Oldest version still decoded and spoken: the coordinator answers a version-1 `hello` in
 /// version 1 with the version-1 scenario hash (scenario_hash_for_protocol). Other versions are
 /// dropped.
@@ -47,6 +49,12 @@ struct HelloMsg {
   std::string host;
   long long pid{0};
   int slots{1};  ///< evaluations the worker runs at once, >= 1
+  /// The worker's build (protocol 3; required there, absent in versions 1 and 2). Defaults to
+  /// this binary's: the coordinator refuses a worker whose physics id differs from its own.
+  std::optional<BuildInfo> build{build_info()};
+  /// The protocol versions the worker speaks (protocol 3; the hello's own version in 1 and 2).
+  int protocol_min{kProtocolVersion};
+  int protocol_max{kProtocolVersion};
   bool operator==(const HelloMsg&) const = default;
 };
 
@@ -113,8 +121,47 @@ struct ReconnectMsg {
   bool operator==(const ReconnectMsg&) const = default;
 };
 
-using Message = std::variant<HelloMsg, WelcomeMsg, HeartbeatMsg, JobsMsg, ResultsMsg, RejectMsg,
-                             ByeMsg, ReconnectMsg>;
+/// coordinator -> worker (protocol 3): "I will not work with you", e.g. a different physics id,
+/// an unsupported protocol or a malformed hello. The worker prints `reason` and exits
+/// (kRefusedExitCode); the coordinator keeps running.
+struct RefusedMsg {
+  std::string reason;
+  bool operator==(const RefusedMsg&) const = default;
+};
+
+/// coordinator -> worker (protocol 3): the run is over; no more jobs will come from this
+/// coordinator. Sent to every connected worker at the end and as the answer to any later message.
+struct FinishedMsg {
+  std::string run_id;
+  bool operator==(const FinishedMsg&) const = default;
+};
+
+/// any client -> coordinator (protocol 3): asks for the status document. The client is not a
+/// worker and needs no hello.
+struct StatusRequestMsg {
+  bool operator==(const StatusRequestMsg&) const = default;
+};
+
+/// coordinator -> client (protocol 3): the status document (the same as RUN_DIR/status.json).
+struct StatusMsg {
+  nlohmann::json status;  ///< an object
+  bool operator==(const StatusMsg&) const = default;
+};
+
+using Message =
+    std::variant<HelloMsg, WelcomeMsg, HeartbeatMsg, JobsMsg, ResultsMsg, RejectMsg, ByeMsg,
+                 ReconnectMsg, RefusedMsg, FinishedMsg, StatusRequestMsg, StatusMsg>;
+
+/// Exit status of `gripfarm worker` when the coordinator refused it (docs/protocol.md).
+inline constexpr int kRefusedExitCode = 5;
+
+/// The problem with a payload that claims to be a hello ("type": "hello") but does not decode,
+/// e.g. "hello.build: unknown field"; std::nullopt when it is no hello or decodes fine. Lets the
+/// coordinator answer a bad hello with `refused` instead of dropping it silently. Stores the
+/// payload's protocol version (when it is a supported one; otherwise kProtocolVersion) in
+/// `*version`.
+std::optional<std::string> hello_problem(std::string_view payload, std::size_t max_bytes,
+                                         int* version);
 
 /// The "type" field of a message, e.g. "jobs".
 std::string message_type(const Message& message);

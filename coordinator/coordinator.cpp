@@ -20,6 +20,7 @@
 #include "coordinator/checkpoint.hpp"
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
+#include "coordinator/membership.hpp"
 #include "coordinator/optimizers/state_io.hpp"
 #include "coordinator/result_cache.hpp"
 #include "coordinator/run_record.hpp"
@@ -61,6 +62,7 @@ struct WorkerState {
   bool knows_scenario{false};
   bool disabled{false};
   std::unordered_set<std::uint64_t> in_flight;
+  MemberRecord member;  ///< what status.json and workers.jsonl show of it
 };
 
 std::string random_run_id() {
@@ -170,6 +172,7 @@ class Coordinator::Impl {
         Journal::start_line(run_id_, hash_, snapshot_crc, scenario_.seed, options_.resume));
     journal_->sync();
     history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
+    workers_log_ = std::make_unique<WorkersLog>(paths_.dir + "/workers.jsonl");
     // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
     if (replay.repaired_lines > 0 || checkpoint_ignored) write_checkpoint_now();
     // A restored optimiser may wait for individuals it asked before the checkpoint.
@@ -183,6 +186,7 @@ class Coordinator::Impl {
 
   RunOutcome run(const std::atomic<bool>& stop, const std::function<void()>& on_tick) {
     start_ = Clock::now();
+    started_unix_ = unix_seconds_now();
     auto last_tick = start_;
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
     last_checkpoint_ = start_;
@@ -201,6 +205,7 @@ class Coordinator::Impl {
       const auto now = Clock::now();
       check_workers(now);
       check_deadlines(now);
+      maybe_write_status(now);
       if (on_tick && now - last_tick >= std::chrono::milliseconds(100)) {
         on_tick();
         last_tick = now;
@@ -212,6 +217,7 @@ class Coordinator::Impl {
     RunOutcome outcome;
     if (!optimizer_->done()) {
       log("stopped before the end; resume with --resume (run dir " + paths_.dir + ")");
+      end_membership("stopped", stop);
       return outcome;
     }
     outcome.finished = true;
@@ -219,6 +225,7 @@ class Coordinator::Impl {
     write_result(paths_, outcome.result);
     log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) + " after " +
         std::to_string(told_) + " evaluations; " + paths_.result());
+    end_membership("finished", stop);
     return outcome;
   }
 
@@ -666,7 +673,12 @@ class Coordinator::Impl {
     } catch (const zmq::error_t& e) {
       if (workers_.contains(identity)) {
         log("cannot reach " + worker_name(identity) + " (" + e.what() + "); dropping it");
-        remove_worker(identity);
+        // EHOSTUNREACH: its connection is gone (the process died or closed it).
+        if (e.num() == EHOSTUNREACH) {
+          remove_worker(identity, "dead", "connection lost");
+        } else {
+          remove_worker(identity, "unreachable", e.what());
+        }
       }
       return false;
     }
@@ -705,6 +717,8 @@ class Coordinator::Impl {
             std::to_string(frames.size() - 1));
         continue;
       }
+      peer_address_ = frame_property(frames[1], "Peer-Address");
+      peer_key_id_ = frame_property(frames[1], "User-Id");
       handle(identity, frames[1].to_string_view());
     }
   }
@@ -715,11 +729,29 @@ class Coordinator::Impl {
     try {
       message = decode(payload, options_.max_message_bytes, &version);
     } catch (const ProtocolError& e) {
+      // A bad hello is answered, so its worker does not wait for ever; anything else is dropped.
+      if (auto problem = hello_problem(payload, options_.max_message_bytes, &version)) {
+        refuse(identity, nullptr, version, "malformed hello: " + *problem);
+        return;
+      }
       log("dropped message from " + worker_name(identity) + ": " + e.what());
       return;
     }
     const auto now = Clock::now();
+    if (std::holds_alternative<StatusRequestMsg>(message)) {  // a `gripfarm status` client
+      send_payload(identity, encode(StatusMsg{status_now()}, version));
+      return;
+    }
+    if (finished_) {  // the run is over: every worker hears so, whatever it says
+      if (workers_.contains(identity)) remove_worker(identity, "finished");
+      send_payload(identity, encode(FinishedMsg{run_id_}, version));
+      return;
+    }
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
+      if (const auto why = hello_refusal(*hello)) {
+        refuse(identity, hello, version, *why);
+        return;
+      }
       register_worker(identity, *hello, now, version);
       return;
     }
@@ -731,13 +763,14 @@ class Coordinator::Impl {
     }
     WorkerState& w = it->second;
     w.last_heard = now;
+    w.member.last_seen_unix = unix_seconds_now();
     if (const auto* results = std::get_if<ResultsMsg>(&message)) {
       on_results(w, *results);
     } else if (const auto* reject = std::get_if<RejectMsg>(&message)) {
       on_reject(w, *reject);
     } else if (std::holds_alternative<ByeMsg>(message)) {
       log(w.name + " said bye");
-      remove_worker(identity);
+      remove_worker(identity, "bye");
     } else if (!std::holds_alternative<HeartbeatMsg>(message)) {
       log("dropped message from " + w.name + ": unexpected type " + message_type(message));
     }
@@ -745,7 +778,7 @@ class Coordinator::Impl {
 
   void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now,
                        int version) {
-    if (workers_.contains(identity)) remove_worker(identity);  // it restarted: its jobs are gone
+    if (workers_.contains(identity)) remove_worker(identity, "restarted");  // its jobs are gone
     WorkerState w;
     w.identity = identity;
     w.name = hello.host + ":" + std::to_string(hello.pid);
@@ -754,6 +787,10 @@ class Coordinator::Impl {
     w.incarnation = ++incarnations_;
     w.last_resort = dropped_names_.contains(w.name);
     w.last_heard = now;
+    w.member = member_of(hello, version, peer_address_, peer_key_id_);
+    w.member.id = "w" + std::to_string(w.incarnation);
+    w.member.name = w.name;
+    workers_log_->join(w.member);
     workers_.emplace(identity, std::move(w));
     lru_.push_front(identity);
     log(workers_.at(identity).name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
@@ -761,14 +798,18 @@ class Coordinator::Impl {
         (version == kProtocolVersion
              ? std::string()
              : "; it speaks protocol " + std::to_string(version) + " (scenario hash " +
-                   scenario_hash_for_protocol(scenario_, version) + ")"));
+                   scenario_hash_for_protocol(scenario_, version) +
+                   "; it sends no build id, so its physics cannot be checked)"));
     send_to(identity, WelcomeMsg{run_id_, static_cast<int>(options_.heartbeat.count()), options_.liveness,
                                  options_.max_message_bytes});
   }
 
-  void remove_worker(const std::string& identity) {
+  /// Forgets a worker (its jobs are re-queued); `reason` goes to workers.jsonl (docs/farm.md).
+  void remove_worker(const std::string& identity, const char* reason,
+                     const std::string& detail = "") {
     const auto it = workers_.find(identity);
     if (it == workers_.end()) return;
+    record_departure(it->second, reason, detail);
     std::vector<std::uint64_t> ids(it->second.in_flight.begin(), it->second.in_flight.end());
     std::sort(ids.rbegin(), ids.rend());  // keep ask order when pushing to the front
     for (std::uint64_t id : ids) {
@@ -825,6 +866,7 @@ class Coordinator::Impl {
       }
       job->answered_in_message = message_serial_;
       const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
+      count_result(w.member, r.result);
       if (!crashed && r.result.reason != Reason::kTimeout) {
         eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
       }
@@ -894,7 +936,7 @@ class Coordinator::Impl {
     for (const auto& id : dead) {
       if (!workers_.contains(id)) continue;
       log(worker_name(id) + " missed " + std::to_string(options_.liveness) + " heartbeats; declared dead");
-      remove_worker(id);
+      remove_worker(id, "dead", "silent for " + std::to_string(options_.liveness) + " heartbeats");
     }
   }
 
@@ -929,7 +971,7 @@ class Coordinator::Impl {
           " job deadlines pass in a row without answering; dropped (if it joins again, it"
           " gets jobs only when no other worker can take them)");
       dropped_names_.insert(worker_name(identity));
-      remove_worker(identity);
+      remove_worker(identity, "deadlines");
     }
   }
 
@@ -943,6 +985,120 @@ class Coordinator::Impl {
     journal_->append(Journal::result_line(last_worker, {Journal::Result{job.id, true, &result}}));
     finish(job, result);
   }
+
+  // ---- membership (coordinator/membership.hpp) --------------------------------------------
+
+  /// Answers a hello with `refused` (the worker exits), logs it and records it in workers.jsonl.
+  void refuse(const std::string& identity, const HelloMsg* hello, int version,
+              const std::string& reason) {
+    MemberRecord m =
+        hello != nullptr ? member_of(*hello, version, peer_address_, peer_key_id_) : MemberRecord{};
+    if (hello == nullptr) {
+      m.address = peer_address_;
+      m.key_id = peer_key_id_;
+      m.protocol = version;
+    }
+    const std::string who =
+        hello != nullptr ? m.name : "unknown peer " + printable_identity(identity);
+    log("refused " + who + (m.address.empty() ? "" : " at " + m.address) + ": " + reason);
+    workers_log_->refused(m, reason);
+    if (workers_.contains(identity)) remove_worker(identity, "refused");
+    send_payload(identity, encode(RefusedMsg{reason}, version));
+  }
+
+  void record_departure(WorkerState& w, const char* reason, const std::string& detail) {
+    w.member.left_reason = reason;
+    w.member.left_detail = detail;
+    w.member.left_unix = unix_seconds_now();
+    workers_log_->leave(w.member);
+    departed_.push_back(w.member);
+    if (departed_.size() > 256) departed_.pop_front();
+  }
+
+  /// A string property of a received frame (ZeroMQ metadata), "" when it has none.
+  static std::string frame_property(const zmq::message_t& frame, const char* name) {
+    const char* value = zmq_msg_gets(frame.handle(), name);
+    return value == nullptr ? std::string() : std::string(value);
+  }
+
+  nlohmann::json status_now() const {
+    RunStatus run;
+    run.state = finished_ ? "finished" : (ended_state_.empty() ? "running" : ended_state_);
+    run.run_id = run_id_;
+    run.scenario = scenario_.name;
+    run.endpoint = endpoint_;
+    run.run_dir = paths_.dir;
+    run.pid = ::getpid();
+    char host[256] = {};
+    if (::gethostname(host, sizeof host - 1) == 0) run.host = host;
+    const auto& history = optimizer_->history();
+    run.generation = static_cast<int>(history.size());
+    run.generations = scenario_.ga.generations;
+    if (!history.empty()) run.best_fitness = history.back().best_so_far;
+    run.evaluations = told_;
+    run.simulated = simulated_;
+    run.timeouts = timeouts_;
+    run.crashes = crashes_;
+    run.lost = lost_;
+    run.started_unix = started_unix_;
+    run.elapsed_s = std::chrono::duration<double>(Clock::now() - start_).count();
+    std::vector<MemberRecord> connected;
+    for (const auto& [id, w] : workers_) {
+      connected.push_back(w.member);
+      connected.back().in_flight = w.in_flight.size();
+    }
+    std::sort(connected.begin(), connected.end(), [](const MemberRecord& a, const MemberRecord& b) {
+      return a.joined_unix < b.joined_unix;
+    });
+    return status_document(run, connected, departed_);
+  }
+
+  void write_status() {
+    try {
+      write_status_file(paths_.dir + "/status.json", status_now());
+    } catch (const std::exception& e) {
+      if (!status_failed_) log(std::string("cannot write the status file: ") + e.what());
+      status_failed_ = true;
+    }
+  }
+
+  void maybe_write_status(Clock::time_point now) {
+    if (now - last_status_ < std::chrono::seconds(1)) return;
+    last_status_ = now;
+    write_status();
+  }
+
+  /// The run ended ("finished" or "stopped"): tell every worker (a finished run) and record
+  /// their departure; a finished coordinator then answers `finished` for
+  /// options.finished_linger_s to any worker that still calls.
+  void end_membership(const char* state, const std::atomic<bool>& stop) {
+    ended_state_ = state;
+    finished_ = ended_state_ == "finished";
+    std::vector<std::string> ids;
+    for (const auto& [id, w] : workers_) ids.push_back(id);
+    for (const auto& id : ids) {
+      if (finished_) send_to(id, FinishedMsg{run_id_});
+      remove_worker(id, state);
+    }
+    write_status();
+    if (!finished_ || options_.finished_linger_s <= 0) return;
+    const auto until =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(options_.finished_linger_s));
+    while (!stop && Clock::now() < until) {
+      poll(std::chrono::milliseconds(50));
+      receive_all();
+    }
+  }
+
+  std::unique_ptr<WorkersLog> workers_log_;
+  std::deque<MemberRecord> departed_;       ///< the last 256 workers that left, oldest first
+  std::string peer_address_, peer_key_id_;  ///< of the message being handled
+  Clock::time_point last_status_{};
+  double started_unix_{unix_seconds_now()};
+  bool status_failed_{false};
+  bool finished_{false};     ///< the run finished: every message is answered with `finished`
+  std::string ended_state_;  ///< "finished" or "stopped" once the loop ended
 
   Scenario scenario_;
   CoordinatorOptions options_;

@@ -47,6 +47,9 @@ struct CoordinatorOptions {
   double checkpoint_s{30.0};
   /// Designs the result cache holds at most (the oldest are evicted beyond).
   std::size_t cache_designs{1'000'000};
+  /// After the run finished, seconds to keep answering `finished` to workers that call (e.g.
+  /// one that was reconnecting when it ended); 0: return at once.
+  double finished_linger_s{0};
 };
 
 /// How a run ended.

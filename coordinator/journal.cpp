@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <system_error>
@@ -11,6 +12,7 @@
 #include "common/json_limits.hpp"
 #include "common/protocol.hpp"
 #include "coordinator/crc32c.hpp"
+#include "coordinator/membership.hpp"
 
 namespace gripfarm {
 
@@ -285,8 +287,8 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
       {"scenario_crc", scenario_crc},
       {"seed", seed},
       {"resumed", resumed},
-      {"pid",
-       ::getpid()}}.dump();
+      {"pid", ::getpid()},
+      {"t", std::round(unix_seconds_now() * 1000.0) / 1000.0}}.dump();
   text.pop_back();  // the closing brace: seal() adds it after the checksum
   return seal(std::move(text));
 }
@@ -294,6 +296,8 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
 std::string Journal::dispatch_line(const std::string& worker, const std::vector<Dispatch>& jobs) {
   std::string line = R"({"type":"dispatch","worker":)";
   line += nlohmann::json(worker).dump();
+  line += R"(,"t":)";
+  line += unix_seconds_text(unix_seconds_now());
   // Written by hand: this runs for every evaluation. "jobs": [id, genes(, attempt)] for a job's
   // first dispatch, "again": [id, attempt] for a later one.
   for (const bool with_genes : {true, false}) {
@@ -321,6 +325,8 @@ std::string Journal::dispatch_line(const std::string& worker, const std::vector<
 std::string Journal::result_line(const std::string& worker, const std::vector<Result>& results) {
   std::string line = R"({"type":"result","worker":)";
   line += nlohmann::json(worker).dump();
+  line += R"(,"t":)";
+  line += unix_seconds_text(unix_seconds_now());
   line += R"(,"results":[)";
   bool first = true;
   for (const Result& r : results) {

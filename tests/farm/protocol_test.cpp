@@ -122,14 +122,14 @@ TEST(Protocol, RefusesAnUnknownType) {
 }
 
 TEST(Protocol, RefusesAWrongProtocolVersion) {
-  expect_refused(R"({"type":"heartbeat","protocol":3})", "version 3 not supported");
+  expect_refused(R"({"type":"heartbeat","protocol":4})", "version 4 not supported");
   expect_refused(R"({"type":"heartbeat","protocol":0})", "version 0 not supported");
   expect_refused(R"({"type":"heartbeat","protocol":"2"})", "not supported");
   expect_refused(R"({"type":"heartbeat"})", "protocol: missing");
   // The fast paths give up on an unsupported version and the general path names it.
   expect_refused(
-      R"({"type":"results","protocol":3,"results":[{"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.0}]})",
-      "version 3 not supported");
+      R"({"type":"results","protocol":4,"results":[{"job_id":1,"status":"ok","reason":null,"fitness":1.0,"wall_time_s":0.0}]})",
+      "version 4 not supported");
   expect_refused(
       R"({"type":"jobs","protocol":0,"run_id":"r","scenario_hash":"h","jobs":[{"job_id":1,"genes":[1.0]}]})",
       "version 0 not supported");
@@ -267,8 +267,8 @@ TEST(Protocol, FastPathReadsCompactJobs) {
 
 // ---- versions -----------------------------------------------------------------------------
 
-TEST(ProtocolVersion, MessagesCarryVersion2AndReportIt) {
-  EXPECT_EQ(kProtocolVersion, 2);
+TEST(ProtocolVersion, MessagesCarryVersion3AndReportIt) {
+  EXPECT_EQ(kProtocolVersion, 3);
   const std::vector<Message> all{HelloMsg{"h", 1, 1},
                                  WelcomeMsg{"r", 100, 3, 4096},
                                  HeartbeatMsg{},
@@ -276,13 +276,17 @@ TEST(ProtocolVersion, MessagesCarryVersion2AndReportIt) {
                                  ResultsMsg{{{1, ok_result(1.5)}}},
                                  RejectMsg{{1}, "bad_job", "d"},
                                  ByeMsg{},
-                                 ReconnectMsg{}};
+                                 ReconnectMsg{},
+                                 RefusedMsg{"no"},
+                                 FinishedMsg{"r"},
+                                 StatusRequestMsg{},
+                                 StatusMsg{nlohmann::json{{"state", "running"}}}};
   for (const Message& m : all) {
     const std::string text = encode(m);
-    EXPECT_NE(text.find(R"("protocol":2)"), std::string::npos) << text;
+    EXPECT_NE(text.find(R"("protocol":3)"), std::string::npos) << text;
     int version = 0;
     const Message back = decode(text, kDefaultMaxMessageBytes, &version);
-    EXPECT_EQ(version, 2) << text;
+    EXPECT_EQ(version, 3) << text;
     EXPECT_EQ(message_type(back), message_type(m));
   }
 }
@@ -316,8 +320,8 @@ TEST(ProtocolVersion, Version1MessagesAreReadAndWrittenForVersion1Peers) {
 
 TEST(ProtocolVersion, EncodeRefusesUnsupportedVersions) {
   EXPECT_THROW(encode(HeartbeatMsg{}, 0), ProtocolError);
-  EXPECT_THROW(encode(HeartbeatMsg{}, 3), ProtocolError);
-  EXPECT_THROW(encode_jobs("r", "h", nullptr, {}, 3), ProtocolError);
+  EXPECT_THROW(encode(HeartbeatMsg{}, 4), ProtocolError);
+  EXPECT_THROW(encode_jobs("r", "h", nullptr, {}, 4), ProtocolError);
 }
 
 // ---- scenario hash --------------------------------------------------------------------------
@@ -339,7 +343,8 @@ TEST(ScenarioHash, Version2IsFnv1aOfTheCompactDumpAndVersion1KeepsTheOldBasis) {
   EXPECT_EQ(scenario_hash_for_protocol(s, 2), fnv1a64_hex(dump));
   EXPECT_EQ(scenario_hash_for_protocol(s, 1), fnv1a64_hex(dump, 1469598103934665603ULL));
   EXPECT_NE(scenario_hash_for_protocol(s, 1), scenario_hash_for_protocol(s, 2));
-  EXPECT_THROW(scenario_hash_for_protocol(s, 3), ProtocolError);
+  EXPECT_EQ(scenario_hash_for_protocol(s, 3), scenario_hash_for_protocol(s, 2));
+  EXPECT_THROW(scenario_hash_for_protocol(s, 4), ProtocolError);
 }
 
 }  // namespace

@@ -28,14 +28,15 @@ struct Outcome {
 Outcome decode_outcome(std::string_view payload) {
   Outcome out;
   gripfarm::Message message;
+  int version = 0;  // re-encoded in its own version: a hello's fields differ between versions
   try {
-    message = gripfarm::decode(payload);
+    message = gripfarm::decode(payload, gripfarm::kDefaultMaxMessageBytes, &version);
   } catch (const gripfarm::ProtocolError& e) {
     out.error = e.what();
     return out;
   }
   try {
-    out.wire = gripfarm::encode(message);
+    out.wire = gripfarm::encode(message, version);
   } catch (const gripfarm::ProtocolError&) {
     check(false, "decode accepted a message that encode refuses");
   }

@@ -63,9 +63,13 @@ class Worker {
   int run() {
     connect();
     auto backoff = options_.reconnect_initial;
-    while (!stop_) {
+    while (!stop_ && !exit_code_) {
       poll_once();
-      if (stop_) break;
+      if (stop_ || exit_code_) break;
+      if (finished_) {
+        idle_after_finished();
+        continue;
+      }
       const auto now = Clock::now();
       if (now - last_heard_ > heartbeat_ * liveness_) {
         // Paranoid Pirate worker: the coordinator went silent; drop its work and reconnect.
@@ -84,6 +88,7 @@ class Worker {
       if (heard_since_connect_) backoff = options_.reconnect_initial;
       if (now - last_sent_ >= heartbeat_) send(HeartbeatMsg{});
     }
+    if (exit_code_) return *exit_code_;  // refused, or finished: the coordinator forgot us
     if (socket_) send(ByeMsg{});
     return 0;
   }
@@ -107,7 +112,61 @@ class Worker {
     }
     last_heard_ = Clock::now();
     heard_since_connect_ = false;
-    send(HelloMsg{host_name(), static_cast<long long>(::getpid()), options_.slots});
+    send(hello());
+  }
+
+  HelloMsg hello() const {
+    HelloMsg h{host_name(), static_cast<long long>(::getpid()), options_.slots};
+    if (!options_.test_physics.empty()) h.build->physics = options_.test_physics;
+    return h;
+  }
+
+  /// After `finished`: calls again after the heartbeat period, doubling up to
+  /// finished_backoff_max, quietly, until a coordinator welcomes it (back to serving) or refuses
+  /// it. Each call waits liveness x heartbeat for an answer.
+  void idle_after_finished() {
+    auto backoff = heartbeat_;
+    while (!stop_ && !exit_code_) {
+      socket_.reset();
+      const auto until = Clock::now() + backoff;
+      while (!stop_ && Clock::now() < until)
+        std::this_thread::sleep_for(
+            std::min<Clock::duration>(until - Clock::now(), std::chrono::milliseconds(20)));
+      if (stop_) return;
+      backoff = std::min(backoff * 2, std::max(options_.finished_backoff_max, heartbeat_));
+      connect();
+      const auto answer_by = Clock::now() + heartbeat_ * liveness_;
+      while (!stop_ && Clock::now() < answer_by) {
+        std::vector<zmq::pollitem_t> items{{static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0}};
+        try {
+          zmq::poll(items, std::chrono::milliseconds(20));
+        } catch (const zmq::error_t& e) {
+          if (e.num() != EINTR) throw;
+        }
+        if (!(items[0].revents & ZMQ_POLLIN)) continue;
+        zmq::message_t part;
+        if (!socket_->recv(part, zmq::recv_flags::dontwait) || part.more()) continue;
+        Message m;
+        try {
+          m = decode(part.to_string_view(), max_message_bytes_);
+        } catch (const ProtocolError&) {
+          continue;
+        }
+        if (std::holds_alternative<FinishedMsg>(m)) break;  // still over: keep idling
+        if (const auto* w = std::get_if<WelcomeMsg>(&m)) {
+          log("a coordinator welcomed us again (run " + w->run_id + "); serving");
+          finished_ = false;
+          last_heard_ = Clock::now();
+          heard_since_connect_ = true;
+          handle(m);
+          return;
+        }
+        if (std::holds_alternative<RefusedMsg>(m)) {
+          handle(m);
+          return;
+        }
+      }
+    }
   }
 
   void send(const Message& message) { send_payload(encode(message)); }
@@ -207,7 +266,24 @@ class Worker {
     } else if (std::holds_alternative<ReconnectMsg>(message)) {
       log("coordinator does not know us; saying hello again");
       drop_all_work();
-      send(HelloMsg{host_name(), static_cast<long long>(::getpid()), options_.slots});
+      send(hello());
+    } else if (const auto* r = std::get_if<RefusedMsg>(&message)) {
+      log("refused by the coordinator: " + r->reason + "; exiting with status " +
+          std::to_string(kRefusedExitCode));
+      drop_all_work();
+      exit_code_ = kRefusedExitCode;
+    } else if (const auto* f = std::get_if<FinishedMsg>(&message)) {
+      drop_all_work();
+      if (options_.exit_when_finished) {
+        if (options_.verbose) log("run " + f->run_id + " finished; exiting");
+        exit_code_ = 0;
+      } else if (!finished_) {
+        log("run " + f->run_id + " finished; idling (calling again after " +
+            std::to_string(heartbeat_.count()) + " ms, doubling up to " +
+            std::to_string(std::max(options_.finished_backoff_max, heartbeat_).count()) +
+            " ms, without logging)");
+      }
+      finished_ = !options_.exit_when_finished;
     } else if (!std::holds_alternative<HeartbeatMsg>(message)) {
       log("dropped message: unexpected type " + message_type(message));
     }
@@ -419,6 +495,8 @@ class Worker {
   std::size_t max_message_bytes_{kDefaultMaxMessageBytes};
   Clock::time_point last_heard_{}, last_sent_{};
   bool heard_since_connect_{false};
+  bool finished_{false};          ///< the coordinator said the run is over: idle
+  std::optional<int> exit_code_;  ///< set when the worker must return (refused, finished)
 };
 
 }  // namespace

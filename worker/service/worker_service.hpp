@@ -25,10 +25,18 @@ struct WorkerOptions {
   std::chrono::milliseconds reconnect_max{8000};
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
   bool verbose{false};
+  /// On `finished` (the run is over): return 0 at once (gripfarm run's local workers, SLURM)
+  /// instead of idling: one log line, then a hello after the heartbeat period, doubling up to
+  /// finished_backoff_max, without logging, until a coordinator welcomes it again.
+  bool exit_when_finished{false};
+  std::chrono::milliseconds finished_backoff_max{std::chrono::minutes(5)};
+  /// Test only: the physics id the hello announces instead of this build's (docs/protocol.md).
+  std::string test_physics;
 };
 
-/// Serves jobs until `stop` turns true (then says bye and returns 0). Throws std::runtime_error
-/// for an unusable endpoint or option.
+/// Serves jobs until `stop` turns true (then says bye and returns 0), the coordinator refuses it
+/// (returns kRefusedExitCode) or, with exit_when_finished, the run is finished (returns 0).
+/// Throws std::runtime_error for an unusable endpoint or option.
 int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop);
 
 }  // namespace gripfarm
