@@ -1080,6 +1080,8 @@ class Coordinator::Impl {
       if (finished_) send_to(id, FinishedMsg{run_id_});
       remove_worker(id, state);
     }
+    // Closing the socket with linger 0 would discard `finished` messages not yet on the wire.
+    if (finished_ && !ids.empty()) router_.set(zmq::sockopt::linger, 200);
     write_status();
     if (!finished_ || options_.finished_linger_s <= 0) return;
     const auto until =

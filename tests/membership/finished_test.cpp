@@ -116,5 +116,19 @@ TEST(Finished, ARealCoordinatorTellsItsWorkersAndTheyStayQuietAfterItIsGone) {
   EXPECT_EQ(read_json(dir.path("run/status.json"))["state"], "finished");
 }
 
+TEST(Finished, GripfarmRunTellsARemoteWorkerBeforeItExits) {
+  TempDir dir;
+  write_file(dir.path("s.json"), slow_scenario(6, 6, 0.005).dump());
+  FarmProcess run({"run", "--scenario", dir.path("s.json"), "--workers", "0", "--run-dir",
+                   dir.path("run"), "--heartbeat-ms", "100", "--quiet"});
+  const std::string endpoint = wait_for_endpoint(run);
+  ASSERT_FALSE(endpoint.empty()) << run.all_output();
+  FarmProcess worker({"worker", "--connect", endpoint, "--exit-when-finished", "--verbose"});
+  ASSERT_EQ(run.wait_exit(60s), std::optional<int>(0)) << run.all_output();
+  // `run` does not linger: the message must still have left before its socket closed.
+  EXPECT_EQ(worker.wait_exit(10s), std::optional<int>(0)) << worker.all_output();
+  EXPECT_EQ(worker.count_lines("run [0-9a-f]+ finished; exiting"), 1u) << worker.all_output();
+}
+
 }  // namespace
 }  // namespace gripfarm::test
