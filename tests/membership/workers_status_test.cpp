@@ -164,6 +164,29 @@ TEST(Status, AFinishedRunSaysSoAndItsWorkersCountsAddUpToTheJournal) {
   EXPECT_EQ(none.exit_code, 1);
 }
 
+TEST(Status, AKilledCoordinatorsRunDirReadsNotRunning) {
+  TempDir dir;
+  write_file(dir.path("s.json"), slow_scenario(6, 100000, 0.01).dump());
+  FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
+                           "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--quiet"});
+  ASSERT_FALSE(wait_for_endpoint(coordinator).empty()) << coordinator.all_output();
+  ASSERT_TRUE(eventually(
+      [&] {
+        return run_gripfarm({"status", dir.path("run")}).exit_code == 0;
+      },
+      10s));
+  coordinator.signal(SIGKILL);
+  ASSERT_EQ(coordinator.wait_exit(10s), std::optional<int>(128 + SIGKILL));
+  // status.json still says "running": the pid that wrote it is gone.
+  EXPECT_EQ(read_json(dir.path("run/status.json"))["state"], "running");
+  const auto s = run_gripfarm({"status", dir.path("run")});
+  EXPECT_EQ(s.exit_code, 1) << s.out;
+  EXPECT_NE(s.out.find("not running (status.json last written"), std::string::npos) << s.out;
+  EXPECT_NE(s.out.find("coordinator pid " + std::to_string(coordinator.pid()) + " is gone"),
+            std::string::npos)
+      << s.out;
+}
+
 TEST(Status, BadTargetsAreUsageErrors) {
   TempDir dir;
   EXPECT_EQ(run_gripfarm({"status", dir.path("nothing-here")}).exit_code, 2);
