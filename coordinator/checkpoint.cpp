@@ -47,6 +47,10 @@ void write_checkpoint(const std::string& path, const CheckpointState& state,
     w.put_int(attempts);
   }
   w.put_string(state.optimizer_state);
+  w.put_int(state.simulated);
+  w.put(state.earlier_sessions_s);
+  w.put(state.session_start_t);
+  w.put(state.session_s);
   std::string out(kMagic);
   out += std::to_string(kCheckpointFormat);
   out += '\n';
@@ -79,8 +83,9 @@ bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCach
   std::string_view rest = sealed.substr(kMagic.size());
   try {
     const std::size_t eol = rest.find('\n');
+    const std::string format(rest.substr(0, std::min(eol, rest.size())));
     if (eol == std::string_view::npos ||
-        std::string(rest.substr(0, eol)) != std::to_string(kCheckpointFormat)) {
+        (format != "1" && format != std::to_string(kCheckpointFormat))) {
       throw std::runtime_error("checkpoint format " +
                                std::string(rest.substr(0, std::min<std::size_t>(eol, 8))) +
                                ", this gripfarm reads format " + std::to_string(kCheckpointFormat));
@@ -112,6 +117,12 @@ bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCach
       state.crash_attempts[std::move(key)] = static_cast<int>(r.get_int());
     }
     state.optimizer_state = r.get_string();
+    if (format != "1") {
+      state.simulated = r.get_int();
+      state.earlier_sessions_s = r.get_double();
+      state.session_start_t = r.get_double();
+      state.session_s = r.get_double();
+    }
     r.finish();
     cache.read(rest);
     if (!rest.empty()) throw std::runtime_error("trailing data after the cache");

@@ -14,7 +14,9 @@
 
 namespace gripfarm {
 
-inline constexpr int kCheckpointFormat = 1;
+/// Format 2 added the run's figures across sessions; format 1 checkpoints are read too (those
+/// figures then start at 0).
+inline constexpr int kCheckpointFormat = 2;
 
 struct CheckpointState {
   std::string run_id;
@@ -23,6 +25,11 @@ struct CheckpointState {
   std::uint64_t next_job_id{1};
   long long told{0}, timeouts{0}, crashes{0}, lost{0}, unique_designs{0};
   std::string optimizer_state;  ///< Optimizer::checkpoint() text
+  /// The run's figures across sessions (docs/journal.md, "Figures across resumes"): final results
+  /// computed by workers so far, the wall time of the sessions before the checkpoint's own, and
+  /// that session's start (unix seconds, its journal start line's `t`) and time so far.
+  long long simulated{0};
+  double earlier_sessions_s{0}, session_start_t{-1}, session_s{0};
   /// Jobs dispatched at the offset without a final result: their results may follow in the journal.
   std::unordered_map<std::uint64_t, GeneKey> open_jobs;
   /// Crash attempts of designs without a final result (the crash limit survives a resume).

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <random>
@@ -145,6 +146,7 @@ class Coordinator::Impl {
         replay = JournalReplay{};
         read_options.offset = 0;
         told_ = timeouts_ = crashes_ = lost_ = unique_designs_ = 0;
+        checkpoint_figures_ = CheckpointState{};
         cache_.clear();
         optimizer_ = make_optimizer(scenario_.ga, scenario_.bounds, scenario_.seed);
       }
@@ -152,6 +154,7 @@ class Coordinator::Impl {
       if (run_id_.empty()) run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
       unique_designs_ += replay.results;
       replay_crashes_ = std::move(replay.crash_attempts);
+      add_earlier_sessions(replay, restored);
       log("resuming run " + run_id_ + ": " +
           (restored ? "checkpoint at journal byte " + std::to_string(read_options.offset) + " (" +
                           std::to_string(optimizer_->history().size()) + " generations), "
@@ -165,23 +168,38 @@ class Coordinator::Impl {
       run_id_ = random_run_id();
     }
     next_job_id_ = std::max(next_job_id_, replay.max_job_id + 1);
-    journal_ = std::make_unique<Journal>(paths_.journal(), replay.valid_bytes);
-    journal_->append(
-        Journal::start_line(run_id_, hash_, snapshot_crc, scenario_.seed, options_.resume));
-    journal_->sync();
-    history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
-    // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
-    if (replay.repaired_lines > 0 || checkpoint_ignored) write_checkpoint_now();
     // A restored optimiser may wait for individuals it asked before the checkpoint.
     if (restored) {
       for (Individual& ind : optimizer_->outstanding()) submit(std::move(ind));
     }
+    // A finished run is left as it is: nothing appended, result.json and history untouched
+    // (unless a repair skipped damage: its checkpoint must then be written past it).
+    const bool repaired = replay.repaired_lines > 0 || checkpoint_ignored;
+    if (options_.resume && !repaired && finished_before()) return;
+    journal_ = std::make_unique<Journal>(paths_.journal(), replay.valid_bytes);
+    const std::string start =
+        Journal::start_line(run_id_, hash_, snapshot_crc, scenario_.seed, options_.resume);
+    session_start_ = Clock::now();
+    session_start_t_ = Journal::now_t();
+    journal_->append(start);
+    journal_->sync();
+    history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
+    // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
+    if (repaired) write_checkpoint_now();
   }
+
+  bool already_finished() const { return already_finished_; }
 
   std::string endpoint() const { return endpoint_; }
   std::size_t workers_alive() const { return workers_.size(); }
 
   RunOutcome run(const std::atomic<bool>& stop, const std::function<void()>& on_tick) {
+    if (already_finished_) {
+      log("run " + run_id_ + " in " + paths_.dir + " already finished (" + std::to_string(told_) +
+          " evaluations, best " + format(optimizer_->best_fitness()) +
+          "); nothing to do, its result is " + paths_.result() + " (unchanged)");
+      return RunOutcome{true, finished_result_};
+    }
     start_ = Clock::now();
     auto last_tick = start_;
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
@@ -246,6 +264,47 @@ class Coordinator::Impl {
     scenario_bytes_ = scenario_.source.dump().size() + std::string_view(R"(,"scenario":)").size();
   }
 
+  // ---- figures across sessions (docs/journal.md, "Figures across resumes") -----------------
+
+  /// Folds what the checkpoint and the journal tail say about earlier sessions into the run's
+  /// figures: results simulated, and each session's wall time from its start line to its last
+  /// line with a time (a session that ended normally checkpointed its whole time).
+  void add_earlier_sessions(const JournalReplay& replay, bool restored) {
+    earlier_simulated_ = checkpoint_figures_.simulated + replay.simulated;
+    const auto span = [](double from, double to) {
+      return from >= 0 && to >= from ? to - from : 0.0;
+    };
+    double checkpointed_session = restored ? checkpoint_figures_.session_s : 0.0;
+    std::size_t i = 0;
+    if (!replay.sessions.empty() && replay.sessions[0].start_t < 0) {  // continues the checkpoint's
+      checkpointed_session =
+          std::max(checkpointed_session,
+                   span(checkpoint_figures_.session_start_t, replay.sessions[0].last_t));
+      i = 1;
+    }
+    earlier_sessions_s_ = checkpoint_figures_.earlier_sessions_s + checkpointed_session;
+    for (; i < replay.sessions.size(); ++i)
+      earlier_sessions_s_ += span(replay.sessions[i].start_t, replay.sessions[i].last_t);
+  }
+
+  double session_s() const {
+    return journal_ ? std::chrono::duration<double>(Clock::now() - session_start_).count() : 0.0;
+  }
+
+  /// Whether the resumed run had already finished: result.json of this run exists and the journal
+  /// (and checkpoint) answer every design the optimiser asks for until it is done.
+  bool finished_before() {
+    std::ifstream in(paths_.result());
+    if (!in) return false;
+    const nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
+    if (!doc.is_object() || doc.value("run_id", std::string()) != run_id_) return false;
+    refill();
+    if (!optimizer_->done() || !queue_.empty()) return false;
+    already_finished_ = true;
+    finished_result_ = doc;
+    return true;
+  }
+
   // ---- checkpoints (coordinator/checkpoint.hpp) -------------------------------------------
 
   /// Restores the run dir's checkpoint, if any, and points `read_options` past what it covers.
@@ -278,6 +337,10 @@ class Coordinator::Impl {
     crashes_ = state.crashes;
     lost_ = state.lost;
     unique_designs_ = state.unique_designs;
+    checkpoint_figures_.simulated = state.simulated;
+    checkpoint_figures_.earlier_sessions_s = state.earlier_sessions_s;
+    checkpoint_figures_.session_start_t = state.session_start_t;
+    checkpoint_figures_.session_s = state.session_s;
     next_job_id_ = state.next_job_id;
     replay.open_jobs = std::move(state.open_jobs);
     replay.crash_attempts = std::move(state.crash_attempts);
@@ -317,6 +380,10 @@ class Coordinator::Impl {
     state.crashes = crashes_;
     state.lost = lost_;
     state.unique_designs = unique_designs_;
+    state.simulated = earlier_simulated_ + simulated_;
+    state.earlier_sessions_s = earlier_sessions_s_;
+    state.session_start_t = session_start_t_;
+    state.session_s = session_s();
     StateWriter out;
     optimizer_->checkpoint(out);
     state.optimizer_state = out.text();
@@ -465,13 +532,14 @@ class Coordinator::Impl {
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},
         {"evaluations", told_},
-        {"simulated", simulated_},
+        {"simulated", earlier_simulated_ + simulated_},
         {"unique_designs", unique_designs_},
         {"timeouts", timeouts_},
         {"crashes", crashes_},
         {"lost", lost_},
         {"resumed", options_.resume},
-        {"wall_time_s", std::chrono::duration<double>(Clock::now() - start_).count()},
+        {"wall_time_s", earlier_sessions_s_ + session_s()},
+        {"this_session", {{"simulated", simulated_}, {"wall_time_s", session_s()}}},
         {"stop_reason", optimizer_->stop_reason()},
     };
     if (scenario_.is_gripper()) {
@@ -979,6 +1047,14 @@ class Coordinator::Impl {
 
   double eval_time_s_{-1};
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};
+  /// The run's figures before this session (docs/journal.md, "Figures across resumes").
+  CheckpointState checkpoint_figures_;  ///< only its simulated / session fields are used
+  long long earlier_simulated_{0};
+  double earlier_sessions_s_{0};
+  Clock::time_point session_start_{Clock::now()};  ///< when this session's start line was written
+  double session_start_t_{-1};
+  bool already_finished_{false};
+  nlohmann::json finished_result_;
   std::size_t generations_written_{0};
   std::uint64_t message_serial_{0};
   std::uint64_t incarnations_{0};
@@ -1002,5 +1078,7 @@ RunOutcome Coordinator::run(const std::atomic<bool>& stop, const std::function<v
 }
 
 std::size_t Coordinator::workers_alive() const { return impl_->workers_alive(); }
+
+bool Coordinator::already_finished() const { return impl_->already_finished(); }
 
 }  // namespace gripfarm

@@ -80,6 +80,10 @@ class Coordinator {
   /// Workers currently alive.
   std::size_t workers_alive() const;
 
+  /// A resume of a run that had finished (its result.json is of this run and the journal answers
+  /// every design): run() then only says so, and nothing in the run dir is written.
+  bool already_finished() const;
+
  private:
   class Impl;
   std::unique_ptr<Impl> impl_;

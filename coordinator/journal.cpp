@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <system_error>
@@ -74,6 +76,15 @@ ResultEntry result_entry(const nlohmann::json& e) {
   out.job_id = r.job_id;
   out.result = CachedResult::of(r.result);
   return out;
+}
+
+/// A line's optional time `t` (unix seconds), -1 when absent (journals before it).
+double line_time(const nlohmann::json& line) {
+  const auto t = line.find("t");
+  if (t == line.end()) return -1;
+  const double v = t->get<double>();
+  if (!std::isfinite(v) || v < 0) throw std::invalid_argument("t: not a time");
+  return v;
 }
 
 [[noreturn]] void refuse(const std::string& where, const std::string& what) {
@@ -151,6 +162,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
           replay.run_id = j.at("run_id").get<std::string>();
           replay.scenario_crc = j.at("scenario_crc").get<std::string>();
         }
+        const double t = line_time(j);
+        replay.sessions.push_back(JournalReplay::Session{t, t});
       } else if (type == "dispatch") {
         ++replay.dispatch_lines;
         for (const auto& job : j.value("jobs", nlohmann::json::array())) {
@@ -165,6 +178,10 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         ++replay.result_lines;
         std::vector<ResultEntry> entries;
         for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
+        if (const double t = line_time(j); t >= 0) {
+          if (replay.sessions.empty()) replay.sessions.emplace_back();
+          replay.sessions.back().last_t = std::max(replay.sessions.back().last_t, t);
+        }
         for (const auto& e : entries) {  // the whole line was read: apply it
           const auto open = replay.open_jobs.find(e.job_id);
           if (open == replay.open_jobs.end()) {
@@ -179,6 +196,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
             continue;
           }
           if (e.final) {
+            if (!(e.result.penalised && e.result.reason == Reason::kLost)) ++replay.simulated;
             if (cache.insert(open->second, e.result))
               ++replay.results;  // the first final result wins, as live
             replay.crash_attempts.erase(open->second);
@@ -275,6 +293,13 @@ std::string Journal::seal(std::string body) {
   return body;
 }
 
+double Journal::now_t() {
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count();
+  return static_cast<double>(ms) / 1000.0;
+}
+
 std::string Journal::start_line(const std::string& run_id, const std::string& scenario_hash,
                                 const std::string& scenario_crc, std::uint64_t seed, bool resumed) {
   std::string text = nlohmann::json{
@@ -285,8 +310,8 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
       {"scenario_crc", scenario_crc},
       {"seed", seed},
       {"resumed", resumed},
-      {"pid",
-       ::getpid()}}.dump();
+      {"pid", ::getpid()},
+      {"t", now_t()}}.dump();
   text.pop_back();  // the closing brace: seal() adds it after the checksum
   return seal(std::move(text));
 }
@@ -321,6 +346,8 @@ std::string Journal::dispatch_line(const std::string& worker, const std::vector<
 std::string Journal::result_line(const std::string& worker, const std::vector<Result>& results) {
   std::string line = R"({"type":"result","worker":)";
   line += nlohmann::json(worker).dump();
+  line += R"(,"t":)";
+  line += json_number_text(now_t());
   line += R"(,"results":[)";
   bool first = true;
   for (const Result& r : results) {

@@ -47,6 +47,16 @@ struct JournalReplay {
   long long result_lines{0};
   long long results{0};         ///< final results that entered the cache (designs not in it yet)
   long long repaired_lines{0};  ///< damaged lines skipped under repair
+  /// Final results computed by workers (every final result but "lost"), as result.json's
+  /// `simulated` counts them.
+  long long simulated{0};
+  /// One per coordinator session met, from the line times `t` (unix seconds; -1 when unknown):
+  /// the first one has start_t -1 when it began before the offset (the checkpoint's session).
+  struct Session {
+    double start_t{-1};
+    double last_t{-1};
+  };
+  std::vector<Session> sessions;
   bool torn_last_line{false};
   std::uint64_t valid_bytes{0};  ///< length up to the last complete line
 };
@@ -98,6 +108,9 @@ class Journal {
 
   /// `body` (a JSON object without its closing brace) with its checksum field and "}\n".
   static std::string seal(std::string body);
+
+  /// The wall-clock time a line records (`t`): unix seconds, to the millisecond.
+  static double now_t();
 
  private:
   int fd_{-1};

@@ -160,10 +160,13 @@ class FarmDamage : public ::testing::Test {
     EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
     EXPECT_GE(actual.at("simulated").get<long long>(), resimulated_at_least)
         << repaired.all_output();
-    // The repair left a checkpoint past the damage: the next resume neither refuses nor simulates.
+    // The repair left a checkpoint past the damage: the next resume neither refuses nor simulates
+    // (the run is finished: result.json stays as it is).
+    const std::string result = read_file(run + "/result.json");
     FarmProcess again({"run", "--resume", run, "--workers", "1", "--quiet"});
     ASSERT_EQ(again.wait_exit(60s), std::optional<int>(0)) << again.all_output();
-    EXPECT_EQ(read_json(run + "/result.json").at("simulated").get<long long>(), 0);
+    EXPECT_EQ(again.count_lines("already finished"), 1u) << again.all_output();
+    EXPECT_EQ(read_file(run + "/result.json"), result);
   }
   static TempDir* dir_;
 };
@@ -174,9 +177,8 @@ TEST_F(FarmDamage, AnUntouchedFinishedRunResumesWithoutSimulatingAnything) {
   const std::string run = copy_of_reference("untouched");
   FarmProcess resumed({"run", "--resume", run, "--workers", "1", "--quiet"});
   ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
-  EXPECT_EQ(read_json(run + "/result.json").at("simulated").get<long long>(), 0);
-  EXPECT_EQ(read_json(run + "/result.json").at("best_fitness"),
-            read_json(dir_->path("ref/result.json")).at("best_fitness"));
+  EXPECT_EQ(resumed.count_lines("already finished"), 1u) << resumed.all_output();
+  EXPECT_EQ(read_file(run + "/result.json"), read_file(dir_->path("ref/result.json")));
 }
 
 /// A copy of the reference run whose journal has one bit flipped in a digit `shift` characters
@@ -257,10 +259,12 @@ TEST_F(FarmDamage, ACheckpointedRunResumesFromItsCheckpointAndADamagedOneIsRefus
   const std::string checkpoint = dir_->path("ck/checkpoint.bin");
   ASSERT_TRUE(std::filesystem::exists(checkpoint));
   {
+    const std::string result = read_file(dir_->path("ck/result.json"));
     FarmProcess resumed({"run", "--resume", dir_->path("ck"), "--workers", "1"});
     ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
     EXPECT_GE(resumed.count_lines("checkpoint at journal byte"), 1u) << resumed.all_output();
-    EXPECT_EQ(read_json(dir_->path("ck/result.json")).at("simulated").get<long long>(), 0);
+    EXPECT_EQ(resumed.count_lines("already finished"), 1u) << resumed.all_output();
+    EXPECT_EQ(read_file(dir_->path("ck/result.json")), result);
   }
   const auto size = std::filesystem::file_size(checkpoint);
   flip_low_bit(checkpoint, static_cast<std::size_t>(size / 2));
