@@ -17,6 +17,7 @@ struct CoordinatorArgs {
   CoordinatorOptions options;
   int heartbeat_ms{1000};
   bool quiet{false};
+  std::string endpoint_file;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
@@ -27,6 +28,7 @@ int run_coordinator(CoordinatorArgs& args) {
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
   Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
+  write_endpoint_file(args.endpoint_file, coordinator);
   const RunOutcome outcome = coordinator.run(g_stop_requested);
   return outcome.finished ? 0 : stopped_exit_code();
 }
@@ -84,6 +86,7 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_flag("--resume", args->options.resume, "Continue the run in --run-dir from its journal");
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  add_endpoint_file_option(cmd, args->endpoint_file);
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_coordinator(*args); });
 }

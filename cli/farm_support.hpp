@@ -10,6 +10,10 @@
 
 #include "common/scenario.hpp"
 
+namespace gripfarm {
+class Coordinator;
+}
+
 namespace gripfarm::cli {
 
 /// Smallest --max-message-bytes accepted: every fixed-size message and a result with typical
@@ -33,6 +37,12 @@ int stopped_exit_code();
 Scenario scenario_for_run(const std::string& scenario_path,
                           const std::vector<std::string>& overrides, const std::string& run_dir,
                           bool resume);
+
+/// `--endpoint-file FILE`: where the coordinator writes the endpoint it bound (port resolved).
+void add_endpoint_file_option(CLI::App* cmd, std::string& path);
+/// Writes `coordinator`'s endpoint and a newline to `path` atomically once it listens; nothing
+/// when `path` is empty or the run had already finished. Throws std::runtime_error naming it.
+void write_endpoint_file(const std::string& path, const Coordinator& coordinator);
 
 void register_worker_command(CLI::App& app, int& exit_code);
 void register_coordinator_command(CLI::App& app, int& exit_code);

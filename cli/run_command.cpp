@@ -38,6 +38,7 @@ struct RunArgs {
   int heartbeat_ms{1000};
   int max_worker_restarts{16};
   bool quiet{false};
+  std::string endpoint_file;
 };
 
 /// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
@@ -276,6 +277,7 @@ int run_local(RunArgs& args) {
   auto coordinator =
       std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
   workers.release(coordinator->endpoint());
+  write_endpoint_file(args.endpoint_file, *coordinator);
   // Every local worker gone for good and no remote one either: stop (resumable) instead of
   // waiting for ever. The coordinator counts a worker until it notices the loss.
   bool exhausted = false;
@@ -329,6 +331,7 @@ void register_run_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  add_endpoint_file_option(cmd, args->endpoint_file);
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_local(*args); });
 }

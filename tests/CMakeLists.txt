@@ -26,3 +26,6 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
 endif()
 add_subdirectory(python_worker)
 target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
+gripfarm_test_suite(deploy_tests deploy integration nlohmann_json::nlohmann_json)  # run-dir figures, --endpoint-file
+target_include_directories(deploy_tests PRIVATE ${PROJECT_SOURCE_DIR})
+add_subdirectory(deploy)  # the SLURM, systemd and install scripts, tested for real
