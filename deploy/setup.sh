@@ -7,6 +7,9 @@ packages=(
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
   python3-zmq
+  # tests/deploy: a real single-node SLURM, systemd-analyze for the units, strace for their
+  # system call filter
+  slurmctld slurmd slurm-client systemd strace
 )
 packages+=("$@")  # more packages: deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's
 missing=()
