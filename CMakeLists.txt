@@ -46,6 +46,7 @@ add_subdirectory(common)
 add_subdirectory(worker)
 add_subdirectory(coordinator)
 add_subdirectory(cli)
+include(deploy/install.cmake)  # cmake --install: binary, scenarios, units, SLURM script, docs
 
 if(GRIPFARM_BUILD_TESTS)
   enable_testing()

@@ -13,7 +13,7 @@
    systemd-analyze lists them) and every socket is of an allowed address family.
 
 Usage: systemd_test.py GRIPFARM_BINARY SOURCE_DIR. Exit 77 (skipped) without systemd-analyze
-(Debian package systemd) or, for part 3 only, without strace.
+(Debian package systemd); part 3 only is skipped without strace or for a sanitized build.
 """
 
 import json
@@ -166,6 +166,11 @@ def checks(tmp):
           "the coordinator unit passes its extra arguments on")
     coordinator_cmd += ["--endpoint-file", endpoint_file]
     strace = shutil.which("strace")
+    # A sanitized build (deploy/test-sanitizers.sh) cannot run under strace: LeakSanitizer
+    # ptraces the process itself at exit.
+    sanitized = b"__asan_init" in open(GRIPFARM, "rb").read()
+    if sanitized:
+        strace = None
     trace_c = os.path.join(tmp, "coordinator.trace")
     trace_w = os.path.join(tmp, "worker.trace")
     tracer = (lambda out: [strace, "-f", "-qq", "-o", out]) if strace else (lambda out: [])
@@ -211,7 +216,8 @@ def checks(tmp):
 
     # 3. System calls and address families against the units' filter.
     if not strace:
-        print("SKIPPED: strace not found (Debian package strace): system calls not checked")
+        print("SKIPPED: " + ("a sanitized build cannot run under strace" if sanitized else
+                             "strace not found (Debian package strace)") + ": system calls not checked")
         return 1 if failures else 0
     allowed = set(group_calls("@system-service")) - set(group_calls("@privileged"))
     for role in units:
