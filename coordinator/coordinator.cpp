@@ -516,6 +516,7 @@ class Coordinator::Impl {
     for (std::size_t i = 0; i < best.size() && i < names.size(); ++i) genes[names[i]] = best[i];
     const CachedResult* hit = cache_.find(gene_key(best));
     const double fitness = optimizer_->best_fitness();
+    const double session = session_s();
     nlohmann::json doc{
         {"run_id", run_id_},
         {"scenario", scenario_.name},
@@ -538,8 +539,8 @@ class Coordinator::Impl {
         {"crashes", crashes_},
         {"lost", lost_},
         {"resumed", options_.resume},
-        {"wall_time_s", earlier_sessions_s_ + session_s()},
-        {"this_session", {{"simulated", simulated_}, {"wall_time_s", session_s()}}},
+        {"wall_time_s", earlier_sessions_s_ + session},
+        {"this_session", {{"simulated", simulated_}, {"wall_time_s", session}}},
         {"stop_reason", optimizer_->stop_reason()},
     };
     if (scenario_.is_gripper()) {

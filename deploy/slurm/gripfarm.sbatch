@@ -74,6 +74,7 @@ if [[ -s $RUN_DIR/journal.jsonl ]]; then RESUME=(--resume); fi
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/gripfarm-$SLURM_JOB_ID.XXXXXX")
 COORDINATOR=
 WORKERS=
+# shellcheck disable=SC2317  # called by the EXIT trap
 cleanup() { rm -rf "$WORK"; }
 trap cleanup EXIT
 # scancel / the time limit: SLURM sends SIGTERM to every process of the job; the coordinator then
@@ -112,12 +113,17 @@ ENDPOINT=${ENDPOINT/\/\/0.0.0.0:/\/\/$HEAD:}
 ENDPOINT=${ENDPOINT/\/\/\[::\]:/\/\/$HEAD:}
 
 # One worker per node with every CPU the job has there (--whole); they retry until the
-# coordinator answers and reconnect if it restarts.
+# coordinator answers and reconnect if it restarts. A gripfarm whose worker can exit when told
+# the run is finished is asked to (the step then ends by itself).
+WORKER_EXIT=()
+if "$GRIPFARM" worker --help 2>/dev/null | grep -q -- --exit-when-finished; then
+  WORKER_EXIT=(--exit-when-finished)
+fi
 # shellcheck disable=SC2016,SC2086
 srun --overlap --whole --nodes="$NODES" --ntasks-per-node=1 --kill-on-bad-exit=0 \
   --job-name=gripfarm-workers \
   bash -c 'exec "$0" worker --connect "$1" --slots "${2:-$SLURM_CPUS_ON_NODE}" "${@:3}"' \
-  "$GRIPFARM" "$ENDPOINT" "$SLOTS" ${GRIPFARM_WORKER_ARGS:-} &
+  "$GRIPFARM" "$ENDPOINT" "$SLOTS" "${WORKER_EXIT[@]}" ${GRIPFARM_WORKER_ARGS:-} &
 WORKERS=$!
 
 STATUS=0
