@@ -98,12 +98,12 @@ for ((i = 0; i < 300; ++i)); do
 done
 [[ $(sinfo --noheader --format=%T 2>/dev/null) == idle ]] || fail "the node did not become idle in 30 s"
 
-# An analytic scenario whose evaluations sleep (mean 8 ms): a job lasts a few seconds on one
+# An analytic scenario whose evaluations sleep (mean 10 ms): a job lasts a few seconds on one
 # slot, long enough for two jobs to overlap.
 cat >"$T/s.json" <<'EOF'
 {"name": "slurm-test", "objective": "synthetic", "dimension": 4, "seed": 11, "timeout_s": 5,
- "synthetic": {"function": "sphere", "mean_sleep_s": 0.008, "distribution": "exponential"},
- "ga": {"population_size": 12, "generations": 16, "fitness_limit": -1, "stall_generations": 1000}}
+ "synthetic": {"function": "sphere", "mean_sleep_s": 0.01, "distribution": "exponential"},
+ "ga": {"population_size": 12, "generations": 20, "fitness_limit": -1, "stall_generations": 1000}}
 EOF
 
 # Submits the script (from $T: relative paths as a user would) and prints the job id.
