@@ -5,6 +5,7 @@
 #include <chrono>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -78,8 +79,13 @@ TEST(RunFigures, SimulatedAndWallTimeCoverBothSessionsOfASigkilledRun) {
   EXPECT_EQ(this_session, sessions[1]);
   EXPECT_GT(this_session, 0) << "the kill came before the end: the resume had work left";
   EXPECT_EQ(simulated, first_simulated + this_session);
-  // No design was simulated twice (no eviction, nothing lost): every unique design once.
+  // No design was simulated twice (no eviction, nothing lost): every unique design once, and
+  // every design the journal dispatched (in either session) has been simulated.
   EXPECT_EQ(simulated, result.at("unique_designs").get<long long>());
+  std::set<std::string> dispatched;
+  for (const auto& line : read_journal_lines(dir.path("run/journal.jsonl")))
+    if (line.value("type", "") == "dispatch") dispatched.insert(line.at("genes").dump());
+  EXPECT_EQ(simulated, static_cast<long long>(dispatched.size()));
 
   // Wall time: each session from its start line to its last journal line (the live one to the
   // end): at least the killed session's clock at its last generation plus the resumed one, at
