@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -19,6 +20,14 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+/// Every line of a JSON Lines file, parsed as it is.
+std::vector<nlohmann::json> json_lines(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(read_file(path));
+  for (std::string line; std::getline(in, line);) out.push_back(nlohmann::json::parse(line));
+  return out;
 }
 
 /// Final results computed by workers (not "lost") per coordinator session, from the journal.
@@ -56,12 +65,20 @@ TEST(RunFigures, SimulatedAndWallTimeCoverBothSessionsOfASigkilledRun) {
   TempDir dir;
   const double first_s = first_session_stopped_by(dir, SIGKILL);
   ASSERT_GT(first_s, 0);
-  // The killed session's own clock at its last generation line: its journal span is longer.
-  std::string history = read_file(dir.path("run/history.jsonl"));
-  ASSERT_FALSE(history.empty());
-  history.pop_back();
-  const double first_history_s =
-      nlohmann::json::parse(history.substr(history.rfind('\n') + 1)).at("elapsed_s").get<double>();
+  // The killed session's own clock at its last-but-one generation line: the results of the
+  // generation after it were journaled later, so the session's journal span is at least that.
+  std::vector<double> elapsed;
+  for (const auto& line : json_lines(dir.path("run/history.jsonl")))
+    elapsed.push_back(line.at("elapsed_s").get<double>());
+  ASSERT_GE(elapsed.size(), 2u);
+  const double first_history_s = elapsed[elapsed.size() - 2];
+  // The killed session's journal span: from its start line to its last result line.
+  double first_start_t = -1, first_last_t = -1;
+  for (const auto& line : json_lines(dir.path("run/journal.jsonl"))) {
+    if (line.contains("t") && first_start_t < 0) first_start_t = line.at("t").get<double>();
+    if (line.contains("t")) first_last_t = line.at("t").get<double>();
+  }
+  ASSERT_GE(first_last_t, first_start_t);
   const long long first_simulated = simulated_per_session(dir.path("run/journal.jsonl")).at(0);
   ASSERT_GT(first_simulated, 0);
 
@@ -92,6 +109,7 @@ TEST(RunFigures, SimulatedAndWallTimeCoverBothSessionsOfASigkilledRun) {
   // most both processes' lifetimes (line times are to the millisecond).
   const double wall = result.at("wall_time_s").get<double>();
   const double this_wall = result.at("this_session").at("wall_time_s").get<double>();
+  EXPECT_NEAR(wall - this_wall, first_last_t - first_start_t, 1e-6) << result.dump();
   EXPECT_GE(wall, first_history_s + this_wall - 0.002) << result.dump();
   EXPECT_LE(wall, first_s + second_s + 0.002) << result.dump();
   EXPECT_LE(this_wall, second_s);
