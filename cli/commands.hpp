@@ -9,5 +9,7 @@ namespace gripfarm::cli {
 void register_eval_command(CLI::App& app, int& exit_code);
 /// `gripfarm worker`, `gripfarm coordinator` and `gripfarm run`: the evaluation farm.
 void register_farm_commands(CLI::App& app, int& exit_code);
+/// `gripfarm report RUN_DIR`: the run report and build sheet.
+void register_report_command(CLI::App& app, int& exit_code);
 
 }  // namespace gripfarm::cli

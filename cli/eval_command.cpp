@@ -16,6 +16,8 @@
 #include <system_error>
 
 #include "cli/commands.hpp"
+#include "cli/report/gripper_drawing.hpp"
+#include "coordinator/run_record.hpp"
 #include "common/scenario.hpp"
 #include "worker/evaluate.hpp"
 #include "worker/simulate.hpp"
@@ -29,6 +31,7 @@ struct EvalArgs {
   std::string genes_csv;
   std::vector<std::string> overrides;
   std::string trace_path;
+  std::string svg_path;  ///< --svg: the design drawn at its final state (docs/report.md)
   int trace_every{10};
   double timeout_s{0};  ///< --timeout; 0: the scenario's timeout_s
 };
@@ -222,18 +225,32 @@ int run_eval(const EvalArgs& args) {
     const Genes genes = gripper_genes(args, scenario);
     end = run_in_child(timeout_s, [&] {
       std::unique_ptr<JsonlTraceWriter> trace;
+      report::SimulatedDesign drawn;
       TraceSink sink;
-      if (!args.trace_path.empty()) {
-        trace = std::make_unique<JsonlTraceWriter>(args.trace_path);
-        sink = [&trace](const TraceFrame& f) { trace->write(f); };
+      if (!args.trace_path.empty() || !args.svg_path.empty()) {
+        if (!args.trace_path.empty()) trace = std::make_unique<JsonlTraceWriter>(args.trace_path);
+        sink = [&](const TraceFrame& f) {
+          if (trace) trace->write(f);
+          if (!args.svg_path.empty()) drawn.frames.push_back(f);
+        };
       }
       const auto start = std::chrono::steady_clock::now();
       EvalResult result = simulate_gripper(scenario, genes, sink, args.trace_every);
       result.wall_time_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!args.svg_path.empty()) {
+        drawn.result = result;
+        write_file_atomically(args.svg_path,
+                              "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" +
+                                  report::design_figure_svg(scenario, genes, drawn, "design") +
+                                  "\n");
+      }
       return to_json(result).dump(2);
     });
   } else {
+    if (!args.svg_path.empty())
+      throw std::invalid_argument("--svg draws gripper designs; objective " + scenario.objective +
+                                  " has none");
     const std::vector<double> genes = analytic_genes(args, scenario);
     end = run_in_child(timeout_s, [&] { return to_json(evaluate(scenario, genes)).dump(2); });
   }
@@ -276,6 +293,9 @@ void register_eval_command(CLI::App& app, int& exit_code) {
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_option("--trace", args->trace_path,
                   "Write element poses over time to this file (JSON Lines)");
+  cmd->add_option("--svg", args->svg_path,
+                  "Draw the design to scale over the object (as built, held with contact forces, "
+                  "lift and pull) into this SVG file");
   cmd->add_option("--trace-every", args->trace_every, "Record every Nth step in the trace")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--timeout", args->timeout_s,

@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   gripfarm::cli::register_eval_command(app, exit_code);
   gripfarm::cli::register_farm_commands(app, exit_code);
+  gripfarm::cli::register_report_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "cli/farm_support.hpp"
+#include "cli/report/report_refresh.hpp"
 #include "coordinator/coordinator.hpp"
 #include "worker/service/worker_service.hpp"
 
@@ -38,6 +39,7 @@ struct RunArgs {
   int heartbeat_ms{1000};
   int max_worker_restarts{16};
   bool quiet{false};
+  int report_every{0};  ///< --report-every: refresh RUN_DIR/report.html every N generations
 };
 
 /// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
@@ -279,15 +281,18 @@ int run_local(RunArgs& args) {
   // Every local worker gone for good and no remote one either: stop (resumable) instead of
   // waiting for ever. The coordinator counts a worker until it notices the loss.
   bool exhausted = false;
+  report::ReportRefresher report(args.options.run_dir, args.report_every);
   const RunOutcome outcome = coordinator->run(g_stop_requested, [&] {
     if (!workers.supervise() && coordinator->workers_alive() == 0 && !exhausted) {
       exhausted = true;
       g_stop_requested = true;
     }
+    report.tick();
   });
   workers.signal_all();  // the workers wind down while the coordinator is torn down
   coordinator.reset();
   workers.stop_all();
+  report.finish();
   if (outcome.finished) return 0;
   if (exhausted) {
     std::cerr << "gripfarm run: error: every local worker died and the restart budget ("
@@ -329,6 +334,10 @@ void register_run_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  cmd->add_option("--report-every", args->report_every,
+                  "Write RUN_DIR/report.html and build.json every N generations and at the end "
+                  "(gripfarm report)")
+      ->check(CLI::Range(1, 1000000));
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_local(*args); });
 }

@@ -57,6 +57,9 @@ constexpr KeyRange kKeyRanges[] = {
     {"pullout.slip_mm", {0.01, 1000, "mm"}},
     {"pullout.travel_mm", {0.01, 1e4, "mm"}},
     {"pullout.joint_damping", {0, 1000, "N*m*s/rad"}},
+    {"build.layers", {1, 1000, ""}},
+    {"build.temperature_c", {60, 300, "°C"}},
+    {"build.speed_mm_s", {0.01, 100, "mm/s"}},
     {"penalties.tip_crossing", {0, 1e6, ""}},
     {"penalties.upper_edge_hit", {0, 1e6, ""}},
     {"penalties.beam_crossing", {0, 1e6, ""}},
@@ -458,6 +461,12 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     po.travel_mm = ranged(pull, "travel_mm", po.travel_mm);
     po.joint_damping = ranged(pull, "joint_damping", po.joint_damping);
     pull.reject_unknown();
+
+    auto bld = r.child("build");
+    s.build.layers = ranged_int(bld, "layers", s.build.layers);
+    s.build.temperature_c = ranged(bld, "temperature_c", s.build.temperature_c);
+    s.build.speed_mm_s = ranged(bld, "speed_mm_s", s.build.speed_mm_s);
+    bld.reject_unknown();
 
     auto pen = r.child("penalties");
     s.penalties = read_penalties(pen, default_penalties(s.object.type));

@@ -121,6 +121,13 @@ struct PenaltySpec {
   double ground_force_limit_n{0.01};
 };
 
+/// How the gripper is built (the build sheet, docs/report.md): the thesis' settings by default.
+struct BuildSpec {
+  int layers{10};               ///< layers of glue laid on top of each other
+  double temperature_c{145};    ///< glue temperature at the nozzle, deg C
+  double speed_mm_s{0.5};       ///< travel speed of the glue gun while laying a layer
+};
+
 struct Bounds {
   std::vector<double> lower;
   std::vector<double> upper;
@@ -154,6 +161,7 @@ struct Scenario {
   PenaltySpec penalties;
   FitnessKind fitness_kind{FitnessKind::kHolding};
   PulloutSpec pullout;
+  BuildSpec build;
   double lift_threshold{16};
   double timeout_s{10};
   Bounds bounds;

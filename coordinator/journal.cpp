@@ -49,6 +49,7 @@ struct ResultEntry {
   std::uint64_t job_id{0};
   bool final{true};
   CachedResult result;
+  double wall_time_s{0};
 };
 
 ResultEntry result_entry(const nlohmann::json& e) {
@@ -57,6 +58,7 @@ ResultEntry result_entry(const nlohmann::json& e) {
     if (e.size() < 3 || e.size() > 5) throw std::invalid_argument("result entry: 3 to 5 elements");
     out.job_id = e.at(0).get<std::uint64_t>();
     out.result.fitness = e.at(1).get<double>();
+    out.wall_time_s = e.at(2).get<double>();
     if (e.size() >= 4) {
       const auto reason = reason_from_code(e.at(3).get<std::string>());
       if (!reason || *reason == Reason::kNone)
@@ -73,6 +75,7 @@ ResultEntry result_entry(const nlohmann::json& e) {
   const JobResult r = job_result_from_json(wire);
   out.job_id = r.job_id;
   out.result = CachedResult::of(r.result);
+  out.wall_time_s = r.result.wall_time_s;
   return out;
 }
 
@@ -110,7 +113,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
     const std::size_t end = text.find('\n', pos);
     if (end == std::string::npos) {  // torn last line: the coordinator died mid-write
       replay.torn_last_line = true;
-      std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
+      if (!options.quiet)
+        std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
                 << " bytes)\n";
       break;
     }
@@ -156,7 +160,11 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         for (const auto& job : j.value("jobs", nlohmann::json::array())) {
           const auto id = job.at(0).get<std::uint64_t>();
           replay.max_job_id = std::max(replay.max_job_id, id);
-          replay.open_jobs[id] = gene_key(genes_of(job.at(1)));
+          const std::vector<double> genes = genes_of(job.at(1));
+          replay.open_jobs[id] = gene_key(genes);
+          if (options.observe)
+            options.observe(JournalJobSeen{j, j.at("worker").get_ref<const std::string&>(), id,
+                                           &genes, nullptr, true, CachedResult{}, 0.0});
         }
         for (const auto& job : j.value("again", nlohmann::json::array())) {
           replay.max_job_id = std::max(replay.max_job_id, job.at(0).get<std::uint64_t>());
@@ -165,7 +173,14 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         ++replay.result_lines;
         std::vector<ResultEntry> entries;
         for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
+        const std::string& worker = j.at("worker").get_ref<const std::string&>();
+        std::size_t entry_index = 0;
         for (const auto& e : entries) {  // the whole line was read: apply it
+          if (options.observe)
+            options.observe(JournalJobSeen{j, worker, e.job_id, nullptr,
+                                           &j.at("results")[entry_index], e.final, e.result,
+                                           e.wall_time_s});
+          ++entry_index;
           const auto open = replay.open_jobs.find(e.job_id);
           if (open == replay.open_jobs.end()) {
             if (!options.repair) {
@@ -174,7 +189,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                                 "line); resume with "
                                 "--repair to simulate its design again");
             }
-            std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
+            if (!options.quiet)
+              std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
                       << e.job_id << " (no dispatch line)\n";
             continue;
           }
@@ -200,7 +216,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                           "to skip such lines (their designs are simulated again)");
       }
       ++replay.repaired_lines;
-      std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
+      if (!options.quiet)
+        std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
                 << ")\n";
     }
   }

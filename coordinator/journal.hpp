@@ -8,6 +8,7 @@
 // any other damaged line is refused (JournalError) unless the reader is told to repair.
 
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -28,10 +29,26 @@ class JournalError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// One job as a journal line names it, for readers besides the resume (the run report).
+struct JournalJobSeen {
+  const nlohmann::json& line;  ///< the whole parsed line (optional fields such as "t")
+  const std::string& worker;   ///< the line's "worker"
+  std::uint64_t job_id{0};
+  const std::vector<double>* genes{nullptr};  ///< dispatch: the genes sent for the first time
+  /// result: the entry (wire object or array), whether final, what the coordinator keeps of it
+  const nlohmann::json* entry{nullptr};
+  bool final{true};
+  CachedResult result;
+  double wall_time_s{0};
+};
+
 struct JournalReadOptions {
   std::uint64_t offset{0};  ///< start here: a checkpoint covers the lines before
   bool repair{
       false};  ///< skip damaged lines (their designs get simulated again) instead of refusing
+  bool quiet{false};  ///< no messages on stderr for a torn or (under repair) skipped line
+  /// Called for each first dispatch of a job and each result entry of a line read whole.
+  std::function<void(const JournalJobSeen&)> observe;
 };
 
 /// What reading a journal adds to a resume.

@@ -1,0 +1,26 @@
+#pragma once
+// The report's plots, each one <svg> element with an id (docs/report.md): fitness history,
+// gene spread, wall-time histogram, worker timeline; and the penalty-reason table.
+
+#include <string>
+#include <vector>
+
+#include "cli/report/run_data.hpp"
+
+namespace gripfarm::report {
+
+/// Best and mean fitness per generation (like MATLAB's gaplotbestf), log scale when the values
+/// span more than two decades; `threshold` (the verdict's lift_threshold) drawn when > 0.
+std::string fitness_history_svg(const std::vector<HistoryRow>& history, double threshold);
+/// Per gene, the designs simulated in each generation: min-max band and median, normalised to
+/// the gene's bounds (0 = lower, 1 = upper).
+std::string gene_spread_svg(const RunData& run);
+/// Histogram of the wall times of the simulated evaluations.
+std::string wall_time_histogram_svg(const RunData& run);
+/// One row per worker: its evaluations by outcome, at their time stamps when the journal has
+/// them ("t"), otherwise laid end to end in journal order (busy time).
+std::string worker_timeline_svg(const RunData& run);
+/// Final results by outcome and reason, with counts.
+std::string reasons_table_html(const RunData& run);
+
+}  // namespace gripfarm::report
