@@ -17,8 +17,8 @@
 
 #include "cli/commands.hpp"
 #include "cli/report/gripper_drawing.hpp"
-#include "coordinator/run_record.hpp"
 #include "common/scenario.hpp"
+#include "coordinator/run_record.hpp"
 #include "worker/evaluate.hpp"
 #include "worker/simulate.hpp"
 
@@ -240,10 +240,9 @@ int run_eval(const EvalArgs& args) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       if (!args.svg_path.empty()) {
         drawn.result = result;
-        write_file_atomically(args.svg_path,
-                              "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" +
-                                  report::design_figure_svg(scenario, genes, drawn, "design") +
-                                  "\n");
+        write_file_atomically(
+            args.svg_path, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" +
+                               report::design_figure_svg(scenario, genes, drawn, "design") + "\n");
       }
       return to_json(result).dump(2);
     });

@@ -123,9 +123,9 @@ struct PenaltySpec {
 
 /// How the gripper is built (the build sheet, docs/report.md): the thesis' settings by default.
 struct BuildSpec {
-  int layers{10};               ///< layers of glue laid on top of each other
-  double temperature_c{145};    ///< glue temperature at the nozzle, deg C
-  double speed_mm_s{0.5};       ///< travel speed of the glue gun while laying a layer
+  int layers{10};             ///< layers of glue laid on top of each other
+  double temperature_c{145};  ///< glue temperature at the nozzle, deg C
+  double speed_mm_s{0.5};     ///< travel speed of the glue gun while laying a layer
 };
 
 struct Bounds {

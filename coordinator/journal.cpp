@@ -115,7 +115,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
       replay.torn_last_line = true;
       if (!options.quiet)
         std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
-                << " bytes)\n";
+                  << " bytes)\n";
       break;
     }
     ++line_number;
@@ -191,7 +191,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
             }
             if (!options.quiet)
               std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
-                      << e.job_id << " (no dispatch line)\n";
+                        << e.job_id << " (no dispatch line)\n";
             continue;
           }
           if (e.final) {
@@ -218,7 +218,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
       ++replay.repaired_lines;
       if (!options.quiet)
         std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
-                << ")\n";
+                  << ")\n";
     }
   }
 }
