@@ -26,3 +26,4 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
 endif()
 add_subdirectory(python_worker)
 target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
+gripfarm_test_suite(report_tests report integration gripfarm_report)  # the run report, drawing and build sheet

@@ -238,8 +238,8 @@ std::string worker_timeline_svg(const RunData& run) {
   }
   s += "<text x=\"150\" y=\"" + num(axis_y + 26) + "\">" +
        std::string(stamped ? "time since the first evaluation started (s, journal time stamps)"
-                           : "busy time per worker (s): no time stamps in this journal, so each "
-                             "worker's evaluations are laid end to end in journal order") +
+                           : "busy time per worker (s): no time stamps in the journal, so each "
+                             "worker's evaluations are laid end to end") +
        "</text><g class=\"gf-key\">";
   double kx = 150;
   for (const char* kind : {"ok", "penalty", "timeout", "crashed"}) {
