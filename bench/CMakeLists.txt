@@ -17,3 +17,6 @@ foreach(bench optimizer_bench cmaes_bench)
   endif()
 endforeach()
 # --- end optimizer_bench -----------------------------------------------------------------------
+if(TARGET report_bench)
+  target_link_libraries(report_bench PRIVATE gripfarm_report)  # the run report (docs/report.md)
+endif()

@@ -7,6 +7,7 @@ packages=(
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
   python3-zmq
+  chromium  # the report tests render report.html headless (tests/report/chromium_test.cpp)
 )
 packages+=("$@")  # more packages: deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's
 missing=()

@@ -25,8 +25,9 @@ std::string sig(double value, int digits) {
   const double a = std::abs(value);
   if (a != 0 && (a < 1e-3 || a >= 1e6)) {
     std::snprintf(buf, sizeof buf, "%.*e", digits - 1, value);
-  } else {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, value);
+  } else {  // whole digits are never cut off into an exponent (1000, not 1e+03)
+    const int whole = a >= 1 ? static_cast<int>(std::floor(std::log10(a))) + 1 : 1;
+    std::snprintf(buf, sizeof buf, "%.*g", std::max(digits, whole), value);
   }
   return buf;
 }
