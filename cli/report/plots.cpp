@@ -224,7 +224,8 @@ std::string worker_timeline_svg(const RunData& run) {
          sig(busy[r], 6) + "\"><text x=\"144\" y=\"" + num(y + 12) + "\" text-anchor=\"end\">" +
          esc(workers[r]) + "</text>";
     for (const Segment& g : rows[r]) {
-      s += "<rect class=\"gf-seg gf-" + g.kind + "\" fill=\"" + kind_colour(g.kind) + "\" x=\"" +
+      s += "<rect class=\"gf-seg gf-" + g.kind + "\" data-from-s=\"" + sig(g.from, 8) +
+           "\" data-to-s=\"" + sig(g.to, 8) + "\" fill=\"" + kind_colour(g.kind) + "\" x=\"" +
            num(x(g.from), 2) + "\" y=\"" + num(y) + "\" width=\"" +
            num(std::max(0.4, x(g.to) - x(g.from)), 2) + "\" height=\"" + num(row_h - 4) + "\"/>";
     }

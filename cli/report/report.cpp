@@ -166,7 +166,10 @@ ReportFiles write_report(const std::string& run_dir) {
   ReportFiles files{run_dir + "/report.html", ""};
 
   std::optional<BestDesign> best;
-  if (s.is_gripper() && run.best_genes && run.best_genes->size() == kGeneCount) {
+  // A design that timed out or crashed is not simulated again here (it would again).
+  const bool unfinished = run.best_reason == "timeout" || run.best_reason == "crashed" ||
+                          run.best_reason == "lost";
+  if (s.is_gripper() && run.best_genes && run.best_genes->size() == kGeneCount && !unfinished) {
     std::array<double, kGeneCount> a{};
     std::copy(run.best_genes->begin(), run.best_genes->end(), a.begin());
     BestDesign b;
@@ -183,6 +186,9 @@ ReportFiles write_report(const std::string& run_dir) {
   html += "<h1>GripFarm run report: " + esc(s.name) + "</h1><p>" + esc(run_dir) + " — written " +
           now_utc() + " by " + esc(report_build_version()) + "</p>";
   if (!run.scenario_note.empty()) html += "<p class=\"gf-note\">" + esc(run.scenario_note) + "</p>";
+  if (unfinished)
+    html += "<p class=\"gf-note\">The best design so far ended as " + esc(run.best_reason) +
+            ": not simulated again for the drawing.</p>";
   html += "<section id=\"settings\"><h2>Run</h2>" + settings_html(run, best ? &*best : nullptr) +
           "</section>";
   html += "<section id=\"fitness\"><h2>Fitness per generation</h2>" +

@@ -186,6 +186,8 @@ RunData load_run(const std::string& dir) {
       }
       run.best_genes = genes;
       run.best_fitness = run.result.at("best_fitness").get<double>();
+      if (run.result.contains("reason") && run.result["reason"].is_string())
+        run.best_reason = run.result["reason"].get<std::string>();
     } catch (const std::exception&) {
       run.best_genes.reset();
     }
@@ -198,6 +200,7 @@ RunData load_run(const std::string& dir) {
     if (best != nullptr) {
       run.best_genes = best->genes;
       run.best_fitness = best->fitness;
+      run.best_reason = best->reason;
     }
   }
   return run;

@@ -61,6 +61,7 @@ struct RunData {
   /// The best final result so far (result.json's when the run finished).
   std::optional<std::vector<double>> best_genes;
   double best_fitness{0};
+  std::string best_reason;  ///< its reason code, "" when not penalised
 };
 
 /// Reads `dir`. Throws std::invalid_argument when it is no run directory (no scenario.json or
