@@ -88,7 +88,7 @@ TEST(Timeline, WithoutTimeStampsEachWorkersEvaluationsLieEndToEnd) {
   EXPECT_NEAR(seg[2].to, 0.4, 1e-9);
   // The reason table and the best design (job 1, fitness 0.5: the lowest).
   EXPECT_NE(html.find(R"(data-reason="tip_crossing" data-count="1")"), std::string::npos);
-  EXPECT_NE(html.find(R"(data-reason="(ok)" data-count="2")"), std::string::npos);
+  EXPECT_NE(html.find(R"x(data-reason="(ok)" data-count="2")x"), std::string::npos);
   EXPECT_NE(html.find("in progress"), std::string::npos);
   const nlohmann::json sheet = nlohmann::json::parse(read_file(dir + "/build.json"));
   const Scenario s = load_scenario(scenario_path("cylinder"));
