@@ -58,7 +58,7 @@ ResultEntry result_entry(const nlohmann::json& e) {
     if (e.size() < 3 || e.size() > 5) throw std::invalid_argument("result entry: 3 to 5 elements");
     out.job_id = e.at(0).get<std::uint64_t>();
     out.result.fitness = e.at(1).get<double>();
-    out.wall_time_s = e.at(2).get<double>();
+    if (e.at(2).is_number()) out.wall_time_s = e.at(2).get<double>();  // for observers only
     if (e.size() >= 4) {
       const auto reason = reason_from_code(e.at(3).get<std::string>());
       if (!reason || *reason == Reason::kNone)
@@ -77,6 +77,13 @@ ResultEntry result_entry(const nlohmann::json& e) {
   out.result = CachedResult::of(r.result);
   out.wall_time_s = r.result.wall_time_s;
   return out;
+}
+
+/// A line's "worker" for observers; "" when it has none (the resume itself does not need it).
+const std::string& worker_of(const nlohmann::json& line) {
+  static const std::string kNone;
+  const auto w = line.find("worker");
+  return w != line.end() && w->is_string() ? w->get_ref<const std::string&>() : kNone;
 }
 
 [[noreturn]] void refuse(const std::string& where, const std::string& what) {
@@ -163,8 +170,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
           const std::vector<double> genes = genes_of(job.at(1));
           replay.open_jobs[id] = gene_key(genes);
           if (options.observe)
-            options.observe(JournalJobSeen{j, j.at("worker").get_ref<const std::string&>(), id,
-                                           &genes, nullptr, true, CachedResult{}, 0.0});
+            options.observe(
+                JournalJobSeen{j, worker_of(j), id, &genes, nullptr, true, CachedResult{}, 0.0});
         }
         for (const auto& job : j.value("again", nlohmann::json::array())) {
           replay.max_job_id = std::max(replay.max_job_id, job.at(0).get<std::uint64_t>());
@@ -173,7 +180,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         ++replay.result_lines;
         std::vector<ResultEntry> entries;
         for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
-        const std::string& worker = j.at("worker").get_ref<const std::string&>();
+        const std::string& worker = worker_of(j);
         std::size_t entry_index = 0;
         for (const auto& e : entries) {  // the whole line was read: apply it
           if (options.observe)
