@@ -11,5 +11,7 @@ void register_eval_command(CLI::App& app, int& exit_code);
 void register_farm_commands(CLI::App& app, int& exit_code);
 /// `gripfarm status RUN_DIR_OR_ENDPOINT`: connected workers and the run's progress.
 void register_status_command(CLI::App& app, int& exit_code);
+/// `gripfarm report RUN_DIR`: the run report and build sheet.
+void register_report_command(CLI::App& app, int& exit_code);
 
 }  // namespace gripfarm::cli

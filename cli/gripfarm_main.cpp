@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", version);
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     sub->set_version_flag("--version", version);
+  gripfarm::cli::register_report_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

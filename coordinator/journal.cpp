@@ -52,6 +52,7 @@ struct ResultEntry {
   std::uint64_t job_id{0};
   bool final{true};
   CachedResult result;
+  double wall_time_s{0};
 };
 
 ResultEntry result_entry(const nlohmann::json& e) {
@@ -60,6 +61,7 @@ ResultEntry result_entry(const nlohmann::json& e) {
     if (e.size() < 3 || e.size() > 5) throw std::invalid_argument("result entry: 3 to 5 elements");
     out.job_id = e.at(0).get<std::uint64_t>();
     out.result.fitness = e.at(1).get<double>();
+    if (e.at(2).is_number()) out.wall_time_s = e.at(2).get<double>();  // for observers only
     if (e.size() >= 4) {
       const auto reason = reason_from_code(e.at(3).get<std::string>());
       if (!reason || *reason == Reason::kNone)
@@ -76,6 +78,7 @@ ResultEntry result_entry(const nlohmann::json& e) {
   const JobResult r = job_result_from_json(wire);
   out.job_id = r.job_id;
   out.result = CachedResult::of(r.result);
+  out.wall_time_s = r.result.wall_time_s;
   return out;
 }
 
@@ -86,6 +89,13 @@ double line_time(const nlohmann::json& line) {
   const double v = t->get<double>();
   if (!std::isfinite(v) || v < 0) throw std::invalid_argument("t: not a time");
   return v;
+}
+
+/// A line's "worker" for observers; "" when it has none (the resume itself does not need it).
+const std::string& worker_of(const nlohmann::json& line) {
+  static const std::string kNone;
+  const auto w = line.find("worker");
+  return w != line.end() && w->is_string() ? w->get_ref<const std::string&>() : kNone;
 }
 
 [[noreturn]] void refuse(const std::string& where, const std::string& what) {
@@ -122,8 +132,9 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
     const std::size_t end = text.find('\n', pos);
     if (end == std::string::npos) {  // torn last line: the coordinator died mid-write
       replay.torn_last_line = true;
-      std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
-                << " bytes)\n";
+      if (!options.quiet)
+        std::cerr << "gripfarm: " << path << ": ignoring torn last line (" << (text.size() - pos)
+                  << " bytes)\n";
       break;
     }
     ++line_number;
@@ -170,7 +181,11 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         for (const auto& job : j.value("jobs", nlohmann::json::array())) {
           const auto id = job.at(0).get<std::uint64_t>();
           replay.max_job_id = std::max(replay.max_job_id, id);
-          replay.open_jobs[id] = gene_key(genes_of(job.at(1)));
+          const std::vector<double> genes = genes_of(job.at(1));
+          replay.open_jobs[id] = gene_key(genes);
+          if (options.observe)
+            options.observe(
+                JournalJobSeen{j, worker_of(j), id, &genes, nullptr, true, CachedResult{}, 0.0});
         }
         for (const auto& job : j.value("again", nlohmann::json::array())) {
           replay.max_job_id = std::max(replay.max_job_id, job.at(0).get<std::uint64_t>());
@@ -183,7 +198,14 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
           if (replay.sessions.empty()) replay.sessions.emplace_back();
           replay.sessions.back().last_t = std::max(replay.sessions.back().last_t, t);
         }
+        const std::string& worker = worker_of(j);
+        std::size_t entry_index = 0;
         for (const auto& e : entries) {  // the whole line was read: apply it
+          if (options.observe)
+            options.observe(JournalJobSeen{j, worker, e.job_id, nullptr,
+                                           &j.at("results")[entry_index], e.final, e.result,
+                                           e.wall_time_s});
+          ++entry_index;
           const auto open = replay.open_jobs.find(e.job_id);
           if (open == replay.open_jobs.end()) {
             if (!options.repair) {
@@ -192,8 +214,9 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                                 "line); resume with "
                                 "--repair to simulate its design again");
             }
-            std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
-                      << e.job_id << " (no dispatch line)\n";
+            if (!options.quiet)
+              std::cerr << "gripfarm: " << where << ": --repair: dropping the result of job "
+                        << e.job_id << " (no dispatch line)\n";
             continue;
           }
           if (e.final) {
@@ -219,8 +242,9 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                           "to skip such lines (their designs are simulated again)");
       }
       ++replay.repaired_lines;
-      std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
-                << ")\n";
+      if (!options.quiet)
+        std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
+                  << ")\n";
     }
   }
 }

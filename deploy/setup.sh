@@ -10,6 +10,7 @@ packages=(
   # tests/deploy: a real single-node SLURM, systemd-analyze for the units, strace for their
   # system call filter
   slurmctld slurmd slurm-client systemd strace
+  chromium  # the report tests render report.html headless (tests/report/chromium_test.cpp)
 )
 packages+=("$@")  # more packages: deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's
 missing=()

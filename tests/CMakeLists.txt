@@ -33,3 +33,4 @@ endif()
 gripfarm_test_suite(deploy_tests deploy integration nlohmann_json::nlohmann_json)  # run-dir figures, --endpoint-file
 target_include_directories(deploy_tests PRIVATE ${PROJECT_SOURCE_DIR})
 add_subdirectory(deploy)  # the SLURM, systemd and install scripts, tested for real
+gripfarm_test_suite(report_tests report integration gripfarm_report)  # the run report, drawing and build sheet
