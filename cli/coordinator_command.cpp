@@ -16,19 +16,21 @@ struct CoordinatorArgs {
   std::vector<std::string> overrides;
   CoordinatorOptions options;
   int heartbeat_ms{1000};
-  bool quiet{false};
+  ProgressArgs progress;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
-  args.options.progress = !args.quiet;
+  args.options.progress = configure_console(args.progress);
   Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir,
                                        args.options.resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
   Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
   const RunOutcome outcome = coordinator.run(g_stop_requested);
-  return outcome.finished ? 0 : stopped_exit_code();
+  if (!outcome.finished) return stopped_exit_code();
+  report_finished(args.progress, args.options.run_dir, outcome.result);
+  return 0;
 }
 
 }  // namespace
@@ -83,7 +85,7 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--set", args->overrides,
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_flag("--resume", args->options.resume, "Continue the run in --run-dir from its journal");
-  cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  add_progress_options(cmd, args->progress);
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_coordinator(*args); });
 }

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "cli/commands.hpp"
+#include "coordinator/progress.hpp"
 #include "coordinator/run_record.hpp"
 
 namespace gripfarm::cli {
@@ -31,6 +32,49 @@ void install_stop_handlers() {
 }
 
 int stopped_exit_code() { return 128 + (g_stop_signal == 0 ? SIGTERM : g_stop_signal.load()); }
+
+void add_progress_options(CLI::App* cmd, ProgressArgs& args) {
+  cmd->add_flag("--quiet", args.quiet,
+                "No progress: only errors, warnings, the farm's events and the result path");
+  cmd->add_flag("--json-progress", args.json_progress,
+                "One JSON object per generation on stdout (log lines stay on stderr)");
+}
+
+void add_local_worker_options(CLI::App* cmd, int& workers, int& slots) {
+  cmd->add_option("--workers", workers, "Local worker processes (default: number of cores)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
+  cmd->add_option("--slots", slots, "Evaluation slots per worker")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+}
+
+bool configure_console(const ProgressArgs& args) {
+  ConsoleSink& sink = console();
+  sink.set_quiet(args.quiet);
+  if (args.json_progress) {
+    sink.set_mode(ProgressMode::kJson);
+  } else if (args.quiet) {
+    sink.set_mode(ProgressMode::kNone);
+  } else {
+    sink.set_mode(default_progress_mode());
+  }
+  return sink.mode() != ProgressMode::kNone;
+}
+
+void report_finished(const ProgressArgs& args, const std::string& run_dir,
+                     const nlohmann::json& result) {
+  const std::string path = RunPaths{run_dir}.result();
+  if (args.json_progress) {
+    console().output(nlohmann::json{{"event", "done"},
+                                    {"result", path},
+                                    {"stop_reason", result.value("stop_reason", "")},
+                                    {"best_fitness", result.value("best_fitness", 0.0)}}
+                         .dump());
+  } else if (args.quiet) {
+    console().output(path);
+  }
+}
 
 Scenario scenario_for_run(const std::string& scenario_path, const std::vector<std::string>& overrides,
                           const std::string& run_dir, bool resume) {

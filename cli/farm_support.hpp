@@ -3,12 +3,15 @@
 // scenario a coordinator or a resumed run works on.
 
 #include <atomic>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "common/scenario.hpp"
+#include "coordinator/coordinator.hpp"
 
 namespace gripfarm::cli {
 
@@ -33,6 +36,42 @@ int stopped_exit_code();
 Scenario scenario_for_run(const std::string& scenario_path,
                           const std::vector<std::string>& overrides, const std::string& run_dir,
                           bool resume);
+
+/// The progress options of `run` and `coordinator` (docs/farm.md, "Progress output").
+struct ProgressArgs {
+  bool quiet{false};  ///< --quiet: no progress; errors, warnings, events and the final path
+  bool json_progress{false};  ///< --json-progress: one JSON object per generation on stdout
+};
+/// Adds --quiet and --json-progress to `cmd`.
+void add_progress_options(CLI::App* cmd, ProgressArgs& args);
+/// --workers (local worker processes) and --slots (per worker) of `run` and `robustness`.
+void add_local_worker_options(CLI::App* cmd, int& workers, int& slots);
+/// Sets up console() for these options (a live line when stderr is a terminal); returns whether
+/// the coordinator reports progress.
+bool configure_console(const ProgressArgs& args);
+/// After a finished run: under --quiet the result path on stdout, under --json-progress a last
+/// object {"event": "done", "result": path, "stop_reason", "best_fitness"} on stdout.
+void report_finished(const ProgressArgs& args, const std::string& run_dir,
+                     const nlohmann::json& result);
+
+/// The local side of `gripfarm run` (and `gripfarm robustness`): worker processes on this
+/// machine, restarted when they die.
+struct LocalFarm {
+  int workers{1};  ///< local worker processes (0: remote workers only)
+  int slots{1};    ///< evaluation slots per worker
+  int heartbeat_ms{1000};
+  int max_worker_restarts{16};
+  std::string resume_hint;  ///< the command that continues the run, for the exhausted message
+};
+struct LocalRun {
+  RunOutcome outcome;
+  int exit_code{0};  ///< 0 finished, 3 every local worker died (budget spent), 128 + signal
+};
+/// Runs `optimizer` on `scenario` with an in-process coordinator and `farm.workers` local
+/// workers (forked first: call it before this process starts any thread); stops them all at
+/// the end or on SIGINT/SIGTERM. Throws what the Coordinator constructor throws.
+LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& options,
+                                std::unique_ptr<Optimizer> optimizer, const LocalFarm& farm);
 
 void register_worker_command(CLI::App& app, int& exit_code);
 void register_coordinator_command(CLI::App& app, int& exit_code);

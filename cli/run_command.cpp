@@ -18,6 +18,7 @@
 
 #include "cli/farm_support.hpp"
 #include "coordinator/coordinator.hpp"
+#include "coordinator/progress.hpp"
 #include "worker/service/worker_service.hpp"
 
 namespace gripfarm::cli {
@@ -37,7 +38,7 @@ struct RunArgs {
   CoordinatorOptions options;
   int heartbeat_ms{1000};
   int max_worker_restarts{16};
-  bool quiet{false};
+  ProgressArgs progress;
 };
 
 /// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
@@ -121,7 +122,7 @@ class LocalWorkers {
         on_death(local, status, now);
       } else if (local.pid == kRestartPending && now >= local.restart_at) {
         local.pid = spawn();
-        std::cerr << "gripfarm run: started worker " << local.pid << "\n";
+        console().log("gripfarm run: started worker " + std::to_string(local.pid));
       }
     }
     for (const Local& local : locals_) {
@@ -163,17 +164,18 @@ class LocalWorkers {
                                 ? "killed by signal " + std::to_string(WTERMSIG(status))
                                 : "exit status " + std::to_string(WEXITSTATUS(status));
     if (restarts_ >= max_restarts_) {
-      std::cerr << "gripfarm run: worker " << local.pid << " ended (" << how
-                << "); the restart budget (" << max_restarts_ << ") is spent, not replacing it\n";
+      console().log("gripfarm run: worker " + std::to_string(local.pid) + " ended (" + how +
+                    "); the restart budget (" + std::to_string(max_restarts_) +
+                    ") is spent, not replacing it");
       local.pid = -1;
       return;
     }
     if (now - last_death_ > kRestartBackoffReset) backoff_ = kRestartBackoffInitial;
     last_death_ = now;
     ++restarts_;
-    std::cerr << "gripfarm run: worker " << local.pid << " ended (" << how
-              << "); starting another in " << backoff_.count() << " ms (restart " << restarts_
-              << " of " << max_restarts_ << ")\n";
+    console().log("gripfarm run: worker " + std::to_string(local.pid) + " ended (" + how +
+                  "); starting another in " + std::to_string(backoff_.count()) + " ms (restart " +
+                  std::to_string(restarts_) + " of " + std::to_string(max_restarts_) + ")");
     local.pid = kRestartPending;
     local.restart_at = now + backoff_;
     backoff_ = std::min(backoff_ * 2, kRestartBackoffMax);
@@ -265,21 +267,35 @@ int run_local(RunArgs& args) {
   args.options.run_dir = resume ? args.resume_dir : args.run_dir;
   args.options.resume = resume;
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
-  args.options.progress = !args.quiet;
+  args.options.progress = configure_console(args.progress);
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
   Scenario scenario =
       scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
+  const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
+                       "gripfarm run --resume " + args.options.run_dir};
+  const LocalRun run =
+      run_with_local_workers(std::move(scenario), args.options, std::move(optimizer), farm);
+  if (run.outcome.finished)
+    report_finished(args.progress, args.options.run_dir, run.outcome.result);
+  return run.exit_code;
+}
+
+}  // namespace
+
+LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& options,
+                                std::unique_ptr<Optimizer> optimizer, const LocalFarm& farm) {
   install_stop_handlers();
-  LocalWorkers workers("", args.slots, args.options, args.heartbeat_ms, args.max_worker_restarts);
-  workers.prefork(args.workers);  // before any thread exists (the coordinator's ZeroMQ context)
+  LocalWorkers workers("", farm.slots, options, farm.heartbeat_ms, farm.max_worker_restarts);
+  workers.prefork(farm.workers);  // before any thread exists (the coordinator's ZeroMQ context)
   auto coordinator =
-      std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
+      std::make_unique<Coordinator>(std::move(scenario), options, std::move(optimizer));
   workers.release(coordinator->endpoint());
   // Every local worker gone for good and no remote one either: stop (resumable) instead of
   // waiting for ever. The coordinator counts a worker until it notices the loss.
   bool exhausted = false;
-  const RunOutcome outcome = coordinator->run(g_stop_requested, [&] {
+  LocalRun run;
+  run.outcome = coordinator->run(g_stop_requested, [&] {
     if (!workers.supervise() && coordinator->workers_alive() == 0 && !exhausted) {
       exhausted = true;
       g_stop_requested = true;
@@ -288,18 +304,19 @@ int run_local(RunArgs& args) {
   workers.signal_all();  // the workers wind down while the coordinator is torn down
   coordinator.reset();
   workers.stop_all();
-  if (outcome.finished) return 0;
-  if (exhausted) {
+  if (run.outcome.finished) {
+    run.exit_code = 0;
+  } else if (exhausted) {
     std::cerr << "gripfarm run: error: every local worker died and the restart budget ("
-              << args.max_worker_restarts
-              << ") is spent; results so far are kept: gripfarm run --resume "
-              << args.options.run_dir << " continues the run\n";
-    return kWorkersExhaustedExit;
+              << farm.max_worker_restarts
+              << ") is spent; results so far are kept: " << farm.resume_hint
+              << " continues the run\n";
+    run.exit_code = kWorkersExhaustedExit;
+  } else {
+    run.exit_code = stopped_exit_code();
   }
-  return stopped_exit_code();
+  return run;
 }
-
-}  // namespace
 
 void register_run_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<RunArgs>();
@@ -308,12 +325,7 @@ void register_run_command(CLI::App& app, int& exit_code) {
       app.add_subcommand("run", "Optimise on this machine: a coordinator plus N local workers");
   cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--workers", args->workers, "Local worker processes (default: number of cores)")
-      ->check(CLI::Range(0, 4096))
-      ->capture_default_str();
-  cmd->add_option("--slots", args->slots, "Evaluation slots per worker")
-      ->check(CLI::Range(1, 4096))
-      ->capture_default_str();
+  add_local_worker_options(cmd, args->workers, args->slots);
   cmd->add_option("--run-dir", args->run_dir, "Run directory (journal, history, result)");
   cmd->add_option("--resume", args->resume_dir, "Continue the run in this run directory");
   cmd->add_option("--seed", args->seed, "Override the scenario seed");
@@ -328,7 +340,7 @@ void register_run_command(CLI::App& app, int& exit_code) {
          "all are dead and none is left the run stops with exit 3, resumable")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
-  cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  add_progress_options(cmd, args->progress);
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_local(*args); });
 }

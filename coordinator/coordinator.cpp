@@ -183,6 +183,8 @@ class Coordinator::Impl {
 
   RunOutcome run(const std::atomic<bool>& stop, const std::function<void()>& on_tick) {
     start_ = Clock::now();
+    told_at_start_ = told_;
+    generations_at_start_ = static_cast<int>(optimizer_->history().size());
     auto last_tick = start_;
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
     last_checkpoint_ = start_;
@@ -201,12 +203,15 @@ class Coordinator::Impl {
       const auto now = Clock::now();
       check_workers(now);
       check_deadlines(now);
+      if (options_.progress && console().tick_due())
+        console().tick(progress_state(optimizer_->history().size()));
       if (on_tick && now - last_tick >= std::chrono::milliseconds(100)) {
         on_tick();
         last_tick = now;
       }
     }
     write_new_generations();
+    console().finish();  // the live line's final newline
     journal_->sync();
     if (options_.checkpoint_s > 0 && told_ != checkpointed_told_) write_checkpoint_now();
     RunOutcome outcome;
@@ -217,13 +222,40 @@ class Coordinator::Impl {
     outcome.finished = true;
     outcome.result = result_document();
     write_result(paths_, outcome.result);
-    log("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) + " after " +
-        std::to_string(told_) + " evaluations; " + paths_.result());
+    info("done: " + optimizer_->stop_reason() + ", best " + format(optimizer_->best_fitness()) +
+         " after " + std::to_string(told_) + " evaluations; " + paths_.result());
     return outcome;
   }
 
  private:
-  void log(const std::string& text) const { std::cerr << "gripfarm coordinator: " << text << std::endl; }
+  /// Warnings, errors and the farm's events (the endpoint, a resume's summary, workers joining
+  /// and leaving): written even under --quiet.
+  void log(const std::string& text) const { console().log("gripfarm coordinator: " + text); }
+  /// Routine lines (the run is done), dropped under --quiet.
+  void info(const std::string& text) const { console().info("gripfarm coordinator: " + text); }
+
+  /// The progress output's view of the run after `generations_done` generations.
+  ProgressState progress_state(std::size_t generations_done) const {
+    ProgressState s;
+    s.generations_done = static_cast<int>(generations_done);
+    s.budget = options_.progress_budget.value_or(progress_budget(scenario_.ga));
+    const auto& history = optimizer_->history();
+    if (generations_done > 0 && generations_done <= history.size()) {
+      const GenerationRecord& r = history[generations_done - 1];
+      s.best = r.best_fitness;
+      s.best_so_far = r.best_so_far;
+      s.mean = r.mean_fitness;
+    }
+    s.evaluations = told_;  // a generation's own line uses its record's count
+    s.simulated = simulated_;
+    s.timeouts = timeouts_;
+    s.crashes = crashes_;
+    s.workers = workers_.size();
+    s.elapsed_s = std::chrono::duration<double>(Clock::now() - start_).count();
+    s.evaluations_at_start = told_at_start_;
+    s.generations_at_start = generations_at_start_;
+    return s;
+  }
 
   void check_policy_options() {
     if (options_.drop_after_deadlines < 1) {
@@ -431,13 +463,9 @@ class Coordinator::Impl {
       const GenerationRecord& r = history[generations_written_];
       history_->write(r, timeouts_, crashes_, elapsed, simulated_);
       if (options_.progress) {
-        const double rate = elapsed > 0 ? static_cast<double>(told_) / elapsed : 0.0;
-        char line[256];
-        std::snprintf(line, sizeof line,
-                      "gen %d/%d best %.6g (so far %.6g) mean %.6g evals %lld (%.0f/s) workers %zu timeouts %lld crashed %lld",
-                      r.generation, scenario_.ga.generations, r.best_fitness, r.best_so_far, r.mean_fitness,
-                      r.evaluations, rate, workers_.size(), timeouts_, crashes_);
-        std::cerr << line << std::endl;
+        ProgressState state = progress_state(generations_written_ + 1);
+        state.evaluations = r.evaluations;
+        console().generation(state);
       }
     }
   }
@@ -987,6 +1015,8 @@ class Coordinator::Impl {
   std::size_t jobs_header_bytes_{0};  ///< a jobs message with no job and no scenario
   std::size_t scenario_bytes_{0};     ///< what the scenario document adds to it
   Clock::time_point start_{Clock::now()};
+  long long told_at_start_{0};   ///< told_ when run() began (a resume's replay excluded)
+  int generations_at_start_{0};  ///< generations restored when run() began
   Clock::time_point last_deadline_check_{};
 };
 

@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "common/protocol.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
+#include "coordinator/progress.hpp"
 
 namespace gripfarm {
 
@@ -38,7 +40,11 @@ struct CoordinatorOptions {
   /// Largest message either side accepts; the scenario's first jobs message must fit
   /// (jobs_message_bytes_needed()).
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
-  bool progress{true};  ///< one line per generation on stderr
+  /// Progress through console() (coordinator/progress.hpp: per-generation line, live line or
+  /// JSON, as the console's mode says); false: none.
+  bool progress{true};
+  /// What the progress output counts against; nullopt: the scenario's ga budget.
+  std::optional<ProgressBudget> progress_budget;
   bool verbose{false};  ///< log every worker join and re-queue
   /// Resume: skip damaged journal lines and a damaged checkpoint (their designs are simulated
   /// again) instead of refusing to continue (docs/journal.md).
