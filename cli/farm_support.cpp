@@ -104,6 +104,7 @@ void register_farm_commands(CLI::App& app, int& exit_code) {
   register_worker_command(app, exit_code);
   register_coordinator_command(app, exit_code);
   register_run_command(app, exit_code);
+  register_robustness_command(app, exit_code);
 }
 
 }  // namespace gripfarm::cli

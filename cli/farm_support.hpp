@@ -76,5 +76,6 @@ LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& opt
 void register_worker_command(CLI::App& app, int& exit_code);
 void register_coordinator_command(CLI::App& app, int& exit_code);
 void register_run_command(CLI::App& app, int& exit_code);
+void register_robustness_command(CLI::App& app, int& exit_code);
 
 }  // namespace gripfarm::cli

@@ -22,6 +22,14 @@ constexpr KeyRange kKeyRanges[] = {
     {"lift_threshold", {0, 1e6, ""}},
     {"fault.hang_probability", {0, 1, ""}},
     {"fault.crash_probability", {0, 1, ""}},
+    {"robustness.deviations.l1", {0, 100, "mm"}},
+    {"robustness.deviations.w1", {0, 100, "mm"}},
+    {"robustness.deviations.l2", {0, 100, "mm"}},
+    {"robustness.deviations.w2", {0, 100, "mm"}},
+    {"robustness.deviations.l3", {0, 100, "mm"}},
+    {"robustness.deviations.w3", {0, 100, "mm"}},
+    {"robustness.deviations.alpha", {0, 90, "deg"}},
+    {"robustness.deviations.beta", {0, 90, "deg"}},
     {"object.mass_g", {0.01, 1e4, "g"}},
     {"object.mu", {0, 10, ""}},
     {"object.radius_mm", {1, 500, "mm"}},
@@ -469,6 +477,20 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     b.reject_unknown();
     check_physical_bound(s.bounds.lower, b.key_path("lower"));
     check_physical_bound(s.bounds.upper, b.key_path("upper"));
+    {
+      auto rob = r.child("robustness");
+      auto dev = rob.child("deviations");
+      for (std::size_t i = 0; i < kGeneCount; ++i) {
+        const std::string gene(kGeneNames[i]);
+        s.robustness.deviations[i] = ranged(dev, gene, s.robustness.deviations[i]);
+      }
+      dev.reject_unknown();
+      s.robustness.samples =
+          static_cast<int>(rob.integer("samples", s.robustness.samples, 0, 100000));
+      s.robustness.seed = static_cast<std::uint64_t>(
+          rob.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
+      rob.reject_unknown();
+    }
     if (r.has("example_genes")) {
       try {
         const Genes genes = genes_from_json(r.raw("example_genes"), "example_genes");

@@ -141,6 +141,15 @@ struct SyntheticSpec {
   double pareto_shape{1.5};
 };
 
+/// `gripfarm robustness` (docs/robustness.md): how far a built gripper's genes may be off (the
+/// thesis' measured build deviations, MODEL.md §8, mm or deg per gene in gene order) and how
+/// many random designs inside that box it checks besides the 2^8 corners.
+struct RobustnessSpec {
+  std::array<double, kGeneCount> deviations{0.5, 5, 1, 2, 0.5, 4, 0.3, 0.4};
+  int samples{64};
+  std::uint64_t seed{1};  ///< of the samples inside the box
+};
+
 struct Scenario {
   std::string name{"unnamed"};
   std::string objective{"gripper"};  ///< gripper | sphere | rastrigin | rosenbrock | synthetic
@@ -160,6 +169,7 @@ struct Scenario {
   GaOptions ga;
   std::uint64_t seed{1};
   std::optional<Genes> example_genes;
+  RobustnessSpec robustness;  ///< gripper only
   FaultSpec fault;
   SyntheticSpec synthetic;
 

@@ -155,6 +155,7 @@ TEST(EvalCommand, EveryScenarioKeyAtEitherEndOfItsRangeEvaluatesWithoutCrashing)
   for (const gripfarm::KeyRange& k : gripfarm::scenario_key_ranges()) {
     const std::string key(k.key);
     if (key.starts_with("synthetic.") || key.starts_with("fault.") || key == "timeout_s" ||
+        key.starts_with("robustness.") ||  // read by `gripfarm robustness` only
         key == "object.points_mm")
       continue;
     std::string file = "cylinder";

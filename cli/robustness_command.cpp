@@ -1,0 +1,194 @@
+// `gripfarm robustness RUN_DIR`: re-evaluates the run's best design at the corners of its build
+// deviation box and at samples inside it, through the farm (a coordinator on the run's scenario
+// with a fixed list of designs, local and/or remote workers), in its own run dir
+// RUN_DIR/robustness (resumable), and writes RUN_DIR/robustness.json (docs/robustness.md).
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "cli/farm_support.hpp"
+#include "common/config_reader.hpp"
+#include "coordinator/gene_key.hpp"
+#include "coordinator/journal.hpp"
+#include "coordinator/optimizers/fixed_designs.hpp"
+#include "coordinator/progress.hpp"
+#include "coordinator/robustness.hpp"
+#include "coordinator/run_record.hpp"
+
+namespace gripfarm::cli {
+
+void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& heartbeat_ms);
+
+namespace {
+
+/// Designs per generation record of the robustness run (progress lines, checkpoints).
+constexpr std::size_t kRobustnessBatch = 32;
+
+struct RobustnessArgs {
+  std::string run_dir;
+  std::vector<std::string> overrides;
+  std::optional<int> samples;
+  std::optional<long long> seed;
+  bool fresh{false};
+  int workers{static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))};
+  int slots{1};
+  int max_worker_restarts{16};
+  int heartbeat_ms{1000};
+  CoordinatorOptions options;
+  ProgressArgs progress;
+};
+
+/// The run's best design: result.json's best genes, or for a run not finished the best so far of
+/// the last history line. Throws std::invalid_argument when there is none.
+GeneVector best_design(const RunPaths& run, std::string& origin) {
+  nlohmann::json genes;
+  if (std::filesystem::exists(run.result())) {
+    std::ifstream in(run.result());
+    const nlohmann::json result = nlohmann::json::parse(in, nullptr, false);
+    if (result.is_discarded() || !result.contains("best_genes"))
+      throw std::invalid_argument(run.result() + ": not a result document (no best_genes)");
+    genes = result["best_genes"];
+    origin = run.result();
+  } else {
+    std::ifstream in(run.history_jsonl());
+    std::string line, last;
+    while (std::getline(in, line)) {
+      if (!line.empty()) last = line;
+    }
+    const nlohmann::json row = nlohmann::json::parse(last, nullptr, false);
+    if (last.empty() || row.is_discarded() || !row.contains("best_genes")) {
+      throw std::invalid_argument(run.dir +
+                                  ": the run has no best design yet (no result.json and no "
+                                  "generation in history.jsonl); run or resume it first");
+    }
+    genes = row["best_genes"];
+    origin = run.history_jsonl() + " (the run is not finished: its best so far, generation " +
+             std::to_string(row.value("generation", -1)) + ")";
+  }
+  const auto a = genes_from_json(genes, origin).to_array();
+  return GeneVector(a.begin(), a.end());
+}
+
+/// The robustness run's scenario: the run's snapshot with the --set overrides, --samples,
+/// --seed, and the design under test as example_genes (so the robustness run dir's snapshot
+/// changes, and a stale one is refused, whenever any of them does).
+Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs& args,
+                             const GeneVector& nominal) {
+  std::vector<std::string> overrides = args.overrides;
+  if (args.samples) overrides.push_back("robustness.samples=" + std::to_string(*args.samples));
+  if (args.seed) overrides.push_back("robustness.seed=" + std::to_string(*args.seed));
+  nlohmann::json genes = nlohmann::json::object();
+  for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = nominal[i];
+  overrides.push_back("example_genes=" + genes.dump());
+  return parse_scenario(run_scenario.source, overrides);
+}
+
+int run_robustness(RobustnessArgs& args) {
+  const RunPaths run{args.run_dir};
+  if (!std::filesystem::is_directory(args.run_dir))
+    throw std::invalid_argument(args.run_dir + ": no such run directory");
+  const Scenario run_scenario = load_scenario_snapshot(run);
+  if (!run_scenario.is_gripper()) {
+    throw std::invalid_argument(run.scenario() + ": objective \"" + run_scenario.objective +
+                                "\": robustness to build error needs objective gripper");
+  }
+  std::string origin;
+  const GeneVector nominal = best_design(run, origin);
+  Scenario scenario = robustness_scenario(run_scenario, args, nominal);
+  const std::vector<RobustnessDesign> designs = robustness_designs(nominal, scenario.robustness);
+
+  const RunPaths rob{args.run_dir + "/robustness"};
+  if (args.fresh) std::filesystem::remove_all(rob.dir);
+  const bool started =
+      std::filesystem::exists(rob.journal()) && std::filesystem::file_size(rob.journal()) > 0;
+  if (started && scenario_hash(load_scenario_snapshot(rob)) != scenario_hash(scenario)) {
+    throw std::invalid_argument(
+        rob.dir +
+        " holds a robustness check with other settings (deviations, --samples, --seed, --set or "
+        "the run's best design differ); --fresh discards it");
+  }
+  args.progress.json_progress = false;
+  args.options.progress = configure_console(args.progress);
+  console().info("gripfarm robustness: " + std::to_string(designs.size()) +
+                 " designs around the best of " + origin + " in " + rob.dir);
+  if (!std::filesystem::exists(rob.result())) {
+    args.options.run_dir = rob.dir;
+    args.options.resume = started;
+    args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
+    args.options.progress_budget =
+        ProgressBudget{static_cast<int>((designs.size() + kRobustnessBatch - 1) / kRobustnessBatch),
+                       static_cast<long long>(designs.size())};
+    std::vector<GeneVector> list;
+    for (const RobustnessDesign& d : designs) list.push_back(d.genes);
+    auto optimizer = std::make_unique<FixedDesigns>(std::move(list), kRobustnessBatch);
+    const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
+                         "gripfarm robustness " + args.run_dir};
+    const LocalRun local =
+        run_with_local_workers(scenario, args.options, std::move(optimizer), farm);
+    if (!local.outcome.finished) return local.exit_code;
+  }
+  // Every design's result, from the robustness run's journal (the record a resume also reads).
+  ResultCache cache(designs.size() + 1);
+  JournalReplay replay;
+  read_journal(rob.journal(), JournalReadOptions{}, cache, replay);
+  std::vector<CachedResult> results;
+  for (const RobustnessDesign& d : designs) {
+    const CachedResult* r = cache.find(gene_key(d.genes));
+    if (r == nullptr) {
+      throw std::runtime_error(rob.journal() + ": no result for " + to_string(d.kind) + " " +
+                               std::to_string(d.index) + "; --fresh runs the check again");
+    }
+    results.push_back(*r);
+  }
+  nlohmann::json report = robustness_report(scenario, designs, results);
+  report["run_dir"] = args.run_dir;
+  report["design_from"] = origin;
+  const std::string path = args.run_dir + "/robustness.json";
+  write_file_atomically(path, report.dump(2) + "\n");
+  std::cout << robustness_summary(report) << path << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+void register_robustness_command(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<RobustnessArgs>();
+  args->options.bind_endpoint = "tcp://127.0.0.1:*";
+  CLI::App* cmd = app.add_subcommand(
+      "robustness",
+      "Re-evaluate a run's best design with every gene off by up to its build deviation "
+      "(the 256 corners and --samples inside), through the farm; writes RUN_DIR/robustness.json");
+  cmd->add_option("RUN_DIR", args->run_dir, "Run directory of a finished (or started) run")
+      ->required();
+  cmd->add_option("--samples", args->samples,
+                  "Random designs inside the deviation box besides the 256 corners (default: "
+                  "robustness.samples, 64)")
+      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--seed", args->seed, "Seed of the samples (default: robustness.seed, 1)")
+      ->check(CLI::Range(0LL, std::numeric_limits<long long>::max()));
+  cmd->add_option("--set", args->overrides,
+                  "Override a key of the run's scenario, e.g. robustness.deviations.l1=1 "
+                  "(repeatable)");
+  cmd->add_flag("--fresh", args->fresh, "Discard RUN_DIR/robustness and check again");
+  add_local_worker_options(cmd, args->workers, args->slots);
+  cmd->add_option("--bind", args->options.bind_endpoint,
+                  "Endpoint for the workers (remote ones may join, e.g. tcp://*:5555)")
+      ->capture_default_str();
+  cmd->add_option("--max-worker-restarts", args->max_worker_restarts,
+                  "Replacements for local workers that die")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  cmd->add_flag("--quiet", args->progress.quiet,
+                "No progress (the summary is still printed)");
+  add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
+  // A repaired checkpoint would be replaced by the scenario's optimiser; --fresh starts over.
+  cmd->remove_option(cmd->get_option("--repair"));
+  cmd->callback([args, &exit_code] { exit_code = run_robustness(*args); });
+}
+
+}  // namespace gripfarm::cli

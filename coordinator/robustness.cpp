@@ -1,0 +1,186 @@
+#include "coordinator/robustness.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+
+namespace gripfarm {
+
+namespace {
+
+/// Clips to the physical ranges; true if any gene moved.
+bool clip_to_physical(GeneVector& genes) {
+  bool clipped = false;
+  for (std::size_t i = 0; i < kGeneCount; ++i) {
+    const double v = std::clamp(genes[i], kGeneRanges[i].min, kGeneRanges[i].max);
+    clipped = clipped || v != genes[i];
+    genes[i] = v;
+  }
+  return clipped;
+}
+
+/// Uniform in [0, 1) from the engine's top 53 bits (std::uniform_real_distribution differs
+/// between standard libraries).
+double unit(std::mt19937_64& engine) { return static_cast<double>(engine() >> 11) * 0x1p-53; }
+
+nlohmann::json genes_by_name(const GeneVector& genes) {
+  nlohmann::json out = nlohmann::json::object();
+  for (std::size_t i = 0; i < genes.size() && i < kGeneCount; ++i)
+    out[std::string(kGeneNames[i])] = genes[i];
+  return out;
+}
+
+std::string fixed(double v, const char* format = "%.4g") {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string to_string(RobustnessDesign::Kind kind) {
+  switch (kind) {
+    case RobustnessDesign::Kind::kNominal:
+      return "nominal";
+    case RobustnessDesign::Kind::kCorner:
+      return "corner";
+    case RobustnessDesign::Kind::kSample:
+      return "sample";
+  }
+  return "?";
+}
+
+std::vector<RobustnessDesign> robustness_designs(const GeneVector& nominal,
+                                                 const RobustnessSpec& spec) {
+  if (nominal.size() != kGeneCount) {
+    throw std::invalid_argument("robustness: the design has " + std::to_string(nominal.size()) +
+                                " genes, not " + std::to_string(kGeneCount));
+  }
+  check_gene_ranges(Genes::from_array([&] {
+                      std::array<double, kGeneCount> a{};
+                      std::copy(nominal.begin(), nominal.end(), a.begin());
+                      return a;
+                    }()),
+                    "robustness: the design");
+  std::vector<RobustnessDesign> designs;
+  designs.reserve(1 + kRobustnessCorners + static_cast<std::size_t>(spec.samples));
+  designs.push_back(RobustnessDesign{RobustnessDesign::Kind::kNominal, 0, nominal, false});
+  for (int k = 0; k < kRobustnessCorners; ++k) {
+    RobustnessDesign d{RobustnessDesign::Kind::kCorner, k, nominal, false};
+    for (std::size_t i = 0; i < kGeneCount; ++i) {
+      d.genes[i] += (k >> i) & 1 ? spec.deviations[i] : -spec.deviations[i];
+    }
+    d.clipped = clip_to_physical(d.genes);
+    designs.push_back(std::move(d));
+  }
+  std::mt19937_64 engine(spec.seed);
+  for (int s = 0; s < spec.samples; ++s) {
+    RobustnessDesign d{RobustnessDesign::Kind::kSample, s, nominal, false};
+    for (std::size_t i = 0; i < kGeneCount; ++i) {
+      d.genes[i] += spec.deviations[i] * (2 * unit(engine) - 1);
+    }
+    d.clipped = clip_to_physical(d.genes);
+    designs.push_back(std::move(d));
+  }
+  return designs;
+}
+
+nlohmann::json robustness_report(const Scenario& scenario,
+                                 const std::vector<RobustnessDesign>& designs,
+                                 const std::vector<CachedResult>& results) {
+  if (designs.empty() || designs.size() != results.size())
+    throw std::invalid_argument("robustness report: one result per design needed");
+  const double threshold = scenario.lift_threshold;
+  auto entry = [&](std::size_t i) {
+    const CachedResult& r = results[i];
+    return nlohmann::json{
+        {"kind", to_string(designs[i].kind)},
+        {"index", designs[i].index},
+        {"genes", genes_by_name(designs[i].genes)},
+        {"fitness", r.fitness},
+        {"lift", r.fitness <= threshold},
+        {"status", r.penalised ? "penalty" : "ok"},
+        {"reason", r.penalised ? nlohmann::json(reason_code(r.reason)) : nlohmann::json(nullptr)},
+        {"clipped", designs[i].clipped},
+    };
+  };
+  nlohmann::json per_design = nlohmann::json::array();
+  long long lifting = 0, checked = 0, clipped = 0;
+  std::size_t worst = 0;
+  for (std::size_t i = 0; i < designs.size(); ++i) {
+    per_design.push_back(entry(i));
+    if (designs[i].kind == RobustnessDesign::Kind::kNominal) continue;
+    ++checked;
+    lifting += results[i].fitness <= threshold ? 1 : 0;
+    clipped += designs[i].clipped ? 1 : 0;
+    if (worst == 0 || results[i].fitness > results[worst].fitness) worst = i;
+  }
+  nlohmann::json deviations = nlohmann::json::object();
+  for (std::size_t i = 0; i < kGeneCount; ++i)
+    deviations[std::string(kGeneNames[i])] = scenario.robustness.deviations[i];
+  const nlohmann::json& nominal = per_design[0];
+  nlohmann::json doc{
+      {"share_meeting_verdict",
+       checked > 0 ? static_cast<double>(lifting) / static_cast<double>(checked) : 0.0},
+      {"samples", scenario.robustness.samples},
+      {"corners", kRobustnessCorners},
+      {"seed", scenario.robustness.seed},
+      {"deviations", deviations},
+      {"lift_threshold", threshold},
+      {"lifting", lifting},
+      {"checked", checked},
+      {"clipped", clipped},
+      {"nominal",
+       {{"genes", nominal["genes"]},
+        {"fitness", nominal["fitness"]},
+        {"lift", nominal["lift"]},
+        {"reason", nominal["reason"]}}},
+      {"per_design", per_design},
+  };
+  if (worst > 0) {
+    const nlohmann::json& w = per_design[worst];
+    doc["worst"] = {{"genes", w["genes"]},   {"fitness", w["fitness"]}, {"lift", w["lift"]},
+                    {"reason", w["reason"]}, {"kind", w["kind"]},       {"index", w["index"]}};
+  }
+  return doc;
+}
+
+std::string robustness_summary(const nlohmann::json& report) {
+  const auto& nominal = report["nominal"];
+  std::string text = "nominal design: fitness " + fixed(nominal["fitness"].get<double>()) +
+                     (nominal["lift"].get<bool>() ? ", lifts" : ", does not lift") +
+                     " (lift_threshold " + fixed(report["lift_threshold"].get<double>()) + ")\n";
+  std::string box;
+  for (std::string_view name : kGeneNames) {  // gene order, not the object's sorted keys
+    if (!box.empty()) box += ", ";
+    box += std::string(name) + " " + fixed(report["deviations"][std::string(name)].get<double>());
+  }
+  const long long checked = report["checked"].get<long long>();
+  text += "build deviations +-(" + box +
+          "): " + std::to_string(report["lifting"].get<long long>()) + " of " +
+          std::to_string(checked) + " designs lift (" +
+          fixed(100 * report["share_meeting_verdict"].get<double>(), "%.1f") + " %; " +
+          std::to_string(report["corners"].get<int>()) + " corners, " +
+          std::to_string(report["samples"].get<int>()) + " samples";
+  if (report["clipped"].get<long long>() > 0)
+    text +=
+        ", " + std::to_string(report["clipped"].get<long long>()) + " clipped to physical ranges";
+  text += ")\n";
+  if (report.contains("worst")) {
+    const auto& w = report["worst"];
+    std::string genes;
+    for (std::string_view name : kGeneNames) {
+      if (!genes.empty()) genes += ",";
+      genes += fixed(w["genes"][std::string(name)].get<double>(), "%.6g");
+    }
+    text += "worst: " + w["kind"].get<std::string>() + " " + std::to_string(w["index"].get<int>()) +
+            ", fitness " + fixed(w["fitness"].get<double>()) +
+            (w["reason"].is_null() ? std::string() : " (" + w["reason"].get<std::string>() + ")") +
+            (w["lift"].get<bool>() ? ", lifts" : ", does not lift") + ", genes " + genes + "\n";
+  }
+  return text;
+}
+
+}  // namespace gripfarm
