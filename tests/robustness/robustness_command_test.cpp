@@ -21,12 +21,15 @@ namespace gripfarm::test {
 namespace {
 
 const std::string kCylinder = std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinder.json";
+/// The bundled cylinder with a coarser time step and a shorter pull: about 3 times quicker to
+/// simulate, and the example design still lifts (fitness 0.086).
+const std::vector<std::string> kQuick{"simulation.time_step_s=0.02", "pullout.travel_mm=10"};
 
 /// A run directory as a finished run leaves it, as far as robustness reads it: the scenario
 /// snapshot and result.json with the best genes (here: the cylinder's example design).
-void make_finished_run(const std::string& dir, const std::vector<std::string>& overrides = {}) {
+void make_finished_run(const std::string& dir) {
   std::filesystem::create_directories(dir);
-  const Scenario s = load_scenario(kCylinder, overrides);
+  const Scenario s = load_scenario(kCylinder, kQuick);
   write_file(dir + "/scenario.json", s.source.dump(2) + "\n");
   write_file(dir + "/result.json",
              nlohmann::json{{"best_genes", genes_to_json(*s.example_genes)}}.dump());
@@ -62,14 +65,14 @@ std::vector<std::string> every_deviation(const std::string& value) {
 class Robustness : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const Scenario s = load_scenario(kCylinder);
+    const Scenario s = load_scenario(kCylinder, kQuick);
     nominal_fitness_ = simulate_gripper(s, *s.example_genes).fitness;
   }
   /// The cylinder's corners under the thesis deviations, simulated here (two threads), and a
   /// lift threshold among them. Only the tests that need it pay for it: ctest runs every test
   /// in a process of its own.
   static void simulate_corners() {
-    const Scenario s = load_scenario(kCylinder);
+    const Scenario s = load_scenario(kCylinder, kQuick);
     const auto corners = corners_of(*s.example_genes, RobustnessSpec{}.deviations);
     corner_fitness_.resize(corners.size());
     auto half = [&](std::size_t from, std::size_t to) {
@@ -183,10 +186,20 @@ TEST_F(Robustness, AKilledWorkerAndThenAKilledCheckDoNotChangeTheAnswer) {
 
 TEST_F(Robustness, ZeroDeviationsMakeEveryDesignTheNominal) {
   // A real (short) run, so the best design is whatever it found.
-  const Captured run =
-      run_gripfarm({"run", "--scenario", kCylinder, "--workers", "2", "--run-dir", dir_.path("run"),
-                    "--set", "ga.population_size=6", "--set", "ga.generations=2", "--quiet"},
-                   std::chrono::seconds(120));
+  std::vector<std::string> run_args{"run",
+                                    "--scenario",
+                                    kCylinder,
+                                    "--workers",
+                                    "2",
+                                    "--run-dir",
+                                    dir_.path("run"),
+                                    "--set",
+                                    "ga.population_size=6",
+                                    "--set",
+                                    "ga.generations=2",
+                                    "--quiet"};
+  for (const std::string& o : kQuick) run_args.insert(run_args.end(), {"--set", o});
+  const Captured run = run_gripfarm(run_args, std::chrono::seconds(120));
   ASSERT_EQ(run.exit_code, std::optional<int>(0)) << run.err;
   const nlohmann::json result = read_json(dir_.path("run/result.json"));
   std::vector<std::string> a{"robustness", dir_.path("run"), "--workers", "1", "--samples", "16"};
@@ -208,7 +221,7 @@ TEST_F(Robustness, ZeroDeviationsMakeEveryDesignTheNominal) {
 }
 
 TEST_F(Robustness, ATinyDeviationKeepsADesignFarFromTheThresholdLifting) {
-  // The example design holds with fitness ~0.09 against lift_threshold 16: 1 um / 0.001 deg
+  // The example design holds with fitness 0.086 against lift_threshold 16: 1 um / 0.001 deg
   // cannot move it across.
   ASSERT_LT(nominal_fitness_, 1.0);
   make_finished_run(dir_.path("run"));
@@ -256,7 +269,7 @@ TEST_F(Robustness, BadInputIsRefusedWithExit2AndAReason) {
 
 TEST_F(Robustness, AnUnfinishedRunIsCheckedAtItsBestSoFarAndOtherSettingsNeedFresh) {
   make_finished_run(dir_.path("run"));
-  const Scenario s = load_scenario(kCylinder);
+  const Scenario s = load_scenario(kCylinder, kQuick);
   std::filesystem::remove(dir_.path("run/result.json"));
   write_file(
       dir_.path("run/history.jsonl"),
