@@ -17,14 +17,14 @@ struct CoordinatorArgs {
   std::vector<std::string> overrides;
   CoordinatorOptions options;
   int heartbeat_ms{1000};
-  bool quiet{false};
   std::optional<long long> seed;
   std::string endpoint_file;
+  ProgressArgs progress;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
-  args.options.progress = !args.quiet;
+  args.options.progress = configure_console(args.progress);
   // Workers that call while the run is ending (e.g. reconnecting) still hear `finished`.
   args.options.finished_linger_s = static_cast<double>(args.heartbeat_ms) / 1000.0;
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
@@ -35,7 +35,9 @@ int run_coordinator(CoordinatorArgs& args) {
   Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
   write_endpoint_file(args.endpoint_file, coordinator);
   const RunOutcome outcome = coordinator.run(g_stop_requested);
-  return outcome.finished ? 0 : stopped_exit_code();
+  if (!outcome.finished) return stopped_exit_code();
+  report_finished(args.progress, args.options.run_dir, outcome.result);
+  return 0;
 }
 
 }  // namespace
@@ -91,7 +93,7 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_flag("--resume", args->options.resume, "Continue the run in --run-dir from its journal");
   cmd->add_option("--seed", args->seed, "Override the scenario seed");
-  cmd->add_flag("--quiet", args->quiet, "No per-generation progress lines");
+  add_progress_options(cmd, args->progress);
   add_endpoint_file_option(cmd, args->endpoint_file);
   add_coordinator_tuning(cmd, args->options, args->heartbeat_ms);
   cmd->callback([args, &exit_code] { exit_code = run_coordinator(*args); });

@@ -34,3 +34,13 @@ gripfarm_test_suite(deploy_tests deploy integration nlohmann_json::nlohmann_json
 target_include_directories(deploy_tests PRIVATE ${PROJECT_SOURCE_DIR})
 add_subdirectory(deploy)  # the SLURM, systemd and install scripts, tested for real
 gripfarm_test_suite(report_tests report integration gripfarm_report)  # the run report, drawing and build sheet
+if(TARGET gripfarm_coordinator)
+  gripfarm_test_suite(progress_unit_tests progress/unit unit gripfarm_coordinator)
+endif()
+if(TARGET gripfarm_coordinator)
+  gripfarm_test_suite(progress_tests progress integration nlohmann_json::nlohmann_json)
+endif()
+if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
+  gripfarm_test_suite(robustness_unit_tests robustness/unit unit gripfarm_coordinator)
+  gripfarm_test_suite(robustness_tests robustness integration gripfarm_coordinator gripfarm_sim)
+endif()
