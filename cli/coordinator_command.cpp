@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "cli/farm_support.hpp"
+#include "cli/security_options.hpp"
 #include "coordinator/coordinator.hpp"
 
 namespace gripfarm::cli {
@@ -17,11 +18,13 @@ struct CoordinatorArgs {
   CoordinatorOptions options;
   int heartbeat_ms{1000};
   bool quiet{false};
+  ServerSecurityArgs security;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
   args.options.progress = !args.quiet;
+  apply_server_security_args(args.security, args.options);
   Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir,
                                        args.options.resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
@@ -76,8 +79,10 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")
       ->check(CLI::ExistingFile);
   cmd->add_option("--bind", args->options.bind_endpoint,
-                  "ROUTER endpoint, e.g. tcp://*:5555 or tcp://127.0.0.1:*")
+                  "ROUTER endpoint, e.g. tcp://*:5555 (needs --key/--allow or --insecure) or "
+                  "tcp://127.0.0.1:*")
       ->capture_default_str();
+  add_server_security_options(cmd, args->security);
   cmd->add_option("--run-dir", args->options.run_dir, "Run directory (journal, history, result)")
       ->required();
   cmd->add_option("--set", args->overrides,

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "cli/commands.hpp"
+#include "cli/security_options.hpp"
 #include "coordinator/run_record.hpp"
 
 namespace gripfarm::cli {
@@ -60,6 +61,7 @@ void register_farm_commands(CLI::App& app, int& exit_code) {
   register_worker_command(app, exit_code);
   register_coordinator_command(app, exit_code);
   register_run_command(app, exit_code);
+  register_keygen_command(app, exit_code);
 }
 
 }  // namespace gripfarm::cli

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "cli/farm_support.hpp"
+#include "cli/security_options.hpp"
 #include "coordinator/coordinator.hpp"
 #include "worker/service/worker_service.hpp"
 
@@ -38,6 +39,7 @@ struct RunArgs {
   int heartbeat_ms{1000};
   int max_worker_restarts{16};
   bool quiet{false};
+  ServerSecurityArgs security;
 };
 
 /// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
@@ -60,6 +62,13 @@ class LocalWorkers {
         heartbeat_ms_(heartbeat_ms),
         max_restarts_(max_restarts) {}
   ~LocalWorkers() { stop_all(); }
+
+  /// With CURVE the local workers use the coordinator's own key pair (which its ZAP handler
+  /// admits), from memory or, for replacements, from `key_file`.
+  void use_curve(const CurveKeyPair& keys, std::string key_file) {
+    curve_ = CurveClientKeys{keys, keys.public_key};
+    key_file_ = std::move(key_file);
+  }
   LocalWorkers(const LocalWorkers&) = delete;
   LocalWorkers& operator=(const LocalWorkers&) = delete;
 
@@ -201,6 +210,7 @@ class LocalWorkers {
     w.heartbeat = std::chrono::milliseconds(heartbeat_ms_);
     w.liveness = options_.liveness;
     w.max_message_bytes = options_.max_message_bytes;
+    w.curve = curve_;
     int code = 0;
     try {
       code = run_worker(w, g_stop_requested);
@@ -226,6 +236,10 @@ class LocalWorkers {
                                   std::to_string(options_.liveness),
                                   "--max-message-bytes",
                                   std::to_string(options_.max_message_bytes)};
+    if (!key_file_.empty()) {
+      for (const char* a : {"--key", key_file_.c_str(), "--server-key", key_file_.c_str()})
+        argv.emplace_back(a);
+    }
     std::vector<char*> args;
     for (auto& a : argv) args.push_back(a.data());
     args.push_back(nullptr);
@@ -249,6 +263,8 @@ class LocalWorkers {
   int max_restarts_;
   std::vector<Local> locals_;
   std::vector<int> endpoint_pipes_;  ///< write ends towards preforked workers not yet released
+  std::optional<CurveClientKeys> curve_;
+  std::string key_file_;
   int restarts_{0};
   std::chrono::milliseconds backoff_{kRestartBackoffInitial};
   std::chrono::steady_clock::time_point last_death_{};
@@ -267,11 +283,13 @@ int run_local(RunArgs& args) {
   args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
   args.options.progress = !args.quiet;
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
+  apply_server_security_args(args.security, args.options);
   Scenario scenario =
       scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   install_stop_handlers();
   LocalWorkers workers("", args.slots, args.options, args.heartbeat_ms, args.max_worker_restarts);
+  if (args.options.curve) workers.use_curve(args.options.curve->own, args.security.key_file);
   workers.prefork(args.workers);  // before any thread exists (the coordinator's ZeroMQ context)
   auto coordinator =
       std::make_unique<Coordinator>(std::move(scenario), args.options, std::move(optimizer));
@@ -320,8 +338,10 @@ void register_run_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--set", args->overrides,
                   "Override a scenario key: dotted.key=value (repeatable)");
   cmd->add_option("--bind", args->options.bind_endpoint,
-                  "Endpoint for the workers (remote ones may join too, e.g. tcp://*:5555)")
+                  "Endpoint for the workers (remote ones may join too, e.g. tcp://*:5555 with "
+                  "--key/--allow)")
       ->capture_default_str();
+  add_server_security_options(cmd, args->security);
   cmd->add_option(
          "--max-worker-restarts", args->max_worker_restarts,
          "Replacements for local workers that die, per run (back-off 250 ms doubling to 8 s); when "

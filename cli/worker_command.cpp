@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/farm_support.hpp"
+#include "cli/security_options.hpp"
 #include "worker/service/worker_service.hpp"
 
 namespace gripfarm::cli {
@@ -10,6 +11,7 @@ namespace gripfarm::cli {
 void register_worker_command(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<WorkerOptions>();
   auto heartbeat_ms = std::make_shared<int>(1000);
+  auto security = std::make_shared<ClientSecurityArgs>();
   CLI::App* cmd = app.add_subcommand(
       "worker", "Serve evaluations to a coordinator (one child process per slot)");
   cmd->add_option("--connect", options->endpoint, "Coordinator endpoint, e.g. tcp://host:5555")
@@ -28,8 +30,10 @@ void register_worker_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
   cmd->add_flag("--verbose", options->verbose, "Log joins");
-  cmd->callback([options, heartbeat_ms, &exit_code] {
+  add_client_security_options(cmd, *security);
+  cmd->callback([options, heartbeat_ms, security, &exit_code] {
     options->heartbeat = std::chrono::milliseconds(*heartbeat_ms);
+    options->curve = client_keys_of(*security);
     install_stop_handlers();
     exit_code = run_worker(*options, g_stop_requested);
   });

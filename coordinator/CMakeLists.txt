@@ -7,5 +7,5 @@ target_link_libraries(gripfarm_ga PUBLIC gripfarm_common PRIVATE gripfarm_warnin
 file(GLOB GRIPFARM_COORDINATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(GRIPFARM_COORDINATOR_SOURCES)
   add_library(gripfarm_coordinator STATIC ${GRIPFARM_COORDINATOR_SOURCES})
-  target_link_libraries(gripfarm_coordinator PUBLIC gripfarm_ga cppzmq PRIVATE gripfarm_warnings)
+  target_link_libraries(gripfarm_coordinator PUBLIC gripfarm_ga gripfarm_curve cppzmq PRIVATE gripfarm_warnings)
 endif()

@@ -21,8 +21,10 @@
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
 #include "coordinator/optimizers/state_io.hpp"
+#include "coordinator/plausibility.hpp"
 #include "coordinator/result_cache.hpp"
 #include "coordinator/run_record.hpp"
+#include "coordinator/zap_authenticator.hpp"
 
 namespace gripfarm {
 
@@ -52,6 +54,7 @@ struct JobState {
 struct WorkerState {
   std::string identity;
   std::string name;  ///< host:pid, for logs and the journal
+  std::string key;   ///< its CURVE public key (Z85; "" without CURVE)
   int slots{1};
   int protocol{kProtocolVersion};  ///< the version of its hello: it is answered in that version
   std::uint64_t incarnation{0};  ///< unique per hello: a second hello is a new worker
@@ -123,6 +126,7 @@ class Coordinator::Impl {
     // libzmq drops the connection of a peer sending more than this; the tighter application
     // limit (max_message_bytes) is checked on every payload and logged.
     router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
+    start_security();  // before the bind: libzmq lets every client in while no ZAP handler is bound
     try {
       router_.bind(options_.bind_endpoint);
     } catch (const zmq::error_t& e) {
@@ -705,11 +709,13 @@ class Coordinator::Impl {
             std::to_string(frames.size() - 1));
         continue;
       }
-      handle(identity, frames[1].to_string_view());
+      if (banned_identities_.contains(identity)) continue;  // a connection caught forging
+      const char* key = zmq_msg_gets(frames[1].handle(), "User-Id");
+      handle(identity, frames[1].to_string_view(), key == nullptr ? std::string() : key);
     }
   }
 
-  void handle(const std::string& identity, std::string_view payload) {
+  void handle(const std::string& identity, std::string_view payload, const std::string& key) {
     Message message;
     int version = kProtocolVersion;
     try {
@@ -720,7 +726,15 @@ class Coordinator::Impl {
     }
     const auto now = Clock::now();
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
+      if (untrusted(key, *hello)) {
+        banned_identities_.insert(identity);
+        log("refused hello from " + hello->host + ":" + std::to_string(hello->pid) +
+            (key.empty() ? "" : " (key " + key + ")") +
+            ": its results failed the plausibility check earlier in this run");
+        return;
+      }
       register_worker(identity, *hello, now, version);
+      workers_.at(identity).key = key;
       return;
     }
     const auto it = workers_.find(identity);
@@ -818,6 +832,11 @@ class Coordinator::Impl {
     for (const auto& r : msg.results) {
       JobState* job = job_held_by(w, r.job_id, "result");
       if (job == nullptr) continue;
+      if (std::string problem = implausibility(scenario_, job->genes, r.result); !problem.empty()) {
+        // Nothing of this message counts; the worker goes, its jobs go to others.
+        drop_forger(w, *job, r.result, problem);
+        return;
+      }
       w.missed_deadlines = 0;
       if (job->answered_in_message == message_serial_) {
         log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
@@ -876,6 +895,44 @@ class Coordinator::Impl {
         on_results(w, as_result);
       }
     }
+  }
+
+  // ---- security (docs/security.md) --------------------------------------------------------
+
+  /// CURVE on the ROUTER and the ZAP handler that admits the allow-list's keys.
+  void start_security() {
+    if (!options_.curve) return;
+    if (options_.allow_list.empty())
+      throw std::invalid_argument("--key needs --allow FILE: the workers' public keys");
+    zap_ = std::make_unique<ZapAuthenticator>(
+        context_, &router_, options_.allow_list,
+        std::vector<std::string>{options_.curve->own.public_key},
+        [](const std::string& text) { std::cerr << "gripfarm coordinator: " + text + "\n"; });
+    apply_server_security(router_, *options_.curve);
+  }
+
+  bool untrusted(const std::string& key, const HelloMsg& hello) const {
+    return (!key.empty() && untrusted_keys_.contains(key)) ||
+           untrusted_names_.contains(hello.host + ":" + std::to_string(hello.pid));
+  }
+
+  /// A result that breaks the plausibility rule: journaled as evidence (never as a result),
+  /// logged, and its worker dropped for the rest of the run (its key refused at the next
+  /// handshake); its jobs, this one included, are re-queued for the others.
+  void drop_forger(WorkerState& w, const JobState& job, const EvalResult& result,
+                   const std::string& problem) {
+    journal_->append(Journal::implausible_line(w.name, w.key, job.id, result.fitness, problem));
+    log("implausible result for job " + std::to_string(job.id) + " from " + w.name +
+        (w.key.empty() ? "" : " (key " + w.key + ")") + ": " + problem +
+        "; dropping the worker for the rest of the run, its jobs go to others");
+    untrusted_names_.insert(w.name);
+    if (!w.key.empty()) {
+      untrusted_keys_.insert(w.key);
+      if (zap_) zap_->deny(w.key);
+    }
+    const std::string identity = w.identity;
+    banned_identities_.insert(identity);
+    remove_worker(identity);
   }
 
   // ---- timers -----------------------------------------------------------------------------
@@ -976,6 +1033,9 @@ class Coordinator::Impl {
   zmq::context_t context_{1};
   zmq::socket_t router_{context_, zmq::socket_type::router};
   std::string endpoint_;
+  std::unique_ptr<ZapAuthenticator> zap_;  ///< with CURVE: who may connect (docs/security.md)
+  std::set<std::string> untrusted_keys_, untrusted_names_;  ///< workers caught forging
+  std::set<std::string> banned_identities_;                 ///< their connections: messages ignored
 
   double eval_time_s_{-1};
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};

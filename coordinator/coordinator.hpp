@@ -9,10 +9,12 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "common/curve_keys.hpp"
 #include "common/protocol.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
@@ -20,7 +22,13 @@
 namespace gripfarm {
 
 struct CoordinatorOptions {
-  std::string bind_endpoint{"tcp://*:5555"};
+  /// Loopback by default: other machines need CURVE keys (or --insecure; docs/security.md).
+  std::string bind_endpoint{"tcp://127.0.0.1:5555"};
+  /// CURVE on the ROUTER with this key pair; workers get in only with a key of `allow_list`
+  /// (a file, re-read when it changes) or the coordinator's own public key (`gripfarm run`'s
+  /// local workers). Unset: no CURVE.
+  std::optional<CurveServerKeys> curve;
+  std::string allow_list;
   std::string run_dir;
   /// Continue the run in run_dir: results in its journal answer the optimiser without dispatch.
   bool resume{false};

@@ -187,6 +187,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
             ++replay.crash_attempts[open->second];
           }
         }
+      } else if (type == "implausible") {
+        // A refused result (docs/security.md): evidence only, nothing to replay.
       } else {
         throw std::invalid_argument("unknown line type \"" + type + "\"");
       }
@@ -349,6 +351,16 @@ std::string Journal::result_line(const std::string& worker, const std::vector<Re
   }
   line += ']';
   return seal(std::move(line));
+}
+
+std::string Journal::implausible_line(const std::string& worker, const std::string& worker_key,
+                                      std::uint64_t job_id, double fitness,
+                                      const std::string& problem) {
+  nlohmann::json j{{"type", "implausible"}, {"worker", worker},   {"key", worker_key},
+                   {"job_id", job_id},      {"fitness", fitness}, {"problem", problem}};
+  std::string text = j.dump();
+  text.pop_back();  // the closing brace: seal() adds it after the checksum
+  return seal(std::move(text));
 }
 
 }  // namespace gripfarm

@@ -96,6 +96,12 @@ class Journal {
   };
   static std::string result_line(const std::string& worker, const std::vector<Result>& results);
 
+  /// A result refused by the plausibility rule (docs/security.md): who sent it, for which job,
+  /// and why. Replay reads and ignores it (the job stays open and is simulated again).
+  static std::string implausible_line(const std::string& worker, const std::string& worker_key,
+                                      std::uint64_t job_id, double fitness,
+                                      const std::string& problem);
+
   /// `body` (a JSON object without its closing brace) with its checksum field and "}\n".
   static std::string seal(std::string body);
 

@@ -7,5 +7,5 @@ target_link_libraries(gripfarm_sim PUBLIC gripfarm_common PRIVATE PkgConfig::ODE
 file(GLOB GRIPFARM_WORKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/service/*.cpp)
 if(GRIPFARM_WORKER_SOURCES)
   add_library(gripfarm_worker STATIC ${GRIPFARM_WORKER_SOURCES})
-  target_link_libraries(gripfarm_worker PUBLIC gripfarm_sim cppzmq PRIVATE gripfarm_warnings)
+  target_link_libraries(gripfarm_worker PUBLIC gripfarm_sim gripfarm_curve cppzmq PRIVATE gripfarm_warnings)
 endif()

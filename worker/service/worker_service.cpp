@@ -100,6 +100,7 @@ class Worker {
     // Retry soon when the coordinator is not there yet (libzmq doubles it up to the maximum).
     socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
+    if (options_.curve) apply_client_security(*socket_, *options_.curve);
     try {
       socket_->connect(options_.endpoint);
     } catch (const zmq::error_t& e) {

@@ -7,8 +7,10 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <optional>
 #include <string>
 
+#include "common/curve_keys.hpp"
 #include "common/protocol.hpp"
 
 namespace gripfarm {
@@ -25,6 +27,8 @@ struct WorkerOptions {
   std::chrono::milliseconds reconnect_max{8000};
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
   bool verbose{false};
+  /// CURVE: the worker's key pair and the coordinator's pinned public key (docs/security.md).
+  std::optional<CurveClientKeys> curve;
 };
 
 /// Serves jobs until `stop` turns true (then says bye and returns 0). Throws std::runtime_error
