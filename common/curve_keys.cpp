@@ -68,8 +68,7 @@ void read_zcert(const std::string& path, std::string& public_key, std::string& s
     } else if (zpl_value(line, "secret-key", value)) {
       if (!is_z85_key(value)) throw CurveKeyError(where + "secret-key " + key_problem(value));
       secret_key = value;
-    } else if (line[0] != '#' && line != "metadata" && line != "curve" &&
-               line.find('=') == std::string::npos) {
+    } else if (is_z85_key(line)) {
       bare.push_back(line);
     }
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 
 #include "common/objectives.hpp"
@@ -54,7 +55,7 @@ std::optional<double> fixed_penalty(const Scenario& s, Reason reason) {
 std::string simulated_fields(const Scenario& s, std::span<const double> genes,
                              const EvalResult& r) {
   if (!r.simulated) {
-    return "a " + std::string(r.penalised ? "no_grip" : "ok") +
+    return std::string(r.penalised ? "a no_grip" : "an ok") +
            " gripper result must carry its simulation diagnostics (simulated true, f_weight_n, "
            "f_hold_n, ...), so the fitness can be checked against them";
   }
@@ -112,6 +113,15 @@ std::string gripper_rule(const Scenario& s, std::span<const double> genes, const
              " result is not the scenario's penalty " + num(*penalty);
     }
     return "";
+  }
+  // Before the fields: the range an ok fitness can have at all.
+  const double weight = s.object.mass_g * 1e-3 * s.environment.gravity_m_s2;
+  const double lowest = weight / plausible_force_cap_n(s, genes);
+  const double highest = holding ? s.penalties.no_grip : std::numeric_limits<double>::infinity();
+  if (!(r.fitness >= lowest * (1 - kPlausibilityRelTolerance) && r.fitness < highest)) {
+    return "fitness " + num(r.fitness) + " of an ok result is outside [m*g / force cap, " +
+           (holding ? "penalties.no_grip) = [" + num(lowest) + ", " + num(highest) + ")"
+                    : "inf) = [" + num(lowest) + ", inf)");
   }
   if (std::string problem = simulated_fields(s, genes, r); !problem.empty()) return problem;
   if (!r.pullout.done && holding) return "an ok result without a pull-out (pullout.done false)";

@@ -6,7 +6,7 @@ packages=(
   build-essential cmake pkg-config git
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
-  python3-zmq
+  python3-zmq iproute2  # iproute2: the network-namespace test (tests/security)
 )
 packages+=("$@")  # more packages: deploy/test-sanitizers.sh and deploy/fuzz.sh add clang's
 missing=()

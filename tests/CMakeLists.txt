@@ -26,3 +26,8 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
 endif()
 add_subdirectory(python_worker)
 target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
+if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
+  # CURVE, ZAP and the plausibility rule (docs/security.md); the multi-host and forging runs.
+  gripfarm_test_suite(security_tests security integration gripfarm_coordinator gripfarm_worker)
+  add_subdirectory(security)
+endif()

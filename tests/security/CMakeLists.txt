@@ -1,0 +1,24 @@
+# Runs with real processes (docs/security.md): forging workers caught by the plausibility rule,
+# and a multi-host farm in network namespaces. Skipped (exit 77) where the machine cannot: no
+# python3 with pyzmq; for the namespaces, not root or no `ip`.
+find_program(GRIPFARM_SECURITY_PYTHON3 NAMES python3 HINTS /usr/bin DOC "Python 3 with pyzmq")
+set(dir ${CMAKE_CURRENT_SOURCE_DIR})
+set(gripfarm $<TARGET_FILE:gripfarm>)
+if(GRIPFARM_SECURITY_PYTHON3)
+  add_test(NAME security_forging_gripper
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/forging_run.py ${gripfarm}
+                   ${PROJECT_SOURCE_DIR}/scenarios/sphere.json zero,consistent
+                   --set ga.population_size=12 --set ga.generations=5)
+  add_test(NAME security_forging_analytic
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/forging_run.py ${gripfarm}
+                   ${dir}/scenarios/rastrigin_small.json negative,zero)
+else()
+  foreach(name security_forging_gripper security_forging_analytic)
+    add_test(NAME ${name} COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
+  endforeach()
+endif()
+add_test(NAME security_multihost_netns
+         COMMAND bash ${dir}/multihost_netns.sh ${gripfarm} ${dir}/scenarios/synthetic_netns.json
+                 ${dir}/forging_worker.py)
+set_tests_properties(security_forging_gripper security_forging_analytic security_multihost_netns
+                     PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)

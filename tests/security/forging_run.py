@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""Forging workers are caught (docs/security.md): a keyed coordinator on 127.0.0.1 whose
+allow-list holds one honest worker and forging ones (tests/security/forging_worker.py: keyed,
+admitted, but lying). The forgers join first and get jobs; each of their results breaks the
+plausibility rule, so they are dropped, their results never enter the run (no journal result
+line names them; an `implausible` line does) and the run ends exactly as an honest
+`gripfarm run` with the same scenario and seed (best genes and fitness bit for bit).
+
+usage: forging_run.py GRIPFARM SCENARIO MODE[,MODE...] [--set k=v ...]"""
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def fail(msg):
+    print("FAIL: " + msg, flush=True)
+    sys.exit(1)
+
+
+def wait_for(predicate, timeout_s, what):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.02)
+    fail("timed out waiting for " + what)
+
+
+def main():
+    gripfarm, scenario, modes = sys.argv[1], sys.argv[2], sys.argv[3].split(",")
+    overrides = sys.argv[4:]
+    try:
+        import zmq  # noqa: F401
+    except ImportError:
+        print("SKIPPED: pyzmq is not installed (Debian: python3-zmq)")
+        return 77
+    tmp = tempfile.mkdtemp(prefix="gripfarm-forging-")
+    procs = []
+    try:
+        for name in ["coord", "honest"] + [f"forger{i}" for i in range(len(modes))]:
+            subprocess.run([gripfarm, "keygen", name, "--out", tmp], check=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        allow = os.path.join(tmp, "workers.allow")
+        with open(allow, "w") as f:
+            f.write("# the honest worker and the forgers: all admitted\n")
+            for name in ["honest"] + [f"forger{i}" for i in range(len(modes))]:
+                with open(os.path.join(tmp, name + ".pub")) as pub:
+                    f.write(pub.read())
+        ref = subprocess.run([gripfarm, "run", "--scenario", scenario, "--workers", "1",
+                              "--run-dir", os.path.join(tmp, "ref"), "--quiet"] + overrides,
+                             capture_output=True, text=True, timeout=300)
+        if ref.returncode != 0:
+            fail("reference run: " + ref.stderr)
+        log_path = os.path.join(tmp, "coordinator.log")
+        log = open(log_path, "w")
+        coordinator = subprocess.Popen(
+            [gripfarm, "coordinator", "--scenario", scenario, "--bind", "tcp://127.0.0.1:*",
+             "--run-dir", os.path.join(tmp, "run"), "--key", os.path.join(tmp, "coord.key"),
+             "--allow", allow, "--heartbeat-ms", "200", "--quiet"] + overrides,
+            stdout=log, stderr=subprocess.STDOUT)
+        procs.append(coordinator)
+        text = lambda: open(log_path).read()
+        endpoint = wait_for(lambda: re.search(r"listening on (tcp://\S+)", text()), 30,
+                            "the coordinator's endpoint").group(1)
+        forgers = []
+        for i, mode in enumerate(modes):
+            p = subprocess.Popen([sys.executable, os.path.join(HERE, "forging_worker.py"),
+                                  "--connect", endpoint, "--mode", mode,
+                                  "--key", os.path.join(tmp, f"forger{i}.key"),
+                                  "--server-key", os.path.join(tmp, "coord.pub")],
+                                 stdout=subprocess.PIPE, text=True)
+            procs.append(p)
+            forgers.append(p)
+            # Each forger gets jobs and answers them before the honest worker exists.
+            line = p.stdout.readline()
+            if not line.startswith("forged"):
+                fail(f"forger {mode} got no jobs: {line!r}\n" + text())
+            wait_for(lambda: f":{p.pid}" in text() and "implausible result" in text()
+                     and text().count("implausible result") >= i + 1, 30,
+                     f"the coordinator to refuse forger {mode}")
+        honest = subprocess.Popen([gripfarm, "worker", "--connect", endpoint,
+                                   "--key", os.path.join(tmp, "honest.key"),
+                                   "--server-key", os.path.join(tmp, "coord.pub")],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        procs.append(honest)
+        try:
+            code = coordinator.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            fail("the coordinator did not finish\n" + text())
+        if code != 0:
+            fail(f"coordinator exit {code}\n" + text())
+        got = json.load(open(os.path.join(tmp, "run", "result.json")))
+        want = json.load(open(os.path.join(tmp, "ref", "result.json")))
+        for key in ("best_genes", "best_fitness", "status", "reason", "evaluations"):
+            if got[key] != want[key]:
+                fail(f"{key}: {got[key]!r} != honest run's {want[key]!r}\n" + text())
+        # The journal: one implausible line per forger, no result line from any forger.
+        lines = [json.loads(l) for l in open(os.path.join(tmp, "run", "journal.jsonl"))]
+        forger_names = {f":{p.pid}" for p in forgers}
+        implausible = [l for l in lines if l["type"] == "implausible"]
+        for i, p in enumerate(forgers):
+            key = open(os.path.join(tmp, f"forger{i}.pub")).read().split('"')[1]
+            hits = [l for l in implausible if l["worker"].endswith(f":{p.pid}")]
+            if len(hits) != 1 or hits[0]["key"] != key:
+                fail(f"forger {modes[i]}: implausible lines {hits}")
+            print(f"forger {modes[i]} caught: {hits[0]['problem']}")
+        for l in lines:
+            if l["type"] == "result" and any(l["worker"].endswith(n) for n in forger_names):
+                fail("a forger's result entered the journal: " + json.dumps(l))
+        print(f"PASS: {len(forgers)} forger(s) caught, result equals the honest run's "
+              f"(best {got['best_fitness']!r})")
+        return 0
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

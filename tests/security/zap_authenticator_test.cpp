@@ -1,0 +1,183 @@
+// The coordinator's ZAP handler with real CURVE sockets on 127.0.0.1: listed keys get in,
+// unlisted and denied ones do not, and a key added to the allow-list works without a restart.
+
+#include <cstdio>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "common/curve_keys.hpp"
+#include "coordinator/zap_authenticator.hpp"
+#include "tests/farm/farm_harness.hpp"
+
+namespace gripfarm::test {
+namespace {
+
+/// A CURVE ROUTER on 127.0.0.1 guarded by a ZapAuthenticator on `allow`.
+struct Server {
+  explicit Server(const std::string& allow) {
+    keys.own = generate_key_pair();
+    zap = std::make_unique<ZapAuthenticator>(context, &router, allow, std::vector<std::string>{},
+                                             [this](const std::string& line) {
+                                               std::lock_guard lock(mutex);
+                                               log.push_back(line);
+                                             });
+    apply_server_security(router, keys);
+    router.set(zmq::sockopt::linger, 0);
+    router.bind("tcp://127.0.0.1:*");
+    endpoint = router.get(zmq::sockopt::last_endpoint);
+  }
+  /// The next message within `timeout`: its payload and ZAP user id; nullopt if none came.
+  std::optional<std::pair<std::string, std::string>> receive(std::chrono::milliseconds timeout) {
+    std::vector<zmq::pollitem_t> items{{static_cast<void*>(router), 0, ZMQ_POLLIN, 0}};
+    if (zmq::poll(items, timeout) == 0) return std::nullopt;
+    zmq::message_t id, payload;
+    (void)router.recv(id);
+    (void)router.recv(payload);
+    const char* user = zmq_msg_gets(payload.handle(), "User-Id");
+    return std::pair{payload.to_string(), std::string(user == nullptr ? "" : user)};
+  }
+  std::string joined_log() {
+    std::lock_guard lock(mutex);
+    std::string all;
+    for (const auto& l : log) all += l + "\n";
+    return all;
+  }
+  CurveServerKeys keys;
+  zmq::context_t context{1};
+  zmq::socket_t router{context, zmq::socket_type::router};
+  std::unique_ptr<ZapAuthenticator> zap;
+  std::string endpoint;
+  std::mutex mutex;
+  std::vector<std::string> log;
+};
+
+/// A CURVE DEALER that connects and sends `text`.
+struct Client {
+  Client(zmq::context_t& context, const Server& server, const CurveKeyPair& own,
+         const std::string& text)
+      : socket(context, zmq::socket_type::dealer) {
+    socket.set(zmq::sockopt::linger, 0);
+    apply_client_security(socket, CurveClientKeys{own, server.keys.own.public_key});
+    socket.connect(server.endpoint);
+    socket.send(zmq::buffer(text), zmq::send_flags::dontwait);
+  }
+  zmq::socket_t socket;
+};
+
+/// Polls `f` until true or the deadline passes.
+bool eventually(const std::function<bool()>& f, std::chrono::milliseconds timeout = 10s) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (f()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return f();
+}
+
+void write_allow(const std::string& path, const std::vector<std::string>& keys) {
+  // Written next to it and renamed over it, as editors do: the reload sees a new file.
+  const std::string tmp = path + ".new";
+  {
+    std::ofstream out(tmp);
+    out << "# test allow-list\n";
+    for (const auto& k : keys) out << k << " some-worker\n";
+  }
+  std::rename(tmp.c_str(), path.c_str());
+}
+
+TEST(ZapAuthenticator, AcceptsListedKeysAndRefusesOthersWithTheirKeyLogged) {
+  TempDir dir;
+  const CurveKeyPair listed = generate_key_pair(), unlisted = generate_key_pair();
+  write_allow(dir.path("allow"), {listed.public_key});
+  Server server(dir.path("allow"));
+  zmq::context_t clients{1};
+  Client bad(clients, server, unlisted, "from unlisted");
+  ASSERT_TRUE(eventually([&] { return server.zap->counters().refused >= 1; }))
+      << server.joined_log();
+  Client good(clients, server, listed, "from listed");
+  const auto got = server.receive(10s);
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->first, "from listed");
+  EXPECT_EQ(got->second, listed.public_key) << "the ZAP user id is the client's Z85 key";
+  EXPECT_FALSE(server.receive(50ms)) << "nothing from the unlisted client";
+  EXPECT_EQ(server.zap->counters().accepted, 1u);
+  const std::string log = server.joined_log();
+  EXPECT_NE(log.find("refused a connection from 127.0.0.1 with key " + unlisted.public_key),
+            std::string::npos)
+      << log;
+}
+
+TEST(ZapAuthenticator, AKeyAddedToTheAllowListIsAcceptedWithoutRestart) {
+  TempDir dir;
+  const CurveKeyPair first = generate_key_pair(), later = generate_key_pair();
+  write_allow(dir.path("allow"), {first.public_key});
+  Server server(dir.path("allow"));
+  zmq::context_t clients{1};
+  {
+    Client early(clients, server, later, "too early");
+    ASSERT_TRUE(eventually([&] { return server.zap->counters().refused >= 1; }));
+  }
+  write_allow(dir.path("allow"), {first.public_key, later.public_key});
+  Client now(clients, server, later, "after the reload");
+  const auto got = server.receive(10s);
+  ASSERT_TRUE(got) << server.joined_log();
+  EXPECT_EQ(got->first, "after the reload");
+  EXPECT_EQ(server.zap->counters().reloads, 1u);
+  // Removing it again refuses it at the next handshake.
+  write_allow(dir.path("allow"), {first.public_key});
+  const auto refused_before = server.zap->counters().refused;
+  Client removed(clients, server, later, "after removal");
+  ASSERT_TRUE(eventually([&] { return server.zap->counters().refused > refused_before; }));
+  EXPECT_FALSE(server.receive(50ms));
+}
+
+TEST(ZapAuthenticator, ADeniedKeyIsRefusedWhateverTheListSaysAndABrokenReloadKeepsTheOldList) {
+  TempDir dir;
+  const CurveKeyPair a = generate_key_pair(), b = generate_key_pair();
+  write_allow(dir.path("allow"), {a.public_key, b.public_key});
+  Server server(dir.path("allow"));
+  server.zap->deny(a.public_key);
+  zmq::context_t clients{1};
+  Client denied(clients, server, a, "denied");
+  ASSERT_TRUE(eventually([&] { return server.zap->counters().refused >= 1; }));
+  EXPECT_NE(server.joined_log().find("denied for the rest of the run"), std::string::npos);
+  {
+    std::ofstream broken(dir.path("allow.new"));
+    broken << "not a key\n";
+  }
+  std::rename(dir.path("allow.new").c_str(), dir.path("allow").c_str());
+  Client still(clients, server, b, "b still in");
+  const auto got = server.receive(10s);
+  ASSERT_TRUE(got) << server.joined_log();
+  EXPECT_EQ(got->first, "b still in");
+  EXPECT_NE(server.joined_log().find("keeping the previous one"), std::string::npos)
+      << server.joined_log();
+}
+
+TEST(ZapAuthenticator, AClientWithoutKeysIsRefusedBeforeZapAndLogged) {
+  TempDir dir;
+  write_allow(dir.path("allow"), {generate_key_pair().public_key});
+  Server server(dir.path("allow"));
+  zmq::context_t clients{1};
+  zmq::socket_t plain(clients, zmq::socket_type::dealer);
+  plain.set(zmq::sockopt::linger, 0);
+  plain.connect(server.endpoint);
+  plain.send(zmq::str_buffer("no keys"), zmq::send_flags::dontwait);
+  ASSERT_TRUE(eventually([&] { return server.zap->counters().failed_handshakes >= 1; }));
+  EXPECT_FALSE(server.receive(50ms));
+  EXPECT_NE(server.joined_log().find("failed the CURVE handshake"), std::string::npos);
+}
+
+TEST(ZapAuthenticator, ABadAllowListIsRefusedAtStart) {
+  TempDir dir;
+  write_file(dir.path("allow"), "garbage\n");
+  zmq::context_t context{1};
+  EXPECT_THROW(ZapAuthenticator(context, nullptr, dir.path("allow"), {}, [](const std::string&) {}),
+               CurveKeyError);
+  EXPECT_THROW(ZapAuthenticator(context, nullptr, dir.path("none"), {}, [](const std::string&) {}),
+               CurveKeyError);
+}
+
+}  // namespace
+}  // namespace gripfarm::test
