@@ -59,6 +59,11 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
   cmd->add_option("--max-message-bytes", options.max_message_bytes, "Largest accepted message")
       ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
+  cmd->add_option("--verify-share", options.verify_share,
+                  "Share of designs evaluated again on another worker and compared bit for bit "
+                  "(0 .. 1; docs/security.md)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   // The journal's options (docs/journal.md).
   cmd->add_flag("--repair", options.repair,
                 "With --resume: skip damaged journal lines and a damaged checkpoint (their designs "

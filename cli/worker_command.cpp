@@ -1,5 +1,6 @@
 // `gripfarm worker --connect ENDPOINT [--slots K]`: serves evaluations to a coordinator.
 
+#include <iostream>
 #include <memory>
 
 #include "cli/farm_support.hpp"
@@ -34,6 +35,11 @@ void register_worker_command(CLI::App& app, int& exit_code) {
   cmd->callback([options, heartbeat_ms, security, &exit_code] {
     options->heartbeat = std::chrono::milliseconds(*heartbeat_ms);
     options->curve = client_keys_of(*security);
+    if (!options->curve && !is_loopback_endpoint(options->endpoint)) {
+      std::cerr << "gripfarm worker: WARNING: " << options->endpoint
+                << " without CURVE keys (--key, --server-key): jobs and results travel as plain "
+                   "text and any host can pose as the coordinator (docs/security.md)\n";
+    }
     install_stop_handlers();
     exit_code = run_worker(*options, g_stop_requested);
   });

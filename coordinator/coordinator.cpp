@@ -24,6 +24,7 @@
 #include "coordinator/plausibility.hpp"
 #include "coordinator/result_cache.hpp"
 #include "coordinator/run_record.hpp"
+#include "coordinator/verification.hpp"
 #include "coordinator/zap_authenticator.hpp"
 
 namespace gripfarm {
@@ -49,6 +50,12 @@ struct JobState {
   bool done{false};
   bool journaled{false};  ///< its genes are in the journal (written with its first dispatch)
   std::uint64_t answered_in_message{0};  ///< serial of the last results message that answered it
+  /// --verify-share: answers held back until another worker's agrees (docs/security.md).
+  struct HeldAnswer {
+    EvalResult result;
+    std::string identity, name, key;
+  };
+  std::vector<HeldAnswer> held;
 };
 
 struct WorkerState {
@@ -614,7 +621,9 @@ class Coordinator::Impl {
       JobState& job = found->second;
       job.queued = false;
       if (job.done || !job.holder.empty()) continue;
-      if (job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) {
+      // A held answer waits for a worker that has not answered it (docs/security.md).
+      if ((job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) ||
+          (!job.held.empty() && (job.excluded.contains(w.identity) || answered_by(job, w)))) {
         kept.push_back(id);
         job.queued = true;
         continue;
@@ -828,21 +837,23 @@ class Coordinator::Impl {
     std::vector<std::pair<JobState*, EvalResult>> finals;
     std::vector<JobState*> retries;
     std::vector<Journal::Result> journaled;  // points into msg and finals: no reallocation
+    std::vector<Liar> liars;                 // caught by --verify-share
     finals.reserve(msg.results.size());
     for (const auto& r : msg.results) {
       JobState* job = job_held_by(w, r.job_id, "result");
       if (job == nullptr) continue;
-      if (std::string problem = implausibility(scenario_, job->genes, r.result); !problem.empty()) {
-        // Nothing of this message counts; the worker goes, its jobs go to others.
-        drop_forger(w, *job, r.result, problem);
-        return;
-      }
       w.missed_deadlines = 0;
       if (job->answered_in_message == message_serial_) {
         log("ignored duplicate result for job " + std::to_string(r.job_id) + " within one message from " + w.name);
         continue;
       }
       job->answered_in_message = message_serial_;
+      if (std::string problem = implausibility(scenario_, job->genes, r.result); !problem.empty()) {
+        // Nothing of this message counts; the worker goes, its jobs go to others.
+        drop_forger(w.identity, w.name, w.key, job->id, r.result.fitness, problem);
+        return;
+      }
+      if (verification_takes(w, *job, r.result, liars)) continue;
       const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
       if (!crashed && r.result.reason != Reason::kTimeout) {
         eval_time_s_ = eval_time_s_ < 0 ? r.result.wall_time_s : 0.9 * eval_time_s_ + 0.1 * r.result.wall_time_s;
@@ -860,6 +871,7 @@ class Coordinator::Impl {
       finals.emplace_back(job, std::move(result));
       journaled.push_back(Journal::Result{job->id, /*final=*/true, &finals.back().second});
     }
+    if (!liars.empty() && drop_liars(liars, w.identity)) return;  // w lied: nothing of it counts
     if (!journaled.empty()) journal_->append(Journal::result_line(w.name, journaled));
     for (JobState* job : retries) {
       ++job->crash_attempts;
@@ -919,20 +931,100 @@ class Coordinator::Impl {
   /// A result that breaks the plausibility rule: journaled as evidence (never as a result),
   /// logged, and its worker dropped for the rest of the run (its key refused at the next
   /// handshake); its jobs, this one included, are re-queued for the others.
-  void drop_forger(WorkerState& w, const JobState& job, const EvalResult& result,
-                   const std::string& problem) {
-    journal_->append(Journal::implausible_line(w.name, w.key, job.id, result.fitness, problem));
-    log("implausible result for job " + std::to_string(job.id) + " from " + w.name +
-        (w.key.empty() ? "" : " (key " + w.key + ")") + ": " + problem +
+  void drop_forger(const std::string& identity, const std::string& name, const std::string& key,
+                   std::uint64_t job_id, double fitness, const std::string& problem) {
+    journal_->append(Journal::implausible_line(name, key, job_id, fitness, problem));
+    log("implausible result for job " + std::to_string(job_id) + " from " + name +
+        (key.empty() ? "" : " (key " + key + ")") + ": " + problem +
         "; dropping the worker for the rest of the run, its jobs go to others");
-    untrusted_names_.insert(w.name);
-    if (!w.key.empty()) {
-      untrusted_keys_.insert(w.key);
-      if (zap_) zap_->deny(w.key);
+    untrusted_names_.insert(name);
+    if (!key.empty()) {
+      untrusted_keys_.insert(key);
+      if (zap_) zap_->deny(key);
     }
-    const std::string identity = w.identity;
     banned_identities_.insert(identity);
-    remove_worker(identity);
+    remove_worker(identity);  // if still connected
+  }
+
+  // ---- --verify-share (coordinator/verification.hpp) --------------------------------------
+
+  struct Liar {
+    JobState::HeldAnswer answer;
+    std::uint64_t job_id{0};
+    double agreed_fitness{0};
+  };
+
+  /// Holds a chosen design's answer until another worker's agrees; a disagreement goes to a
+  /// third. True when it took the answer (nothing more is done with it here).
+  bool verification_takes(WorkerState& w, JobState& job, const EvalResult& r,
+                          std::vector<Liar>& liars) {
+    if (job.held.empty() &&
+        (options_.verify_share <= 0 || !comparable(r) ||
+         !chosen_for_verification(scenario_.seed, job.genes, options_.verify_share)))
+      return false;
+    if (answered_by(job, w)) {  // the same worker again (send_jobs avoids it): no evidence
+      release(job);
+      enqueue(job, /*front=*/true);
+      return true;
+    }
+    job.held.push_back({r, w.identity, w.name, w.key});
+    std::vector<EvalResult> answers;
+    for (const auto& h : job.held) answers.push_back(h.result);
+    const VerifyDecision d = decide(answers);
+    if (d.verdict == Verdict::kNeedAnother || job.held.size() == 1) {
+      if (job.held.size() == 2) {
+        log("job " + std::to_string(job.id) + ": " + job.held[0].name + " and " + w.name +
+            " disagree (fitness " + format(job.held[0].result.fitness) + " vs " +
+            format(r.fitness) + "); a third worker decides");
+      }
+      if (job.held.size() == 3) job.held.pop_back();  // not comparable: ask yet another
+      release(job);
+      job.excluded.insert(w.identity);
+      enqueue(job, /*front=*/true);
+      return true;
+    }
+    for (const std::size_t i : d.liars)
+      liars.push_back({job.held[i], job.id, job.held[d.accepted].result.fitness});
+    accept_held(job, d.accepted);
+    return true;
+  }
+
+  /// True when `w` (this connection, its key or its host:pid) gave one of the job's held answers.
+  static bool answered_by(const JobState& job, const WorkerState& w) {
+    return std::any_of(job.held.begin(), job.held.end(), [&](const JobState::HeldAnswer& h) {
+      return h.identity == w.identity || h.name == w.name || (!w.key.empty() && h.key == w.key);
+    });
+  }
+
+  void accept_held(JobState& job, std::size_t index) {
+    const JobState::HeldAnswer h = job.held[index];
+    job.held.clear();
+    journal_->append(Journal::result_line(h.name, {Journal::Result{job.id, true, &h.result}}));
+    ++simulated_;
+    finish(job, h.result);
+  }
+
+  /// Drops the workers caught lying; true when `sender` is one of them.
+  bool drop_liars(const std::vector<Liar>& liars, const std::string& sender) {
+    bool sender_lied = false;
+    for (const Liar& l : liars) {
+      sender_lied = sender_lied || l.answer.identity == sender;
+      if (untrusted_names_.contains(l.answer.name)) continue;  // caught twice in one message
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "--verify-share: its answer (fitness %.17g) differs bit for bit from the one "
+                    "two other workers gave (fitness %.17g)",
+                    l.answer.result.fitness, l.agreed_fitness);
+      drop_forger(l.answer.identity, l.answer.name, l.answer.key, l.job_id, l.answer.result.fitness,
+                  text);
+      // Its other held answers are no evidence: those designs are verified afresh.
+      for (auto& [id, job] : jobs_) {
+        std::erase_if(job.held, [&](const JobState::HeldAnswer& h) {
+          return h.identity == l.answer.identity;
+        });
+      }
+    }
+    return sender_lied;
   }
 
   // ---- timers -----------------------------------------------------------------------------
@@ -992,6 +1084,11 @@ class Coordinator::Impl {
 
   /// A job no worker answered in time, max_requeues + 1 times: final, scored like a timeout.
   void lose(JobState& job, const std::string& last_worker) {
+    if (job.held.size() == 1) {  // the re-evaluation never came back: the first answer stands
+      log("job " + std::to_string(job.id) + " not verified: its re-evaluation was never answered");
+      accept_held(job, 0);
+      return;
+    }
     EvalResult result =
         penalty_result(Reason::kLost, scenario_.penalties.timeout, scenario_.lift_threshold);
     log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +

@@ -29,6 +29,9 @@ struct CoordinatorOptions {
   /// local workers). Unset: no CURVE.
   std::optional<CurveServerKeys> curve;
   std::string allow_list;
+  /// Share of designs (seeded by the scenario's seed and the genes) evaluated again on another
+  /// worker and compared bit for bit; a worker caught lying is dropped. 0: none, 1: all.
+  double verify_share{0};
   std::string run_dir;
   /// Continue the run in run_dir: results in its journal answer the optimiser without dispatch.
   bool resume{false};

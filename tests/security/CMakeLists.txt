@@ -22,3 +22,13 @@ add_test(NAME security_multihost_netns
                  ${dir}/forging_worker.py)
 set_tests_properties(security_forging_gripper security_forging_analytic security_multihost_netns
                      PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)
+# --verify-share: a forger whose lies pass the plausibility rule's tolerance (analytic value
+# times 1 + 1e-10) is caught by re-evaluation on two honest workers.
+if(GRIPFARM_SECURITY_PYTHON3)
+  add_test(NAME security_verify_share
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/forging_run.py ${gripfarm}
+                   ${dir}/scenarios/rastrigin_small.json nudge)
+else()
+  add_test(NAME security_verify_share COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
+endif()
+set_tests_properties(security_verify_share PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)

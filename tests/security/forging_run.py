@@ -10,6 +10,7 @@ usage: forging_run.py GRIPFARM SCENARIO MODE[,MODE...] [--set k=v ...]"""
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -44,13 +45,14 @@ def main():
     tmp = tempfile.mkdtemp(prefix="gripfarm-forging-")
     procs = []
     try:
-        for name in ["coord", "honest"] + [f"forger{i}" for i in range(len(modes))]:
+        keys = ["coord", "honest0", "honest1"] + [f"forger{i}" for i in range(len(modes))]
+        for name in keys:
             subprocess.run([gripfarm, "keygen", name, "--out", tmp], check=True,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         allow = os.path.join(tmp, "workers.allow")
         with open(allow, "w") as f:
             f.write("# the honest worker and the forgers: all admitted\n")
-            for name in ["honest"] + [f"forger{i}" for i in range(len(modes))]:
+            for name in keys[1:]:
                 with open(os.path.join(tmp, name + ".pub")) as pub:
                     f.write(pub.read())
         ref = subprocess.run([gripfarm, "run", "--scenario", scenario, "--workers", "1",
@@ -60,10 +62,12 @@ def main():
             fail("reference run: " + ref.stderr)
         log_path = os.path.join(tmp, "coordinator.log")
         log = open(log_path, "w")
+        # Plausible lies ("nudge") are caught only by re-evaluating on other workers.
+        verify = ["--verify-share", "1"] if "nudge" in modes else []
         coordinator = subprocess.Popen(
             [gripfarm, "coordinator", "--scenario", scenario, "--bind", "tcp://127.0.0.1:*",
              "--run-dir", os.path.join(tmp, "run"), "--key", os.path.join(tmp, "coord.key"),
-             "--allow", allow, "--heartbeat-ms", "200", "--quiet"] + overrides,
+             "--allow", allow, "--heartbeat-ms", "200", "--quiet"] + verify + overrides,
             stdout=log, stderr=subprocess.STDOUT)
         procs.append(coordinator)
         text = lambda: open(log_path).read()
@@ -82,16 +86,19 @@ def main():
             line = p.stdout.readline()
             if not line.startswith("forged"):
                 fail(f"forger {mode} got no jobs: {line!r}\n" + text())
-            wait_for(lambda: f":{p.pid}" in text() and "implausible result" in text()
-                     and text().count("implausible result") >= i + 1, 30,
-                     f"the coordinator to refuse forger {mode}")
-        honest = subprocess.Popen([gripfarm, "worker", "--connect", endpoint,
-                                   "--key", os.path.join(tmp, "honest.key"),
-                                   "--server-key", os.path.join(tmp, "coord.pub")],
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        procs.append(honest)
+            if not verify:
+                wait_for(lambda: f":{p.pid}" in text() and "implausible result" in text()
+                         and text().count("implausible result") >= i + 1, 30,
+                         f"the coordinator to refuse forger {mode}")
+        # With --verify-share the forgers' answers wait for others: two honest workers, so that
+        # a disagreement has a third to decide it.
+        for i in range(2 if verify else 1):
+            procs.append(subprocess.Popen([gripfarm, "worker", "--connect", endpoint,
+                                           "--key", os.path.join(tmp, f"honest{i}.key"),
+                                           "--server-key", os.path.join(tmp, "coord.pub")],
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         try:
-            code = coordinator.wait(timeout=300)
+            code = coordinator.wait(timeout=120)
         except subprocess.TimeoutExpired:
             fail("the coordinator did not finish\n" + text())
         if code != 0:
@@ -108,7 +115,9 @@ def main():
         for i, p in enumerate(forgers):
             key = open(os.path.join(tmp, f"forger{i}.pub")).read().split('"')[1]
             hits = [l for l in implausible if l["worker"].endswith(f":{p.pid}")]
-            if len(hits) != 1 or hits[0]["key"] != key:
+            # Once each (the rule drops it at its first lie); --verify-share may have settled a
+            # few of its answers in the same message.
+            if not hits or any(h["key"] != key for h in hits) or (not verify and len(hits) != 1):
                 fail(f"forger {modes[i]}: implausible lines {hits}")
             print(f"forger {modes[i]} caught: {hits[0]['problem']}")
         for l in lines:
@@ -122,6 +131,7 @@ def main():
             if p.poll() is None:
                 p.kill()
             p.wait()
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

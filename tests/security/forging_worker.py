@@ -6,9 +6,12 @@ a real worker (CURVE); without, it is the keyless intruder. Modes:
   negative    status ok, fitness -1e300
   consistent  status ok with self-consistent diagnostics: F_weight = the scenario's m*g, an
               F_hold of 1e9 N and fitness = F_weight / F_hold (beyond any physical cap)
+  nudge       analytic sphere/rastrigin only: the true value times (1 + 1e-10), which the
+              plausibility rule's tolerance lets through; only --verify-share catches it
 It runs until killed (or --max-seconds) and prints one line per forged message on stdout."""
 import argparse
 import json
+import math
 import os
 import socket
 import sys
@@ -26,9 +29,21 @@ def zcert_value(path, field):
     raise SystemExit(f"{path}: no {field}")
 
 
-def forged(job_id, mode, scenario):
+def analytic(scenario, genes):
+    name = scenario.get("objective")
+    if name == "synthetic":
+        name = scenario.get("synthetic", {}).get("function", "sphere")
+    s = 0.0 if name == "sphere" else 10.0 * len(genes)
+    for v in genes:
+        s = s + v * v if name == "sphere" else s + (v * v - 10.0 * math.cos((2.0 * math.pi) * v))
+    return s
+
+
+def forged(job_id, genes, mode, scenario):
     result = {"job_id": job_id, "status": "ok", "reason": None, "wall_time_s": 0.001}
-    if mode == "zero":
+    if mode == "nudge":
+        result["fitness"] = analytic(scenario, genes) * (1 + 1e-10)
+    elif mode == "zero":
         result["fitness"] = 0.0
     elif mode == "negative":
         result["fitness"] = -1e300
@@ -52,7 +67,7 @@ def main():
     ap.add_argument("--connect", required=True)
     ap.add_argument("--key", help="this worker's NAME.key (CURVE)")
     ap.add_argument("--server-key", help="the coordinator's NAME.pub")
-    ap.add_argument("--mode", choices=["zero", "negative", "consistent"], default="zero")
+    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge"], default="zero")
     ap.add_argument("--slots", type=int, default=64)
     ap.add_argument("--max-seconds", type=float, default=120)
     args = ap.parse_args()
@@ -84,7 +99,7 @@ def main():
                 send(dict(hello))
             elif kind == "jobs":
                 scenario = msg.get("scenario", scenario)
-                results = [forged(j["job_id"], args.mode, scenario) for j in msg["jobs"]]
+                results = [forged(j["job_id"], j["genes"], args.mode, scenario) for j in msg["jobs"]]
                 send({"type": "results", "results": results})
                 print(f"forged {len(results)} result(s)", flush=True)
             last_sent = time.monotonic() if kind in ("jobs", "reconnect") else last_sent
