@@ -40,13 +40,14 @@ wait_until() {
 in_log() { grep -qF -- "$1" "$tmp/c.log"; }
 
 ip netns add "${tag}br" 2>/dev/null || skip "cannot create network namespaces here"
-ip -n "${tag}br" link add br0 type bridge
+ip -n "${tag}br" link add br0 type bridge 2>/dev/null || skip "no bridge support in this kernel"
 ip -n "${tag}br" link set br0 up
 i=1
 for h in "${hosts[@]}"; do
   ip netns add "$tag$h"
   ip -n "$tag$h" link set lo up
-  ip link add veth0 netns "$tag$h" type veth peer name "p$h" netns "${tag}br"
+  ip link add veth0 netns "$tag$h" type veth peer name "p$h" netns "${tag}br" 2>/dev/null ||
+    skip "no veth support in this kernel"
   ip -n "$tag$h" addr add "10.213.0.$i/24" dev veth0
   ip -n "$tag$h" link set veth0 up
   ip -n "${tag}br" link set "p$h" master br0
