@@ -931,8 +931,9 @@ class Coordinator::Impl {
   /// A result that breaks the plausibility rule: journaled as evidence (never as a result),
   /// logged, and its worker dropped for the rest of the run (its key refused at the next
   /// handshake); its jobs, this one included, are re-queued for the others.
-  void drop_forger(const std::string& identity, const std::string& name, const std::string& key,
-                   std::uint64_t job_id, double fitness, const std::string& problem) {
+  /// Takes its strings by value: they may be the dropped worker's own, which remove_worker frees.
+  void drop_forger(std::string identity, std::string name, std::string key, std::uint64_t job_id,
+                   double fitness, const std::string& problem) {
     journal_->append(Journal::implausible_line(name, key, job_id, fitness, problem));
     log("implausible result for job " + std::to_string(job_id) + " from " + name +
         (key.empty() ? "" : " (key " + key + ")") + ": " + problem +
