@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "cli/farm_support.hpp"
+#include "cli/security_options.hpp"
 #include "coordinator/coordinator.hpp"
 
 namespace gripfarm::cli {
@@ -20,6 +21,7 @@ struct CoordinatorArgs {
   std::optional<long long> seed;
   std::string endpoint_file;
   ProgressArgs progress;
+  ServerSecurityArgs security;
 };
 
 int run_coordinator(CoordinatorArgs& args) {
@@ -28,6 +30,7 @@ int run_coordinator(CoordinatorArgs& args) {
   // Workers that call while the run is ending (e.g. reconnecting) still hear `finished`.
   args.options.finished_linger_s = static_cast<double>(args.heartbeat_ms) / 1000.0;
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
+  apply_server_security_args(args.security, args.options);
   Scenario scenario = scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir,
                                        args.options.resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
@@ -65,6 +68,11 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
   cmd->add_option("--max-message-bytes", options.max_message_bytes, "Largest accepted message")
       ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
+  cmd->add_option("--verify-share", options.verify_share,
+                  "Share of designs evaluated again on another worker and compared bit for bit "
+                  "(0 .. 1; docs/security.md)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   // The journal's options (docs/journal.md).
   cmd->add_flag("--repair", options.repair,
                 "With --resume: skip damaged journal lines and a damaged checkpoint (their designs "
@@ -85,8 +93,10 @@ void register_coordinator_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--scenario", args->scenario_path, "Scenario file (JSON); optional with --resume")
       ->check(CLI::ExistingFile);
   cmd->add_option("--bind", args->options.bind_endpoint,
-                  "ROUTER endpoint, e.g. tcp://*:5555 or tcp://127.0.0.1:*")
+                  "ROUTER endpoint, e.g. tcp://*:5555 (needs --key/--allow or --insecure) or "
+                  "tcp://127.0.0.1:*")
       ->capture_default_str();
+  add_server_security_options(cmd, args->security);
   cmd->add_option("--run-dir", args->options.run_dir, "Run directory (journal, history, result)")
       ->required();
   cmd->add_option("--set", args->overrides,

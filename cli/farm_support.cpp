@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "cli/commands.hpp"
+#include "cli/security_options.hpp"
 #include "coordinator/progress.hpp"
 #include "coordinator/run_record.hpp"
 
@@ -105,6 +106,7 @@ void register_farm_commands(CLI::App& app, int& exit_code) {
   register_coordinator_command(app, exit_code);
   register_run_command(app, exit_code);
   register_robustness_command(app, exit_code);
+  register_keygen_command(app, exit_code);
 }
 
 }  // namespace gripfarm::cli

@@ -73,6 +73,7 @@ struct LocalFarm {
   int max_worker_restarts{16};
   std::string resume_hint;  ///< the command that continues the run, for the exhausted message
   std::string endpoint_file;  ///< --endpoint-file: the bound endpoint is written there
+  std::string key_file;  ///< --key: the run's key pair, which its local workers use too
   std::function<void()> on_tick;  ///< called from the coordinator's loop, e.g. to refresh a report
 };
 struct LocalRun {

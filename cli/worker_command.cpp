@@ -1,8 +1,10 @@
 // `gripfarm worker --connect ENDPOINT [--slots K]`: serves evaluations to a coordinator.
 
+#include <iostream>
 #include <memory>
 
 #include "cli/farm_support.hpp"
+#include "cli/security_options.hpp"
 #include "worker/service/worker_service.hpp"
 
 namespace gripfarm::cli {
@@ -10,6 +12,7 @@ namespace gripfarm::cli {
 void register_worker_command(CLI::App& app, int& exit_code) {
   auto options = std::make_shared<WorkerOptions>();
   auto heartbeat_ms = std::make_shared<int>(1000);
+  auto security = std::make_shared<ClientSecurityArgs>();
   CLI::App* cmd = app.add_subcommand(
       "worker", "Serve evaluations to a coordinator (one child process per slot)");
   cmd->add_option("--connect", options->endpoint, "Coordinator endpoint, e.g. tcp://host:5555")
@@ -39,9 +42,16 @@ void register_worker_command(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   // Test only (docs/protocol.md): announce another physics id to provoke a refusal.
   cmd->add_option("--test-physics", options->test_physics)->group("");
-  cmd->callback([options, heartbeat_ms, backoff_ms, &exit_code] {
+  add_client_security_options(cmd, *security);
+  cmd->callback([options, heartbeat_ms, backoff_ms, security, &exit_code] {
     options->heartbeat = std::chrono::milliseconds(*heartbeat_ms);
     options->finished_backoff_max = std::chrono::milliseconds(*backoff_ms);
+    options->curve = client_keys_of(*security);
+    if (!options->curve && !is_loopback_endpoint(options->endpoint)) {
+      std::cerr << "gripfarm worker: WARNING: " << options->endpoint
+                << " without CURVE keys (--key, --server-key): jobs and results travel as plain "
+                   "text and any host can pose as the coordinator (docs/security.md)\n";
+    }
     install_stop_handlers();
     exit_code = run_worker(*options, g_stop_requested);
   });

@@ -1,5 +1,6 @@
 # The vocabulary both processes share: genes, scenario, objects, results, messages. No ODE, no ZeroMQ.
 file(GLOB GRIPFARM_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM GRIPFARM_COMMON_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/curve_keys.cpp)
 add_library(gripfarm_common STATIC ${GRIPFARM_COMMON_SOURCES})
 target_include_directories(gripfarm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gripfarm_common
@@ -29,3 +30,6 @@ add_custom_target(gripfarm_build_info_header
   VERBATIM)
 add_dependencies(gripfarm_common gripfarm_build_info_header)
 target_include_directories(gripfarm_common PRIVATE ${GRIPFARM_BUILD_INFO_DIR})
+# CURVE key files, allow-lists and socket security (docs/security.md): both ends, links ZeroMQ.
+add_library(gripfarm_curve STATIC ${CMAKE_CURRENT_SOURCE_DIR}/curve_keys.cpp)
+target_link_libraries(gripfarm_curve PUBLIC gripfarm_common cppzmq PRIVATE gripfarm_warnings)

@@ -23,8 +23,11 @@
 #include "coordinator/journal.hpp"
 #include "coordinator/membership.hpp"
 #include "coordinator/optimizers/state_io.hpp"
+#include "coordinator/plausibility.hpp"
 #include "coordinator/result_cache.hpp"
 #include "coordinator/run_record.hpp"
+#include "coordinator/verification.hpp"
+#include "coordinator/zap_authenticator.hpp"
 
 namespace gripfarm {
 
@@ -49,11 +52,18 @@ struct JobState {
   bool done{false};
   bool journaled{false};  ///< its genes are in the journal (written with its first dispatch)
   std::uint64_t answered_in_message{0};  ///< serial of the last results message that answered it
+  /// --verify-share: answers held back until another worker's agrees (docs/security.md).
+  struct HeldAnswer {
+    EvalResult result;
+    std::string identity, name, key;
+  };
+  std::vector<HeldAnswer> held;
 };
 
 struct WorkerState {
   std::string identity;
   std::string name;  ///< host:pid, for logs and the journal
+  std::string key;   ///< its CURVE public key (Z85; "" without CURVE)
   int slots{1};
   int protocol{kProtocolVersion};  ///< the version of its hello: it is answered in that version
   std::uint64_t incarnation{0};  ///< unique per hello: a second hello is a new worker
@@ -126,6 +136,7 @@ class Coordinator::Impl {
     // libzmq drops the connection of a peer sending more than this; the tighter application
     // limit (max_message_bytes) is checked on every payload and logged.
     router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
+    start_security();  // before the bind: libzmq lets every client in while no ZAP handler is bound
     try {
       router_.bind(options_.bind_endpoint);
     } catch (const zmq::error_t& e) {
@@ -714,7 +725,9 @@ class Coordinator::Impl {
       JobState& job = found->second;
       job.queued = false;
       if (job.done || !job.holder.empty()) continue;
-      if (job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) {
+      // A held answer waits for a worker that has not answered it (docs/security.md).
+      if ((job.excluded.contains(w.identity) && someone_else_can_take(job, w.identity)) ||
+          (!job.held.empty() && (job.excluded.contains(w.identity) || answered_by(job, w)))) {
         kept.push_back(id);
         job.queued = true;
         continue;
@@ -814,13 +827,14 @@ class Coordinator::Impl {
             std::to_string(frames.size() - 1));
         continue;
       }
+      if (banned_identities_.contains(identity)) continue;  // a connection caught forging
       peer_address_ = frame_property(frames[1], "Peer-Address");
       peer_key_id_ = frame_property(frames[1], "User-Id");
-      handle(identity, frames[1].to_string_view());
+      handle(identity, frames[1].to_string_view(), peer_key_id_);
     }
   }
 
-  void handle(const std::string& identity, std::string_view payload) {
+  void handle(const std::string& identity, std::string_view payload, const std::string& key) {
     Message message;
     int version = kProtocolVersion;
     try {
@@ -845,11 +859,19 @@ class Coordinator::Impl {
       return;
     }
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
+      if (untrusted(key, *hello)) {
+        banned_identities_.insert(identity);
+        log("refused hello from " + hello->host + ":" + std::to_string(hello->pid) +
+            (key.empty() ? "" : " (key " + key + ")") +
+            ": its results failed the plausibility check earlier in this run");
+        return;
+      }
       if (const auto why = hello_refusal(*hello)) {
         refuse(identity, hello, version, *why);
         return;
       }
       register_worker(identity, *hello, now, version);
+      workers_.at(identity).key = key;
       return;
     }
     const auto it = workers_.find(identity);
@@ -952,6 +974,7 @@ class Coordinator::Impl {
     std::vector<std::pair<JobState*, EvalResult>> finals;
     std::vector<JobState*> retries;
     std::vector<Journal::Result> journaled;  // points into msg and finals: no reallocation
+    std::vector<Liar> liars;                 // caught by --verify-share
     finals.reserve(msg.results.size());
     for (const auto& r : msg.results) {
       JobState* job = job_held_by(w, r.job_id, "result");
@@ -962,6 +985,12 @@ class Coordinator::Impl {
         continue;
       }
       job->answered_in_message = message_serial_;
+      if (std::string problem = implausibility(scenario_, job->genes, r.result); !problem.empty()) {
+        // Nothing of this message counts; the worker goes, its jobs go to others.
+        drop_forger(w.identity, w.name, w.key, job->id, r.result.fitness, problem);
+        return;
+      }
+      if (verification_takes(w, *job, r.result, liars)) continue;
       const bool crashed = r.result.penalised && r.result.reason == Reason::kCrashed;
       count_result(w.member, r.result);
       if (!crashed && r.result.reason != Reason::kTimeout) {
@@ -980,6 +1009,7 @@ class Coordinator::Impl {
       finals.emplace_back(job, std::move(result));
       journaled.push_back(Journal::Result{job->id, /*final=*/true, &finals.back().second});
     }
+    if (!liars.empty() && drop_liars(liars, w.identity)) return;  // w lied: nothing of it counts
     if (!journaled.empty()) journal_->append(Journal::result_line(w.name, journaled));
     for (JobState* job : retries) {
       ++job->crash_attempts;
@@ -1015,6 +1045,125 @@ class Coordinator::Impl {
         on_results(w, as_result);
       }
     }
+  }
+
+  // ---- security (docs/security.md) --------------------------------------------------------
+
+  /// CURVE on the ROUTER and the ZAP handler that admits the allow-list's keys.
+  void start_security() {
+    if (!options_.curve) return;
+    if (options_.allow_list.empty())
+      throw std::invalid_argument("--key needs --allow FILE: the workers' public keys");
+    zap_ = std::make_unique<ZapAuthenticator>(
+        context_, &router_, options_.allow_list,
+        std::vector<std::string>{options_.curve->own.public_key},
+        [](const std::string& text) { std::cerr << "gripfarm coordinator: " + text + "\n"; });
+    apply_server_security(router_, *options_.curve);
+  }
+
+  bool untrusted(const std::string& key, const HelloMsg& hello) const {
+    return (!key.empty() && untrusted_keys_.contains(key)) ||
+           untrusted_names_.contains(hello.host + ":" + std::to_string(hello.pid));
+  }
+
+  /// A result that breaks the plausibility rule: journaled as evidence (never as a result),
+  /// logged, and its worker dropped for the rest of the run (its key refused at the next
+  /// handshake); its jobs, this one included, are re-queued for the others.
+  /// Takes its strings by value: they may be the dropped worker's own, which remove_worker frees.
+  void drop_forger(std::string identity, std::string name, std::string key, std::uint64_t job_id,
+                   double fitness, const std::string& problem) {
+    journal_->append(Journal::implausible_line(name, key, job_id, fitness, problem));
+    log("implausible result for job " + std::to_string(job_id) + " from " + name +
+        (key.empty() ? "" : " (key " + key + ")") + ": " + problem +
+        "; dropping the worker for the rest of the run, its jobs go to others");
+    untrusted_names_.insert(name);
+    if (!key.empty()) {
+      untrusted_keys_.insert(key);
+      if (zap_) zap_->deny(key);
+    }
+    banned_identities_.insert(identity);
+    remove_worker(identity);  // if still connected
+  }
+
+  // ---- --verify-share (coordinator/verification.hpp) --------------------------------------
+
+  struct Liar {
+    JobState::HeldAnswer answer;
+    std::uint64_t job_id{0};
+    double agreed_fitness{0};
+  };
+
+  /// Holds a chosen design's answer until another worker's agrees; a disagreement goes to a
+  /// third. True when it took the answer (nothing more is done with it here).
+  bool verification_takes(WorkerState& w, JobState& job, const EvalResult& r,
+                          std::vector<Liar>& liars) {
+    if (job.held.empty() &&
+        (options_.verify_share <= 0 || !comparable(r) ||
+         !chosen_for_verification(scenario_.seed, job.genes, options_.verify_share)))
+      return false;
+    if (answered_by(job, w)) {  // the same worker again (send_jobs avoids it): no evidence
+      release(job);
+      enqueue(job, /*front=*/true);
+      return true;
+    }
+    job.held.push_back({r, w.identity, w.name, w.key});
+    std::vector<EvalResult> answers;
+    for (const auto& h : job.held) answers.push_back(h.result);
+    const VerifyDecision d = decide(answers);
+    if (d.verdict == Verdict::kNeedAnother || job.held.size() == 1) {
+      if (job.held.size() == 2) {
+        log("job " + std::to_string(job.id) + ": " + job.held[0].name + " and " + w.name +
+            " disagree (fitness " + format(job.held[0].result.fitness) + " vs " +
+            format(r.fitness) + "); a third worker decides");
+      }
+      if (job.held.size() == 3) job.held.pop_back();  // not comparable: ask yet another
+      release(job);
+      job.excluded.insert(w.identity);
+      enqueue(job, /*front=*/true);
+      return true;
+    }
+    for (const std::size_t i : d.liars)
+      liars.push_back({job.held[i], job.id, job.held[d.accepted].result.fitness});
+    accept_held(job, d.accepted);
+    return true;
+  }
+
+  /// True when `w` (this connection, its key or its host:pid) gave one of the job's held answers.
+  static bool answered_by(const JobState& job, const WorkerState& w) {
+    return std::any_of(job.held.begin(), job.held.end(), [&](const JobState::HeldAnswer& h) {
+      return h.identity == w.identity || h.name == w.name || (!w.key.empty() && h.key == w.key);
+    });
+  }
+
+  void accept_held(JobState& job, std::size_t index) {
+    const JobState::HeldAnswer h = job.held[index];
+    job.held.clear();
+    journal_->append(Journal::result_line(h.name, {Journal::Result{job.id, true, &h.result}}));
+    ++simulated_;
+    finish(job, h.result);
+  }
+
+  /// Drops the workers caught lying; true when `sender` is one of them.
+  bool drop_liars(const std::vector<Liar>& liars, const std::string& sender) {
+    bool sender_lied = false;
+    for (const Liar& l : liars) {
+      sender_lied = sender_lied || l.answer.identity == sender;
+      if (untrusted_names_.contains(l.answer.name)) continue;  // caught twice in one message
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "--verify-share: its answer (fitness %.17g) differs bit for bit from the one "
+                    "two other workers gave (fitness %.17g)",
+                    l.answer.result.fitness, l.agreed_fitness);
+      drop_forger(l.answer.identity, l.answer.name, l.answer.key, l.job_id, l.answer.result.fitness,
+                  text);
+      // Its other held answers are no evidence: those designs are verified afresh.
+      for (auto& [id, job] : jobs_) {
+        std::erase_if(job.held, [&](const JobState::HeldAnswer& h) {
+          return h.identity == l.answer.identity;
+        });
+      }
+    }
+    return sender_lied;
   }
 
   // ---- timers -----------------------------------------------------------------------------
@@ -1074,6 +1223,11 @@ class Coordinator::Impl {
 
   /// A job no worker answered in time, max_requeues + 1 times: final, scored like a timeout.
   void lose(JobState& job, const std::string& last_worker) {
+    if (job.held.size() == 1) {  // the re-evaluation never came back: the first answer stands
+      log("job " + std::to_string(job.id) + " not verified: its re-evaluation was never answered");
+      accept_held(job, 0);
+      return;
+    }
     EvalResult result =
         penalty_result(Reason::kLost, scenario_.penalties.timeout, scenario_.lift_threshold);
     log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
@@ -1231,6 +1385,9 @@ class Coordinator::Impl {
   zmq::context_t context_{1};
   zmq::socket_t router_{context_, zmq::socket_type::router};
   std::string endpoint_;
+  std::unique_ptr<ZapAuthenticator> zap_;  ///< with CURVE: who may connect (docs/security.md)
+  std::set<std::string> untrusted_keys_, untrusted_names_;  ///< workers caught forging
+  std::set<std::string> banned_identities_;                 ///< their connections: messages ignored
 
   double eval_time_s_{-1};
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};

@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/curve_keys.hpp"
 #include "common/protocol.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
@@ -22,7 +23,16 @@
 namespace gripfarm {
 
 struct CoordinatorOptions {
-  std::string bind_endpoint{"tcp://*:5555"};
+  /// Loopback by default: other machines need CURVE keys (or --insecure; docs/security.md).
+  std::string bind_endpoint{"tcp://127.0.0.1:5555"};
+  /// CURVE on the ROUTER with this key pair; workers get in only with a key of `allow_list`
+  /// (a file, re-read when it changes) or the coordinator's own public key (`gripfarm run`'s
+  /// local workers). Unset: no CURVE.
+  std::optional<CurveServerKeys> curve;
+  std::string allow_list;
+  /// Share of designs (seeded by the scenario's seed and the genes) evaluated again on another
+  /// worker and compared bit for bit; a worker caught lying is dropped. 0: none, 1: all.
+  double verify_share{0};
   std::string run_dir;
   /// Continue the run in run_dir: results in its journal answer the optimiser without dispatch.
   bool resume{false};

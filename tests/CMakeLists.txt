@@ -44,3 +44,8 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(robustness_unit_tests robustness/unit unit gripfarm_coordinator)
   gripfarm_test_suite(robustness_tests robustness integration gripfarm_coordinator gripfarm_sim)
 endif()
+if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
+  # CURVE, ZAP and the plausibility rule (docs/security.md); the multi-host and forging runs.
+  gripfarm_test_suite(security_tests security integration gripfarm_coordinator gripfarm_worker)
+  add_subdirectory(security)
+endif()

@@ -7,8 +7,10 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <optional>
 #include <string>
 
+#include "common/curve_keys.hpp"
 #include "common/protocol.hpp"
 
 namespace gripfarm {
@@ -32,6 +34,8 @@ struct WorkerOptions {
   std::chrono::milliseconds finished_backoff_max{std::chrono::minutes(5)};
   /// Test only: the physics id the hello announces instead of this build's (docs/protocol.md).
   std::string test_physics;
+  /// CURVE: the worker's key pair and the coordinator's pinned public key (docs/security.md).
+  std::optional<CurveClientKeys> curve;
 };
 
 /// Serves jobs until `stop` turns true (then says bye and returns 0), the coordinator refuses it
