@@ -1082,7 +1082,7 @@ class Coordinator::Impl {
       if (zap_) zap_->deny(key);
     }
     banned_identities_.insert(identity);
-    remove_worker(identity);  // if still connected
+    remove_worker(identity, "implausible", problem);  // if still connected
   }
 
   // ---- --verify-share (coordinator/verification.hpp) --------------------------------------

@@ -81,7 +81,9 @@ TEST(JournalTime, AFormat2JournalWithoutTimesResumesBitIdentically) {
   EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
   EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
   EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
-  EXPECT_LT(actual.at("simulated").get<long long>(), expected.at("simulated").get<long long>())
+  EXPECT_EQ(actual.at("simulated"), expected.at("simulated"));  // the whole run's
+  EXPECT_LT(actual.at("this_session").at("simulated").get<long long>(),
+            expected.at("simulated").get<long long>())
       << "the journaled half was replayed, not simulated again";
 }
 

@@ -89,7 +89,8 @@ TEST(ReportCommand, FinishedRunDrawsTheBuildSheetsCentreLine) {
 
   const nlohmann::json result = nlohmann::json::parse(before.at("result.json"));
   expect_complete_report(html, complete_lines(before.at("history.jsonl")));
-  EXPECT_NE(html.find("finished (generations)"), std::string::npos);
+  EXPECT_NE(html.find("finished (" + result.at("stop_reason").get<std::string>() + ")"),
+            std::string::npos);
   EXPECT_EQ(reason_total(html), result.at("simulated").get<long long>());
   EXPECT_EQ(sheet.at("genes"), result.at("best_genes"));
   EXPECT_NEAR(sheet.at("design").at("fitness").get<double>(),
