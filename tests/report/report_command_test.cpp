@@ -139,7 +139,8 @@ TEST(ReportCommand, RunInProgressAndKilledRunStillReport) {
   const std::string dir = temp_dir("killed");
   const std::string run = dir + "/run";
   const pid_t pid = start_run("run --scenario " + scenario_path("cylinder") +
-                                  " --set ga.population_size=10 --set ga.generations=100000 "
+                                  " --set ga.algorithm='\"ga\"' --set ga.population_size=10"
+                                  " --set ga.generations=100000 "
                                   "--workers 2 --quiet --report-every 2 --run-dir " +
                                   run,
                               dir + "/run.log");
