@@ -23,6 +23,10 @@ for plugin in auth_none cred_none proctrack_linuxproc; do
   compgen -G "/usr/lib/*/slurm-wlm/$plugin.so" >/dev/null || compgen -G "/usr/lib/slurm/$plugin.so" >/dev/null ||
     skip "SLURM plugin $plugin not found"
 done
+# slurmd 22.05 will not start without a filesystem on /sys/fs/cgroup (whatever its plugins), as
+# in a chroot or container that mounts none.
+awk '$2 == "/sys/fs/cgroup" { found = 1 } END { exit !found }' /proc/mounts ||
+  skip "no filesystem mounted on /sys/fs/cgroup, which slurmd needs"
 
 T=$(mktemp -d /tmp/gripfarm-slurm-test.XXXXXX)
 CTLD=

@@ -27,6 +27,11 @@ struct Captured {
   std::string err;               ///< stderr, or everything the terminal received
 };
 
+/// The machine cannot make a pseudo-terminal (e.g. a chroot without /dev/pts).
+struct NoPseudoTerminal : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Runs GRIPFARM_BINARY with `args`. `terminal`: stdin/stdout/stderr on a new pseudo-terminal
 /// (`columns` wide) whose output is returned in err.
 inline Captured run_gripfarm(const std::vector<std::string>& args, std::chrono::seconds timeout,
@@ -37,7 +42,7 @@ inline Captured run_gripfarm(const std::vector<std::string>& args, std::chrono::
   if (terminal) {
     master = ::posix_openpt(O_RDWR | O_NOCTTY);
     if (master < 0 || ::grantpt(master) != 0 || ::unlockpt(master) != 0)
-      throw std::runtime_error("no pseudo-terminal");
+      throw NoPseudoTerminal("no pseudo-terminal (posix_openpt: is /dev/pts mounted?)");
     slave_name = ::ptsname(master);
   } else if (::pipe(out) != 0 || ::pipe(err) != 0) {
     throw std::runtime_error("pipe failed");

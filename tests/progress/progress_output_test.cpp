@@ -51,7 +51,12 @@ const char* const kFields[] = {" best ",     " (so far ", " mean ",    " evals "
                                " timeouts ", " crashed ", " elapsed ", " eta "};
 
 TEST_F(ProgressOutput, OnATerminalOneLineIsRedrawnInPlace) {
-  const Captured c = run_gripfarm(run_args("tty"), 120s, /*terminal=*/true);
+  Captured c;
+  try {
+    c = run_gripfarm(run_args("tty"), 120s, /*terminal=*/true);
+  } catch (const NoPseudoTerminal& e) {
+    GTEST_SKIP() << e.what();
+  }
   ASSERT_EQ(c.exit_code, std::optional<int>(0)) << c.err;
   std::string text = std::regex_replace(c.err, std::regex("\r\n"), "\n");  // the tty's ONLCR
   // Every generation end redraws the line: carriage return, the line, clear to end of line.
