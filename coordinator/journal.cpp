@@ -163,6 +163,11 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
       object += '}';
       const nlohmann::json j = nlohmann::json::parse(object);
       const std::string type = j.at("type").get<std::string>();
+      // A session lasts from its start line to its last line with a time, of any type.
+      if (const double t = line_time(j); t >= 0 && type != "start") {
+        if (replay.sessions.empty()) replay.sessions.emplace_back();
+        replay.sessions.back().last_t = std::max(replay.sessions.back().last_t, t);
+      }
       if (type == "start") {
         const int format = j.at("format").get<int>();
         if (format != kJournalFormat) {
@@ -194,10 +199,6 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         ++replay.result_lines;
         std::vector<ResultEntry> entries;
         for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
-        if (const double t = line_time(j); t >= 0) {
-          if (replay.sessions.empty()) replay.sessions.emplace_back();
-          replay.sessions.back().last_t = std::max(replay.sessions.back().last_t, t);
-        }
         const std::string& worker = worker_of(j);
         std::size_t entry_index = 0;
         for (const auto& e : entries) {  // the whole line was read: apply it
