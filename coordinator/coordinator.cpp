@@ -871,7 +871,9 @@ class Coordinator::Impl {
         return;
       }
       register_worker(identity, *hello, now, version);
-      workers_.at(identity).key = key;
+      // The welcome can fail (the peer already gone) and remove the worker again.
+      if (const auto joined = workers_.find(identity); joined != workers_.end())
+        joined->second.key = key;
       return;
     }
     const auto it = workers_.find(identity);
