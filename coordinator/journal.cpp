@@ -156,6 +156,9 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                          " only: finish that run with the version that started it");
       }
     }
+    // A line found damaged part-way is counted as skipped only, not also as what it claimed to be.
+    const long long dispatch_lines_before = replay.dispatch_lines;
+    const long long result_lines_before = replay.result_lines;
     try {
       if (!sealed) throw std::invalid_argument(error);
       if (json_nests_deeper_than(body)) throw std::invalid_argument(json_depth_problem());
@@ -244,6 +247,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                           "with --repair "
                           "to skip such lines (their designs are simulated again)");
       }
+      replay.dispatch_lines = dispatch_lines_before;
+      replay.result_lines = result_lines_before;
       ++replay.repaired_lines;
       if (!options.quiet)
         std::cerr << "gripfarm: " << where << ": --repair: skipping damaged line (" << e.what()
