@@ -233,11 +233,28 @@ TEST(FarmUnansweredJobs, AnswersFromAnEarlierHelloOnTheSameConnectionAreDropped)
   }
   coordinator.signal(SIGCONT);
   const std::string job = std::to_string(first->jobs.front().job_id);
-  EXPECT_TRUE(coordinator.wait_for_line(
-      "dropped result for job " + job + " from fake:1: not assigned", 10s))
-      << coordinator.all_output();
-
-  EXPECT_EQ(serve_until_exit(coordinator, {{&fake, Behaviour{true}}}, hello), std::optional<int>(0))
+  // Usually the forged answer is read before the job is sent again: the holder check drops it.
+  // If libzmq hands over the hello alone first, the job goes to the new incarnation before the
+  // answer is read, and the answer looks like the holder's (results name no incarnation yet):
+  // then the plausibility rule refuses it and bans the worker. Either way it never counts, and
+  // the run is finished by the same worker or, once it is banned, by another one.
+  const auto seen = coordinator.wait_for_line("dropped result for job " + job +
+                                                  " from fake:1: not assigned|implausible result "
+                                                  "for job " +
+                                                  job + " from fake:1",
+                                              10s);
+  ASSERT_TRUE(seen) << coordinator.all_output();
+  FakeWorker* server = &fake;
+  HelloMsg server_hello = hello;
+  std::unique_ptr<FakeWorker> other;
+  if (seen->find("implausible") != std::string::npos) {
+    other = std::make_unique<FakeWorker>(farm.endpoint);
+    server_hello = HelloMsg{"fake", 2, 1};
+    other->send(server_hello);
+    server = other.get();
+  }
+  EXPECT_EQ(serve_until_exit(coordinator, {{server, Behaviour{true}}}, server_hello),
+            std::optional<int>(0))
       << coordinator.all_output();
   const auto result = read_json(dir.path("run/result.json"));
   EXPECT_GE(result.at("best_fitness").get<double>(), 0.0) << "the forged -1000 must not count";
