@@ -4,7 +4,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -327,10 +326,8 @@ std::string Journal::seal(std::string body) {
 }
 
 double Journal::now_t() {
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                      std::chrono::system_clock::now().time_since_epoch())
-                      .count();
-  return static_cast<double>(ms) / 1000.0;
+  // The same clock and millisecond rounding as the "%.3f" `t` of dispatch and result lines.
+  return std::round(unix_seconds_now() * 1000.0) / 1000.0;
 }
 
 std::string Journal::start_line(const std::string& run_id, const std::string& scenario_hash,
