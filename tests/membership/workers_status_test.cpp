@@ -96,7 +96,9 @@ TEST(WorkersLog, RecordsJoinsAByeAFrozenAndASigkilledWorkerAsDead) {
   c.signal(SIGSTOP);
   const auto stopped_at = std::chrono::steady_clock::now();
   ASSERT_TRUE(eventually([&] { return left(c.pid()).has_value(); }, 10s)) << read_file(log);
-  EXPECT_GE(std::chrono::steady_clock::now() - stopped_at, 300ms);
+  // Silence counts from its last heartbeat, which can be up to one period before the stop:
+  // dead no sooner than (liveness - 1) x heartbeat after it (measured 283 ms once on a fresh root).
+  EXPECT_GE(std::chrono::steady_clock::now() - stopped_at, 200ms);
   EXPECT_EQ((*left(c.pid()))["reason"], "dead");
   EXPECT_EQ((*left(c.pid()))["detail"], "silent for 3 heartbeats");
   c.signal(SIGKILL);
