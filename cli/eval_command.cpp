@@ -70,6 +70,7 @@ class JsonlTraceWriter {
                              {"dy_mm", frame.object_dy_mm},
                              {"angle_deg", frame.object_angle_deg}}},
                            {"load_n", frame.load_n},
+                           {"max_contact_n", frame.max_contact_n},
                            {"elements", elements}}
                 .dump()
          << '\n';

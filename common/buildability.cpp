@@ -1,21 +1,80 @@
 #include "common/buildability.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace gripfarm {
 
-std::optional<CheckFailure> precheck(const Scenario& s, const Genes& g) {
+namespace {
+
+std::optional<CheckFailure> thesis_tip_crossing(const Scenario& s, const Genes& g) {
   constexpr double kDeg = std::numbers::pi / 180.0;
   const double a = std::sin(g.alpha_deg * kDeg) * s.elements.vertical * g.l2_mm;
   const double c = std::cos((g.beta_deg - g.alpha_deg) * kDeg) * s.elements.tip * g.l3_mm;
-  const double half_top = s.elements.upper * g.l1_mm / 2;
-  if (c - a >= half_top) return CheckFailure{Reason::kTipCrossing, s.penalties.tip_crossing};
+  if (c - a >= s.elements.upper * g.l1_mm / 2)
+    return CheckFailure{Reason::kTipCrossing, s.penalties.tip_crossing};
+  return std::nullopt;
+}
+
+std::optional<CheckFailure> upper_edge_hit(const Scenario& s, const Genes& g,
+                                           const ObjectShape& object_mm) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
   const bool flat_sided = s.object.type == ObjectType::kBox || s.object.type == ObjectType::kPrism;
-  if (flat_sided) {
-    const double half_width = ObjectShape::from_spec(s.object, 1.0).half_width();
-    if (half_top + a <= half_width)
-      return CheckFailure{Reason::kUpperEdgeHit, s.penalties.upper_edge_hit};
+  if (!flat_sided) return std::nullopt;
+  const double a = std::sin(g.alpha_deg * kDeg) * s.elements.vertical * g.l2_mm;
+  if (s.elements.upper * g.l1_mm / 2 + a <= object_mm.half_width())
+    return CheckFailure{Reason::kUpperEdgeHit, s.penalties.upper_edge_hit};
+  return std::nullopt;
+}
+
+}  // namespace
+
+double rest_gap_mm(const HalfLayout& rest) {
+  double least = std::numeric_limits<double>::infinity();
+  for (std::size_t i = static_cast<std::size_t>(rest.vertical_begin); i < rest.elements.size();
+       ++i) {
+    const ElementLayout& e = rest.elements[i];
+    least = std::min(least, std::min(e.start.x(), e.end.x()) - e.width_mm / 2);
+  }
+  return 2 * least;
+}
+
+double pose_clearance_mm(const HalfLayout& pose, const ObjectShape& object_mm, bool both_sides) {
+  double least = std::numeric_limits<double>::infinity();
+  auto check = [&](const Vec2& a, const Vec2& b, double radius) {
+    least = std::min(least, object_mm.segment_clearance(a, b) - radius);
+    least = std::min(least, std::min(a.y(), b.y()) - radius);  // the table, y = 0
+    if (both_sides)
+      least = std::min(least, object_mm.segment_clearance(mirrored(a), mirrored(b)) - radius);
+  };
+  check(pose.middle.start, pose.middle.end, pose.middle.width_mm / 2);
+  for (const ElementLayout& e : pose.elements) check(e.start, e.end, e.width_mm / 2);
+  return least;
+}
+
+std::optional<CheckFailure> precheck(const Scenario& s, const Genes& g) {
+  const ObjectShape object_mm = ObjectShape::from_spec(s.object, 1.0);
+  if (s.contact.model == ContactModel::kThesis) {
+    if (auto failed = thesis_tip_crossing(s, g)) return failed;
+    return upper_edge_hit(s, g, object_mm);
+  }
+  const PenaltySpec& p = s.penalties;
+  const HalfLayout start = right_half_layout(g, s.elements, s.environment.pos_ground_mm);
+  // The grades scale with the object, so they mean the same for any object size.
+  const double scale = object_mm.half_width();
+  const double gap = rest_gap_mm(start);
+  if (gap < s.build.min_gap_mm) {
+    return CheckFailure{Reason::kTipGap, p.tip_gap,
+                        violation_grade(s.build.min_gap_mm - gap, scale)};
+  }
+  if (auto failed = upper_edge_hit(s, g, object_mm)) return failed;
+  const bool both_sides = !(s.simulation.use_symmetry && object_mm.mirror_symmetric());
+  const double clearance = pose_clearance_mm(start, object_mm, both_sides);
+  if (clearance < 0) {
+    return CheckFailure{Reason::kStartsInside, p.starts_inside,
+                        violation_grade(-clearance, scale)};
   }
   return std::nullopt;
 }

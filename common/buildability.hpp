@@ -1,12 +1,14 @@
 #pragma once
-// The thesis' buildability checks (MODEL.md §5): the pre-check decided from the genes alone, and
-// the post-checks on the final state. Each failed check names its Reason and penalty.
+// The buildability checks (MODEL.md §5, docs/model.md "Buildability checks"): the pre-checks
+// decided from the genes alone, and the post-checks on the final state. Each failed check names
+// its Reason, its penalty and, for graded reasons, the grade added to it.
 
 #include <optional>
 #include <utility>
 
 #include "common/eval_result.hpp"
 #include "common/genes.hpp"
+#include "common/gripper_geometry.hpp"
 #include "common/object_shape.hpp"
 #include "common/scenario.hpp"
 
@@ -15,11 +17,24 @@ namespace gripfarm {
 struct CheckFailure {
   Reason reason{Reason::kNone};
   double penalty{0};
+  double grade{0};  ///< graded reasons: in [0, 1), larger for a larger violation
+  double fitness() const { return penalty + grade; }
 };
 
-/// Tip crossing (all objects) and upper-edge hit (box and prism, as in the thesis), from
-/// a = sin(alpha)·n_vert·l2 and c = cos(beta − alpha)·n_tip·l3.
+/// Solid contact model: tip gap (the tips' inner edges keep build.min_gap_mm at rest), the
+/// thesis' upper-edge hit (box and prism), then starts-inside (every element clears the object
+/// and the table by its half-width at the start pose). Thesis model: the thesis' tip crossing
+/// and upper-edge hit, from a = sin(alpha)·n_vert·l2 and c = cos(beta − alpha)·n_tip·l3.
 std::optional<CheckFailure> precheck(const Scenario& scenario, const Genes& genes);
+
+/// The smallest gap (mm) between the two halves' tips and vertical beams at rest, edge to edge
+/// (their widths counted): twice the least x of the right half's inner edges.
+double rest_gap_mm(const HalfLayout& rest);
+
+/// The least clearance (mm) of any element of the gripper in `pose` from the object and the
+/// table, edge to edge (negative: overlapping). `both_sides`: the left half (the mirror image)
+/// is checked too, for an object that is not mirror-symmetric.
+double pose_clearance_mm(const HalfLayout& pose, const ObjectShape& object_mm, bool both_sides);
 
 /// What the post-checks read off the final state (mm, world frame).
 struct FinalShape {

@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 13> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 18> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -22,6 +22,11 @@ constexpr std::array<std::pair<Reason, const char*>, 13> kReasonCodes{{
     {Reason::kUnstable, "unstable"},
     {Reason::kNoGrip, "no_grip"},
     {Reason::kLost, "lost"},
+    {Reason::kTipGap, "tip_gap"},
+    {Reason::kStartsInside, "starts_inside"},
+    {Reason::kPushLimit, "push_limit"},
+    {Reason::kOverstrained, "overstrained"},
+    {Reason::kObjectPushed, "object_pushed"},
 }};
 
 nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }
@@ -61,6 +66,34 @@ std::optional<Reason> reason_from_code(const std::string& code) {
     if (code == c && r != Reason::kNone) return r;
   }
   return std::nullopt;
+}
+
+bool graded_reason(Reason reason) {
+  switch (reason) {
+    case Reason::kTipGap:
+    case Reason::kStartsInside:
+    case Reason::kPushLimit:
+    case Reason::kOverstrained:
+    case Reason::kObjectPushed:
+    case Reason::kNoGrip:
+      return true;
+    default:
+      return false;
+  }
+}
+
+double violation_grade(double violation, double scale) {
+  if (!(violation > 0)) return 0.0;
+  if (!(scale > 0)) return 0.5;
+  const double g = violation / (violation + scale);
+  return std::min(g, std::nextafter(1.0, 0.0));
+}
+
+EvalResult graded_penalty_result(Reason reason, double penalty, double grade) {
+  EvalResult r = penalty_result(reason, penalty + grade, 0);
+  r.lift = false;
+  r.grade = grade;
+  return r;
 }
 
 EvalResult penalty_result(Reason reason, double fitness, double lift_threshold) {
@@ -105,7 +138,19 @@ nlohmann::json to_json(const EvalResult& r) {
         {"slip_mm", r.pullout.slip_mm},
         {"peak_normal_n", r.pullout.peak_normal_n},
         {"peak_normal_up_n", r.pullout.peak_normal_up_n},
-        {"grade", r.pullout.grade}}},
+        {"grade", r.pullout.grade},
+        {"lift_mm", r.pullout.lift_mm},
+        {"last_rise_mm", r.pullout.last_rise_mm}}},
+      {"grade", r.grade},
+      {"max_strain", r.strain.max_strain},
+      {"strain",
+       {{"max_stress_pa", r.strain.max_stress_pa},
+        {"phase", r.strain.phase},
+        {"side", r.strain.side},
+        {"joint", r.strain.joint},
+        {"time_s", r.strain.time_s}}},
+      {"object_shift_mm", r.object_shift_mm},
+      {"object_tilt_deg", r.object_tilt_deg},
       {"phase_wall_s",
        {{"descent", r.phase_wall.descent_s},
         {"hold", r.phase_wall.hold_s},
@@ -166,7 +211,22 @@ EvalResult eval_result_from_json(const nlohmann::json& j) {
     r.pullout.peak_normal_n = p.value("peak_normal_n", 0.0);
     r.pullout.peak_normal_up_n = p.value("peak_normal_up_n", 0.0);
     r.pullout.grade = p.value("grade", 0.0);
+    r.pullout.lift_mm = p.value("lift_mm", 0.0);
+    r.pullout.last_rise_mm = p.value("last_rise_mm", 0.0);
   }
+  r.grade = j.contains("grade") ? finite(j, "grade") : 0.0;
+  r.strain.max_strain = j.contains("max_strain") ? finite(j, "max_strain") : 0.0;
+  if (j.contains("strain")) {
+    const nlohmann::json& p = j["strain"];
+    if (!p.is_object()) throw std::invalid_argument("result.strain: must be an object");
+    r.strain.max_stress_pa = p.value("max_stress_pa", 0.0);
+    r.strain.phase = p.value("phase", std::string());
+    r.strain.side = p.value("side", std::string());
+    r.strain.joint = p.value("joint", 0);
+    r.strain.time_s = p.value("time_s", 0.0);
+  }
+  r.object_shift_mm = j.contains("object_shift_mm") ? finite(j, "object_shift_mm") : 0.0;
+  r.object_tilt_deg = j.contains("object_tilt_deg") ? finite(j, "object_tilt_deg") : 0.0;
   if (j.contains("phase_wall_s")) {
     const nlohmann::json& p = j["phase_wall_s"];
     if (!p.is_object()) throw std::invalid_argument("result.phase_wall_s: must be an object");

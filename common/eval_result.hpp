@@ -26,7 +26,18 @@ enum class Reason {
   kUnstable,      ///< non-finite or runaway values, or a jammed final state (docs/model.md)
   kNoGrip,        ///< holding fitness: the pull-out found no holding force (F_hold = 0)
   kLost,          ///< no answer came back: re-queued past the coordinator's limit (docs/farm.md)
+  // The solid contact model's checks (docs/model.md, "A gripper you can build"); all graded.
+  kTipGap,        ///< pre-check: the tips' inner edges closer than build.min_gap_mm at rest
+  kStartsInside,  ///< pre-check: an element overlaps the object at the start pose
+  kPushLimit,     ///< the robot would have to push harder than environment.max_push_n
+  kOverstrained,  ///< a joint bent beyond material.max_strain while placing or lifting
+  kObjectPushed,  ///< the gripper pushed the object away or tipped it over
 };
+/// The last Reason (for range checks of stored codes).
+inline constexpr Reason kLastReason = Reason::kObjectPushed;
+
+/// True for the reasons whose fitness is the penalty plus a grade in [0, 1) (`EvalResult::grade`).
+bool graded_reason(Reason reason);
 
 /// Machine-readable code, e.g. "tip_crossing"; kNone gives "".
 std::string reason_code(Reason reason);
@@ -62,6 +73,18 @@ struct PulloutReport {
   /// At the peak: the normal forces' upward share of the load; the rest is friction.
   double peak_normal_up_n{0};
   double grade{0};  ///< no_grip designs: the grade added to the penalty, in [0, 1)
+  double lift_mm{0};       ///< how far the robot raised E before the pull
+  double last_rise_mm{0};  ///< pull travel at which the load last rose (the slip rule's clock)
+};
+
+/// The largest bending strain of any joint and where it happened (docs/model.md, "Strain").
+struct StrainReport {
+  double max_strain{0};     ///< ε = M·(w/2)/(E·I) at the thinner side of the joint
+  double max_stress_pa{0};  ///< E·ε
+  std::string phase;        ///< "descent" | "hold" | "lift" | "pull" ("" if never bent)
+  std::string side;         ///< "left" | "right"
+  int joint{0};             ///< the joint at the start of element `joint` of that half's chain
+  double time_s{0};
 };
 
 /// Wall time of each simulated phase, s (not part of the physics; for the benchmarks).
@@ -79,7 +102,13 @@ struct EvalResult {
   double f_hold_n{0};        ///< the largest load the gripper held in the pull-out
   double safety_factor{0};   ///< F_hold / F_weight
   bool holds_2d{false};      ///< F_hold >= F_weight: the 2D slice alone holds the object
-  bool lift{false};          ///< fitness <= lift_threshold (the thesis' 2D-to-real calibration)
+  /// Holding kind: F_hold >= lift_safety × F_weight; thesis kind: fitness <= lift_threshold.
+  bool lift{false};
+  /// Graded reasons (graded_reason): the share in [0, 1) added to the penalty; 0 otherwise.
+  double grade{0};
+  StrainReport strain;
+  /// The object's pose at the held state relative to where it stood (solid model: it is free).
+  double object_shift_mm{0}, object_tilt_deg{0};
   PulloutReport pullout;
   PhaseTimes phase_wall;
   bool simulated{false};  ///< false when a pre-check decided without simulating
@@ -87,7 +116,7 @@ struct EvalResult {
   Point2 tip_left_mm{}, tip_right_mm{};            ///< tip ends
   Point2 beam_end_left_mm{}, beam_end_right_mm{};  ///< bottom ends of the vertical beams
   Point2 drive_force_n{};    ///< force the robot exerts on the gripper at E, final state
-  double peak_push_n{0};     ///< largest downward push of the robot during the descent
+  double peak_push_n{0};     ///< largest downward push of the robot while placing the gripper
   double ground_force_n{0};  ///< upward force of the table on the tips, final state
   long long steps{0};
   long long solver_warnings{0};  ///< steps whose LCP ODE reported degenerate (docs/model.md)
@@ -97,6 +126,10 @@ struct EvalResult {
 
 /// A penalised result with no simulation data.
 EvalResult penalty_result(Reason reason, double fitness, double lift_threshold);
+/// A penalised result of a graded reason: fitness = penalty + grade, grade in [0, 1).
+EvalResult graded_penalty_result(Reason reason, double penalty, double grade);
+/// Maps a violation v >= 0 of a check onto [0, 1): v / (v + scale). Larger violations grade worse.
+double violation_grade(double violation, double scale);
 
 /// The `gripfarm eval` output object (status, reason, fitness, ...).
 nlohmann::json to_json(const EvalResult& result);

@@ -92,6 +92,7 @@ ObjectShape ObjectShape::from_spec(const ObjectSpec& spec, double scale) {
     case ObjectType::kSphere: {
       const double r = spec.radius_mm * scale;
       s.shape_ = Circle{Vec2(0, r), r};
+      s.features_ = {Vec2(0, r)};
       s.top_y_ = 2 * r;
       s.half_width_ = r;
       break;
@@ -100,13 +101,18 @@ ObjectShape ObjectShape::from_spec(const ObjectSpec& spec, double scale) {
       const double h = spec.height_mm * scale;
       const double half_base = h * std::tan(spec.half_angle_deg * std::numbers::pi / 180.0);
       s.shape_ = Polygon{{Vec2(-half_base, 0), Vec2(half_base, 0), Vec2(0, h)}};
+      s.features_ = std::get<Polygon>(s.shape_).points;
       s.top_y_ = h;
       s.half_width_ = half_base;
       break;
     }
     case ObjectType::kBox: {
       const Vec2 half(spec.width_mm * scale / 2, spec.height_mm * scale / 2);
-      s.shape_ = RoundedBox{Vec2(0, half.y()), half, spec.edge_radius_mm * scale};
+      const double r = spec.edge_radius_mm * scale;
+      s.shape_ = RoundedBox{Vec2(0, half.y()), half, r};
+      const Vec2 inner = half - Vec2(r, r);
+      for (const Vec2& sign : {Vec2(1, 1), Vec2(-1, 1), Vec2(-1, -1), Vec2(1, -1)})
+        s.features_.push_back(Vec2(0, half.y()) + inner.cwiseProduct(sign));
       s.top_y_ = 2 * half.y();
       s.half_width_ = half.x();
       break;
@@ -120,6 +126,7 @@ ObjectShape ObjectShape::from_spec(const ObjectSpec& spec, double scale) {
         extent = std::max(extent, std::abs(p[0] * scale));
       }
       s.symmetric_ = contour_mirror_symmetric(pts, 1e-9 * std::max(extent, top));
+      s.features_ = pts;
       s.shape_ = Polygon{std::move(pts)};
       s.top_y_ = top;
       s.half_width_ = extent;
@@ -196,6 +203,48 @@ ObjectShape::AreaMoments ObjectShape::area_moments() const {
   const double polar_origin = (ixx + iyy) / 12;  // ∫ |r|² dA
   m.polar_per_area = polar_origin / m.area - m.centroid.squaredNorm();
   return m;
+}
+
+void ObjectShape::candidate_fractions(const Vec2& a, const Vec2& b,
+                                      std::vector<double>& out) const {
+  out.clear();
+  out.push_back(0.0);
+  out.push_back(1.0);
+  const Vec2 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  if (!(len2 > 0)) return;
+  for (const Vec2& f : features_) {
+    const double t = (f - a).dot(ab) / len2;
+    if (t > 0 && t < 1) out.push_back(t);
+  }
+}
+
+double ObjectShape::segment_clearance(const Vec2& a, const Vec2& b) const {
+  std::vector<double> fractions;
+  candidate_fractions(a, b, fractions);
+  double least = std::numeric_limits<double>::infinity();
+  for (double t : fractions) least = std::min(least, signed_distance(a + t * (b - a)));
+  if (least <= 0) return least;
+  // A segment can cross a polygon's corner with every candidate outside: split it where it
+  // crosses the edges and look at the middle of each piece.
+  if (const auto* poly = std::get_if<Polygon>(&shape_)) {
+    const auto& pts = poly->points;
+    const Vec2 ab = b - a;
+    std::vector<double> cuts{0.0, 1.0};
+    for (std::size_t i = 0, j = pts.size() - 1; i < pts.size(); j = i++) {
+      const Vec2 e = pts[i] - pts[j];
+      const double denom = ab.x() * e.y() - ab.y() * e.x();
+      if (denom == 0) continue;
+      const Vec2 w = pts[j] - a;
+      const double t = (w.x() * e.y() - w.y() * e.x()) / denom;
+      const double u = (w.x() * ab.y() - w.y() * ab.x()) / denom;
+      if (t > 0 && t < 1 && u >= 0 && u <= 1) cuts.push_back(t);
+    }
+    std::sort(cuts.begin(), cuts.end());
+    for (std::size_t k = 0; k + 1 < cuts.size(); ++k)
+      least = std::min(least, signed_distance(a + 0.5 * (cuts[k] + cuts[k + 1]) * ab));
+  }
+  return least;
 }
 
 double ObjectShape::vertical_clearance(const Vec2& p, double radius, double limit) const {

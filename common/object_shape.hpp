@@ -44,6 +44,22 @@ class ObjectShape {
   };
   AreaMoments area_moments() const;
 
+  /// The points whose projection onto a segment can be the segment's point nearest the contour
+  /// (besides its ends): a circle's centre, a rounded box's corner centres, a polygon's vertices.
+  /// The nearest point of a segment outside the object is one of its ends or one of these
+  /// projections (the distance to each edge is convex along the segment), so they are exact
+  /// contact candidates for a capsule (docs/model.md, "Contact").
+  const std::vector<Vec2>& features() const { return features_; }
+
+  /// Where along the segment a -> b the candidates lie: 0 and 1 (the ends) and every feature's
+  /// projection strictly inside (0, 1), as fractions of the segment.
+  void candidate_fractions(const Vec2& a, const Vec2& b, std::vector<double>& out) const;
+
+  /// Signed clearance of the segment a -> b from the contour: the least signed distance of its
+  /// points (negative when it reaches inside; exact outside, and negative whenever the segment
+  /// crosses the contour). A capsule of radius r clears the object by this minus r.
+  double segment_clearance(const Vec2& a, const Vec2& b) const;
+
   /// How far a disc of `radius` at `p` can move straight down before touching the object;
   /// returns `limit` if it never touches within it.
   double vertical_clearance(const Vec2& p, double radius, double limit) const;
@@ -63,6 +79,7 @@ class ObjectShape {
   };
 
   std::variant<Circle, RoundedBox, Polygon> shape_;
+  std::vector<Vec2> features_;
   double top_y_{0};
   double half_width_{0};
   bool symmetric_{true};

@@ -309,8 +309,9 @@ json job_result_to_json(const JobResult& r) {
 }
 
 bool has_diagnostics(const EvalResult& e) {
+  // A graded pre-check penalty simulates nothing but carries its grade (fitness = penalty + grade).
   return e.simulated || !e.contacts.empty() || e.steps != 0 || e.f_weight_n != 0 ||
-         e.f_support_n != 0;
+         e.f_support_n != 0 || e.grade != 0;
 }
 
 JobResult job_result_from_json(const json& j) {

@@ -20,6 +20,7 @@ constexpr double kDegToRad = std::numbers::pi / 180.0;
 constexpr KeyRange kKeyRanges[] = {
     {"timeout_s", {1e-3, 86400, "s"}},
     {"lift_threshold", {0, 1e6, ""}},
+    {"lift_safety", {0, 1e6, ""}},
     {"fault.hang_probability", {0, 1, ""}},
     {"fault.crash_probability", {0, 1, ""}},
     {"robustness.deviations.l1", {0, 100, "mm"}},
@@ -32,6 +33,7 @@ constexpr KeyRange kKeyRanges[] = {
     {"robustness.deviations.beta", {0, 90, "deg"}},
     {"object.mass_g", {0.01, 1e4, "g"}},
     {"object.mu", {0, 10, ""}},
+    {"object.table_mu", {0, 10, ""}},
     {"object.radius_mm", {1, 500, "mm"}},
     {"object.height_mm", {1, 500, "mm"}},
     {"object.half_angle_deg", {1, 89, "deg"}},
@@ -47,6 +49,7 @@ constexpr KeyRange kKeyRanges[] = {
     {"material.density_kg_m3", {10, 1e5, "kg/m^3"}},
     {"material.thickness_mm", {0.1, 100, "mm"}},
     {"material.damping", {0, 10, "N*m*s/rad"}},
+    {"material.max_strain", {1e-6, 10, ""}},
     {"elements.upper", {1, 99, ""}},
     {"elements.vertical", {1, 99, ""}},
     {"elements.tip", {1, 99, ""}},
@@ -60,11 +63,13 @@ constexpr KeyRange kKeyRanges[] = {
     {"simulation.rest_speed_mm_s", {1e-6, 1000, "mm/s"}},
     {"simulation.approach_clearance_mm", {0, 1e4, "mm"}},
     {"pullout.lift_mm", {0.01, 1000, "mm"}},
+    {"pullout.max_lift_mm", {0.01, 1000, "mm"}},
     {"pullout.speed_mm_s", {0.01, 1e4, "mm/s"}},
     {"pullout.pull_speed_mm_s", {0.01, 1e4, "mm/s"}},
     {"pullout.slip_mm", {0.01, 1000, "mm"}},
     {"pullout.travel_mm", {0.01, 1e4, "mm"}},
     {"pullout.joint_damping", {0, 1000, "N*m*s/rad"}},
+    {"build.min_gap_mm", {0, 100, "mm"}},
     {"build.layers", {1, 1000, ""}},
     {"build.temperature_c", {60, 300, "°C"}},
     {"build.speed_mm_s", {0.01, 100, "mm/s"}},
@@ -81,6 +86,13 @@ constexpr KeyRange kKeyRanges[] = {
     {"penalties.unstable", {0, 1e6, ""}},
     {"penalties.no_grip", {0, 1e6, ""}},
     {"penalties.low_enough_depth_mm", {0, 1000, "mm"}},
+    {"penalties.tip_gap", {0, 1e6, ""}},
+    {"penalties.starts_inside", {0, 1e6, ""}},
+    {"penalties.push_limit", {0, 1e6, ""}},
+    {"penalties.overstrained", {0, 1e6, ""}},
+    {"penalties.object_pushed", {0, 1e6, ""}},
+    {"penalties.object_shift_mm", {0, 1000, "mm"}},
+    {"penalties.object_tilt_deg", {0, 180, "deg"}},
     {"synthetic.mean_sleep_s", {0, 3600, "s"}},
     {"synthetic.pareto_shape", {1.01, 100, ""}},
 };
@@ -206,6 +218,7 @@ ObjectSpec read_object(ConfigReader& r) {
   o.type = object_type_from(type);
   o.mass_g = ranged(r, "mass_g", std::nullopt);
   o.mu = ranged(r, "mu", std::nullopt);
+  o.table_mu = ranged(r, "table_mu", o.table_mu);
   switch (o.type) {
     case ObjectType::kCylinder:
     case ObjectType::kSphere:
@@ -282,6 +295,13 @@ PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
   p.unstable = ranged(r, "unstable", p.unstable);
   p.no_grip = ranged(r, "no_grip", p.no_grip);
   p.low_enough_depth_mm = ranged(r, "low_enough_depth_mm", p.low_enough_depth_mm);
+  p.tip_gap = ranged(r, "tip_gap", p.tip_gap);
+  p.starts_inside = ranged(r, "starts_inside", p.starts_inside);
+  p.push_limit = ranged(r, "push_limit", p.push_limit);
+  p.overstrained = ranged(r, "overstrained", p.overstrained);
+  p.object_pushed = ranged(r, "object_pushed", p.object_pushed);
+  p.object_shift_mm = ranged(r, "object_shift_mm", p.object_shift_mm);
+  p.object_tilt_deg = ranged(r, "object_tilt_deg", p.object_tilt_deg);
   r.reject_unknown();
   return p;
 }
@@ -338,6 +358,10 @@ std::string to_string(ObjectType type) {
       return "polygon";
   }
   return "unknown";
+}
+
+std::string to_string(ContactModel model) {
+  return model == ContactModel::kThesis ? "thesis" : "solid";
 }
 
 std::string to_string(FitnessKind kind) {
@@ -397,6 +421,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
       static_cast<std::uint64_t>(r.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
   s.timeout_s = ranged(r, "timeout_s", s.timeout_s);
   s.lift_threshold = ranged(r, "lift_threshold", s.lift_threshold);
+  s.lift_safety = ranged(r, "lift_safety", s.lift_safety);
   {
     auto f = r.child("fault");
     s.fault.hang_probability = ranged(f, "hang_probability", 0.0);
@@ -412,12 +437,24 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     const bool stiff_object =
         s.object.type == ObjectType::kCylinder || s.object.type == ObjectType::kSphere;
 
+    auto con = r.child("contact");
+    s.contact.model = con.choice("model", "solid", {"solid", "thesis"}) == "thesis"
+                          ? ContactModel::kThesis
+                          : ContactModel::kSolid;
+    const bool solid = s.contact.model == ContactModel::kSolid;
+    s.contact.stiffness_n_m = ranged(con, "stiffness_n_m", stiff_object ? 1e5 : 1e4);
+    s.contact.damping_n_s_m = ranged(con, "damping_n_s_m", 0.0);
+    s.contact.points_per_tip = ranged_int(con, "points_per_tip", 8);
+    s.contact.margin_mm = ranged(con, "margin_mm", s.contact.margin_mm);
+    s.contact.descent_friction = con.boolean("descent_friction", solid);
+    con.reject_unknown();
+
     auto env = r.child("environment");
     s.environment.pos_ground_mm = ranged(env, "pos_ground_mm", 90.0);
     s.environment.descent_mm = ranged(env, "descent_mm", 30.0);
     s.environment.speed_mm_s = ranged(env, "speed_mm_s", 8.0);
     s.environment.gravity_m_s2 = ranged(env, "gravity_m_s2", 9.81);
-    s.environment.max_push_n = ranged(env, "max_push_n", kInf);
+    s.environment.max_push_n = ranged(env, "max_push_n", solid ? EnvironmentSpec{}.max_push_n : kInf);
     if (s.environment.descent_mm >= s.environment.pos_ground_mm) {
       env.fail("descent_mm", "must be < environment.pos_ground_mm (E would hit the ground)");
     }
@@ -428,6 +465,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     s.material.density_kg_m3 = ranged(mat, "density_kg_m3", 980.0);
     s.material.thickness_mm = ranged(mat, "thickness_mm", 7.0);
     s.material.damping = ranged(mat, "damping", 0.01);
+    s.material.max_strain = ranged(mat, "max_strain", s.material.max_strain);
     mat.reject_unknown();
 
     auto el = r.child("elements");
@@ -437,12 +475,6 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     s.elements.tip = ranged_int(el, "tip", 3);
     el.reject_unknown();
 
-    auto con = r.child("contact");
-    s.contact.stiffness_n_m = ranged(con, "stiffness_n_m", stiff_object ? 1e5 : 1e4);
-    s.contact.damping_n_s_m = ranged(con, "damping_n_s_m", 0.0);
-    s.contact.points_per_tip = ranged_int(con, "points_per_tip", 8);
-    s.contact.margin_mm = ranged(con, "margin_mm", s.contact.margin_mm);
-    con.reject_unknown();
 
     auto sim = r.child("simulation");
     SimulationSpec& sm = s.simulation;
@@ -463,6 +495,9 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     auto pull = r.child("pullout");
     PulloutSpec& po = s.pullout;
     po.lift_mm = ranged(pull, "lift_mm", po.lift_mm);
+    po.max_lift_mm = ranged(pull, "max_lift_mm", po.max_lift_mm);
+    if (po.max_lift_mm < po.lift_mm)
+      pull.fail("max_lift_mm", "must be >= pullout.lift_mm (" + std::to_string(po.lift_mm) + ")");
     po.speed_mm_s = ranged(pull, "speed_mm_s", s.environment.speed_mm_s);
     po.pull_speed_mm_s = ranged(pull, "pull_speed_mm_s", po.pull_speed_mm_s);
     po.slip_mm = ranged(pull, "slip_mm", po.slip_mm);
@@ -471,6 +506,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     pull.reject_unknown();
 
     auto bld = r.child("build");
+    s.build.min_gap_mm = ranged(bld, "min_gap_mm", s.build.min_gap_mm);
     s.build.layers = ranged_int(bld, "layers", s.build.layers);
     s.build.temperature_c = ranged(bld, "temperature_c", s.build.temperature_c);
     s.build.speed_mm_s = ranged(bld, "speed_mm_s", s.build.speed_mm_s);

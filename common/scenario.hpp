@@ -27,7 +27,8 @@ std::string to_string(ObjectType type);
 struct ObjectSpec {
   ObjectType type{ObjectType::kCylinder};
   double mass_g{10};
-  double mu{0.72};
+  double mu{0.72};       ///< friction between the glue and the object
+  double table_mu{0.3};  ///< friction between the object and the table it stands on
   double radius_mm{23.6};                        ///< cylinder, sphere
   double height_mm{31};                          ///< prism, box
   double half_angle_deg{45};                     ///< prism: half the apex angle
@@ -41,9 +42,10 @@ struct EnvironmentSpec {
   double descent_mm{30};     ///< C: how far E is driven down
   double speed_mm_s{8};      ///< v
   double gravity_m_s2{9.81};
-  /// A force-limited robot: the descent stops early once the robot pushes the gripper down with
-  /// more than this (N). Infinity (the default, the thesis' position-controlled drive) never stops.
-  double max_push_n{std::numeric_limits<double>::infinity()};
+  /// The robot's force limit (N): a design that needs a larger push to reach the lowest position
+  /// fails with `push_limit`. 2 N in the solid contact model (docs/model.md: a small arm like the
+  /// thesis'); infinity (the thesis' position-controlled drive) in the thesis model.
+  double max_push_n{2.0};
 };
 
 struct MaterialSpec {
@@ -51,6 +53,9 @@ struct MaterialSpec {
   double density_kg_m3{980};
   double thickness_mm{7};
   double damping{0.01};  ///< torsional joint damping, N·m·s/rad
+  /// Largest bending strain a joint may see while the gripper is placed and lifted (`overstrained`
+  /// beyond; in the pull F_hold is the load held up to it). docs/model.md gives the source.
+  double max_strain{0.02};
 };
 
 struct ElementCounts {
@@ -59,12 +64,27 @@ struct ElementCounts {
   int tip{3};       ///< each tip
 };
 
+/// Which contact model the simulation uses (docs/model.md, "Contact").
+enum class ContactModel {
+  /// Every element a solid capsule of its width, touching the object, the table and the other
+  /// half (the mirror plane) during the whole simulation; the object free on the table.
+  kSolid,
+  /// The thesis' model: only tip samples touch, the object is fixed during the descent, no
+  /// friction before the pull-out; for reproducing the thesis' runs.
+  kThesis,
+};
+std::string to_string(ContactModel model);
+
 struct ContactSpec {
+  ContactModel model{ContactModel::kSolid};
   double stiffness_n_m{1e5};
   double damping_n_s_m{0};
-  int points_per_tip{8};
+  int points_per_tip{8};  ///< thesis model only: samples per tip
   /// A contact row is made this far before touching (it pushes only once the point is inside).
   double margin_mm{0.01};
+  /// Solid model: friction between the glue and the object during the descent and the hold too
+  /// (the thesis had it off there; docs/model.md).
+  bool descent_friction{true};
 };
 
 struct SimulationSpec {
@@ -91,7 +111,11 @@ std::string to_string(FitnessKind kind);
 /// The pull-out test after the hold (docs/model.md, "The pull-out"): friction on, the object
 /// free, E raised, then the object pulled down out of the gripper.
 struct PulloutSpec {
-  double lift_mm{3};           ///< how far the robot raises E after the hold
+  /// The robot raises E in strokes of this length (cosine profile, then at rest) until the object
+  /// has left the table, at most max_lift_mm in all.
+  double lift_mm{3};
+  double max_lift_mm{30};      ///< the longest lift; an object still on the table then is pulled
+                               ///< out of a gripper that never carried it
   double speed_mm_s{8};        ///< E's speed during the lift (the descent's, by default)
   double pull_speed_mm_s{10};  ///< the object is pulled out of the gripper at this speed
   double slip_mm{1};  ///< slipped out: pulled this far on without the gripper taking 1 % more load
@@ -119,10 +143,22 @@ struct PenaltySpec {
   /// not_low_enough fires when a beam end stays above object top minus this depth (mm).
   double low_enough_depth_mm{0};
   double ground_force_limit_n{0.01};
+  // Solid contact model (docs/model.md, "A gripper you can build"). Each of these is graded: the
+  // penalty plus a grade in [0, 1) that grows with the violation, so the optimiser can climb out.
+  double tip_gap{370};        ///< pre-check: the tips' inner edges closer than build.min_gap_mm
+  double starts_inside{390};  ///< pre-check: an element overlaps the object at the start pose
+  double push_limit{65};      ///< the robot would need more than environment.max_push_n
+  double overstrained{66};    ///< a joint bent beyond material.max_strain before the pull
+  double object_pushed{75};   ///< the gripper pushed the object away or tipped it over
+  double object_shift_mm{5};  ///< object_pushed: largest sideways shift of the object
+  double object_tilt_deg{10};  ///< object_pushed: largest rotation of the object
 };
 
 /// How the gripper is built (the build sheet, docs/report.md): the thesis' settings by default.
 struct BuildSpec {
+  /// Solid model: the tips' inner edges keep at least this gap at rest, or the robot would build
+  /// one fused ring (`tip_gap`).
+  double min_gap_mm{1.0};
   int layers{10};             ///< layers of glue laid on top of each other
   double temperature_c{145};  ///< glue temperature at the nozzle, deg C
   double speed_mm_s{0.5};     ///< travel speed of the glue gun while laying a layer
@@ -171,7 +207,9 @@ struct Scenario {
   FitnessKind fitness_kind{FitnessKind::kHolding};
   PulloutSpec pullout;
   BuildSpec build;
-  double lift_threshold{16};
+  double lift_threshold{16};  ///< thesis kind: lift when fitness <= this (the thesis' ×16)
+  /// Holding kind: lift when F_hold >= lift_safety × F_weight (docs/model.md).
+  double lift_safety{1};
   double timeout_s{10};
   Bounds bounds;
   GaOptions ga;

@@ -575,7 +575,7 @@ class Coordinator::Impl {
         {"status", hit == nullptr ? "unknown" : (hit->penalised ? "penalty" : "ok")},
         {"reason", hit == nullptr || !hit->penalised ? nlohmann::json(nullptr)
                                                      : nlohmann::json(reason_code(hit->reason))},
-        {"lift", fitness <= scenario_.lift_threshold},
+        {"lift", best_lifts(hit, fitness)},
         {"lift_threshold", scenario_.lift_threshold},
         {"generations", optimizer_->history().size()},
         {"evaluations", told_},
@@ -591,6 +591,7 @@ class Coordinator::Impl {
     };
     if (scenario_.is_gripper()) {
       doc["fitness_kind"] = to_string(scenario_.fitness_kind);
+      doc["lift_safety"] = scenario_.lift_safety;
       if (hit != nullptr && hit->simulated) {
         // What the best design holds, whichever fitness the run minimised (docs/model.md).
         const CachedResult& r = *hit;
@@ -601,6 +602,13 @@ class Coordinator::Impl {
       }
     }
     return doc;
+  }
+
+  /// The lift verdict of the best design (common/lift_verdict.hpp, from its cached figures).
+  bool best_lifts(const CachedResult* hit, double fitness) const {
+    if (scenario_.is_gripper() && scenario_.fitness_kind == FitnessKind::kHolding)
+      return hit != nullptr && !hit->penalised && hit->safety_factor >= scenario_.lift_safety;
+    return fitness <= scenario_.lift_threshold;
   }
 
   // ---- job bookkeeping --------------------------------------------------------------------

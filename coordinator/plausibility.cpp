@@ -6,6 +6,8 @@
 #include <limits>
 #include <optional>
 
+#include "common/lift_verdict.hpp"
+#include "common/object_shape.hpp"
 #include "common/objectives.hpp"
 
 namespace gripfarm {
@@ -51,6 +53,26 @@ std::optional<double> fixed_penalty(const Scenario& s, Reason reason) {
   }
 }
 
+/// The base penalty of a graded check reason (fitness = base + grade, grade in [0, 1)); nullopt
+/// for other reasons. no_grip has rules of its own (gripper_rule).
+std::optional<double> graded_base(const Scenario& s, Reason reason) {
+  const PenaltySpec& p = s.penalties;
+  switch (reason) {
+    case Reason::kTipGap:
+      return p.tip_gap;
+    case Reason::kStartsInside:
+      return p.starts_inside;
+    case Reason::kPushLimit:
+      return p.push_limit;
+    case Reason::kOverstrained:
+      return p.overstrained;
+    case Reason::kObjectPushed:
+      return p.object_pushed;
+    default:
+      return std::nullopt;
+  }
+}
+
 /// Checks shared by every simulated gripper result that passed the checks (ok or no_grip).
 std::string simulated_fields(const Scenario& s, std::span<const double> genes,
                              const EvalResult& r) {
@@ -77,9 +99,10 @@ std::string simulated_fields(const Scenario& s, std::span<const double> genes,
   if (r.holds_2d != (r.f_hold_n >= r.f_weight_n))
     return std::string("holds_2d ") + (r.holds_2d ? "true" : "false") + " contradicts f_hold_n " +
            num(r.f_hold_n) + " and f_weight_n " + num(r.f_weight_n);
-  if (r.lift != (r.fitness <= s.lift_threshold))
-    return std::string("lift ") + (r.lift ? "true" : "false") + " contradicts fitness " +
-           num(r.fitness) + " and lift_threshold " + num(s.lift_threshold);
+  if (r.lift != lifts(s, r))
+    return std::string("lift ") + (r.lift ? "true" : "false") + " contradicts the lift rule " +
+           "(holding kind: f_hold_n >= lift_safety * f_weight_n; thesis kind: fitness <= " +
+           "lift_threshold)";
   return "";
 }
 
@@ -103,6 +126,17 @@ std::string gripper_rule(const Scenario& s, std::span<const double> genes, const
       return "a no_grip result holding f_hold_n " + num(r.f_hold_n) + " N > f_weight_n / " +
              "penalties.no_grip (it would not be no_grip)";
     }
+    return "";
+  }
+  if (r.penalised && graded_base(s, r.reason)) {
+    if (s.contact.model != ContactModel::kSolid)
+      return "reason " + reason_code(r.reason) + " exists in the solid contact model only";
+    const double base = *graded_base(s, r.reason);
+    if (!(r.grade >= 0 && r.grade < 1) || !close(r.fitness, base + r.grade, kPlausibilityRelTolerance))
+      return "fitness " + num(r.fitness) + " of a " + reason_code(r.reason) +
+             " result is not its penalty + grade = " + num(base) + " + " + num(r.grade) +
+             " with grade in [0, 1)";
+    if (r.lift) return "a penalised result with lift true";
     return "";
   }
   if (r.penalised) {
@@ -172,8 +206,15 @@ double plausible_force_cap_n(const Scenario& s, std::span<const double> genes) {
   for (std::size_t i = 1; i < genes.size() && i < 6; i += 2)
     widest_m = std::max(widest_m, genes[i]);
   widest_m *= 1e-3;
-  const double points = 2.0 * (std::max(s.contact.points_per_tip, 1) + 1) +
-                        3.0 * (s.elements.upper + 2.0 * s.elements.vertical);
+  double points = 2.0 * (std::max(s.contact.points_per_tip, 1) + 1) +
+                  3.0 * (s.elements.upper + 2.0 * s.elements.vertical);
+  if (s.contact.model == ContactModel::kSolid) {
+    // Every element's two ends and one site per object feature, both halves (half_model.cpp).
+    const double features =
+        static_cast<double>(ObjectShape::from_spec(s.object, 1.0).features().size());
+    points = 2.0 * (s.elements.upper + 2.0 * s.elements.vertical + 2.0 * s.elements.tip) *
+             (2 + features);
+  }
   return (1 + s.object.mu) * s.contact.stiffness_n_m * widest_m * points;
 }
 

@@ -98,7 +98,7 @@ void ResultCache::read(std::string_view& in) {
     v.f_hold_n = get_raw<double>(in);
     v.safety_factor = get_raw<double>(in);
     const auto reason = get_raw<std::uint8_t>(in);
-    if (reason > static_cast<std::uint8_t>(Reason::kNoGrip))
+    if (reason > static_cast<std::uint8_t>(kLastReason))
       throw std::runtime_error("cache: unknown reason");
     v.reason = static_cast<Reason>(reason);
     const auto flags = get_raw<std::uint8_t>(in);

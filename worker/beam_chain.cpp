@@ -80,6 +80,10 @@ double BeamChain::angle(std::size_t i) const {
   return std::atan2(r[4], r[0]);
 }
 
+double BeamChain::joint_moment(std::size_t i) const {
+  return stiffness_[i] * dJointGetHingeAngle(joints_[i]);
+}
+
 Vec2 BeamChain::root_force() const { return Vec2(root_feedback_.f1[0], root_feedback_.f1[1]); }
 
 }  // namespace gripfarm

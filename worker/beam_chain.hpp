@@ -69,6 +69,10 @@ class BeamChain {
   /// Force (N) the root exerted on element 0 during the last step.
   Vec2 root_force() const;
 
+  /// Bending moment (N·m) in the spring of the joint at element i's start: k·θ, θ its angle from
+  /// the rest pose (ODE's implicit spring row holds exactly k·θ at equilibrium).
+  double joint_moment(std::size_t i) const;
+
  private:
   std::vector<dBodyID> bodies_;
   std::vector<dJointID> joints_;

@@ -13,11 +13,13 @@ constexpr double kRestWeightShare = 0.01;
 }  // namespace
 
 GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symmetric,
-                           const ObjectShape& object_m, double initial_vy, double middle_weight_n)
+                           const ObjectShape& object_m, double initial_vy, double middle_weight_n,
+                           double object_mass_kg)
     : object_(world_.id(), object_m),
       middle_weight_n_(middle_weight_n),
       scene_limit_m_(10 * s.environment.pos_ground_mm * kMetresPerMm),
-      mu_table_(s.object.mu),
+      mu_table_(s.object.table_mu),
+      solid_(s.contact.model == ContactModel::kSolid),
       margin_m_(s.contact.margin_mm * kMetresPerMm),
       gravity_(s.environment.gravity_m_s2),
       contact_k_(s.contact.stiffness_n_m),
@@ -25,11 +27,51 @@ GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symm
   dWorldSetGravity(world_.id(), 0, -s.environment.gravity_m_s2, 0);
   dWorldSetContactSurfaceLayer(world_.id(), 0);
   dWorldSetAutoDisableFlag(world_.id(), 0);
+  if (solid_) {
+    // The object rests free on the table under its own weight (half of it on a vertical slider
+    // under mirror symmetry, where one half of the gripper acts on it).
+    const double mass = symmetric ? object_mass_kg / 2 : object_mass_kg;
+    object_.release(mass, symmetric, mass * gravity_);
+  }
   halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, +1.0,
-                                                object_, initial_vy));
+                                                object_, initial_vy, symmetric));
   if (!symmetric) {
     halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, -1.0,
-                                                  object_, initial_vy));
+                                                  object_, initial_vy, false));
+  }
+}
+
+void GripperScene::add_contacts_between_halves() {
+  // Capsule against capsule: the closest points of the two centre lines (segment-segment).
+  auto closest = [](const Capsule& p, const Capsule& q, Vec2& on_p, Vec2& on_q) {
+    const Vec2 d1 = p.b - p.a, d2 = q.b - q.a, r = p.a - q.a;
+    const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+    const double c = d1.dot(r), b = d1.dot(d2), denom = a * e - b * b;
+    double s = denom > 1e-30 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+    double t = (b * s + f) / e;
+    if (t < 0) {
+      t = 0;
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else if (t > 1) {
+      t = 1;
+      s = std::clamp((b - c) / a, 0.0, 1.0);
+    }
+    on_p = p.a + s * d1;
+    on_q = q.a + t * d2;
+  };
+  const std::vector<Capsule> right = halves_.front()->lower_capsules();
+  const std::vector<Capsule> left = halves_.back()->lower_capsules();
+  for (const Capsule& r : right) {
+    for (const Capsule& l : left) {
+      Vec2 on_r, on_l;
+      closest(r, l, on_r, on_l);
+      const Vec2 d = on_r - on_l;
+      const double dist = d.norm();
+      const double gap = dist - r.radius - l.radius;
+      if (gap >= margin_m_ || dist <= 0) continue;
+      const Vec2 normal = d / dist;
+      halves_.front()->add_element_contact(r.body, l.body, on_l + normal * l.radius, normal, gap);
+    }
   }
 }
 
@@ -53,6 +95,7 @@ void GripperScene::enable_beam_contacts() {
 
 void GripperScene::step(double root_vy, double mu, bool table) {
   for (auto& half : halves_) half->prepare_step(root_vy, mu, table);
+  if (solid_ && halves_.size() == 2) add_contacts_between_halves();
   if (object_.released() && table)
     object_.add_table_contacts(world_.contacts(), table_soft_, margin_m_, mu_table_);
   object_.apply_rest_weight();
@@ -107,8 +150,27 @@ Vec2 GripperScene::drive_force() const {
 
 void GripperScene::release_object(double mass_kg) {
   const double mass = symmetric() ? mass_kg / 2 : mass_kg;
-  object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
+  if (object_.released()) {
+    object_.set_weight(kRestWeightShare * mass * gravity_);
+  } else {
+    object_.release(mass, symmetric(), kRestWeightShare * mass * gravity_);
+  }
   object_.set_damped(true);
+}
+
+std::pair<JointStrain, const char*> GripperScene::max_joint_strain(
+    const MaterialSpec& material) const {
+  const JointStrain right_strain = right().max_joint_strain(material);
+  if (symmetric()) return {right_strain, "right"};
+  const JointStrain left_strain = left().max_joint_strain(material);
+  if (left_strain.strain > right_strain.strain) return {left_strain, "left"};
+  return {right_strain, "right"};
+}
+
+double GripperScene::largest_contact_force() const {
+  double f = 0;
+  for (const auto& half : halves_) f = std::max(f, half->largest_contact_force());
+  return f;
 }
 
 Vec2 GripperScene::load_on_object() const {
@@ -163,6 +225,7 @@ TraceFrame GripperScene::frame(double time_s, const char* phase, double l1_mm, d
   f.object_dy_mm = d.y();
   f.object_angle_deg = object_.angle() * 180 / std::numbers::pi;
   if (object_.released()) f.load_n = load_on_object().y();
+  f.max_contact_n = largest_contact_force();
   return f;
 }
 

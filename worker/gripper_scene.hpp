@@ -1,9 +1,12 @@
 #pragma once
 // The simulated scene: one ODE world holding the gripper's simulated halves (the right one only
-// when the mirror image stands for the left), the object and the table, stepped together.
+// when the mirror image stands for the left), the object and the table, stepped together. In the
+// solid contact model the object rests free on the table from the start and the halves touch
+// each other (or the mirror plane).
 
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "common/gripper_geometry.hpp"
@@ -20,8 +23,10 @@ class GripperScene {
  public:
   /// Builds the halves in the pose `start` moving at `initial_vy` (m/s). `symmetric`: simulate
   /// the right half only; `middle_weight_n` is the weight of the held middle element.
+  /// `object_mass_kg`: the solid model's free object.
   GripperScene(const Scenario& s, const HalfLayout& start, bool symmetric,
-               const ObjectShape& object_m, double initial_vy, double middle_weight_n);
+               const ObjectShape& object_m, double initial_vy, double middle_weight_n,
+               double object_mass_kg);
 
   void set_time_step(double h);
   void set_joint_damping(double damping);
@@ -55,8 +60,13 @@ class GripperScene {
   Vec2 root_position_mm() const { return halves_.front()->root_position_mm(); }
 
   // The pull-out (docs/model.md).
-  /// Frees the object (weight off); under symmetry it carries half the mass on a vertical slider.
+  /// For the pull-out: the object free with its weight off but a small rest share, damped;
+  /// under symmetry it carries half the mass on a vertical slider.
   void release_object(double mass_kg);
+  /// The largest bending strain of any joint now, and where ("right" or "left").
+  std::pair<JointStrain, const char*> max_joint_strain(const MaterialSpec& material) const;
+  /// The largest normal force of any object contact in the last step (N).
+  double largest_contact_force() const;
   /// Pulls the object down at speed_m_s from now on (without its rest weight). Its sideways
   /// motion and rotation stay free and damped: the pull is quasi-static, the object's inertia
   /// plays no part in what the gripper holds.
@@ -84,7 +94,11 @@ class GripperScene {
   std::vector<std::unique_ptr<HalfModel>> halves_;
   double middle_weight_n_;
   double scene_limit_m_;
+  /// The two halves' elements touch each other (asymmetric solid model; frictionless).
+  void add_contacts_between_halves();
+
   double mu_table_;
+  bool solid_;
   double margin_m_;
   double gravity_;
   double contact_k_, contact_b_;

@@ -10,8 +10,15 @@ namespace gripfarm {
 
 HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
                      const HalfLayout& layout, double side, const ObjectBody& object,
-                     double initial_vy)
-    : world_(world), group_(contacts), side_(side), object_(object), tip_begin_(layout.tip_begin) {
+                     double initial_vy, bool mirror_plane)
+    : world_(world),
+      group_(contacts),
+      side_(side),
+      object_(object),
+      tip_begin_(layout.tip_begin),
+      vertical_begin_(layout.vertical_begin),
+      solid_(s.contact.model == ContactModel::kSolid),
+      mirror_plane_(mirror_plane && solid_) {
   const MaterialSpec& mat = s.material;
   const double thickness = mat.thickness_mm * kMetresPerMm;
 
@@ -20,6 +27,7 @@ HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
   dBodySetPosition(root_, e.x(), e.y(), 0);
   dBodySetKinematic(root_);
   root_half_length_m_ = layout.middle.length_mm() * kMetresPerMm / 2;
+  middle_width_m_ = layout.middle.width_mm * kMetresPerMm;
   dBodySetLinearVel(root_, 0, initial_vy, 0);
 
   std::vector<ChainElement> elements;
@@ -30,30 +38,40 @@ HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
                                        mat.density_kg_m3);
   for (std::size_t i = 0; i < chain_->size(); ++i)
     dBodySetLinearVel(chain_->body(i), 0, initial_vy, 0);
-
-  // Tip samples spaced evenly along the tip, the last one at its end.
-  const int n_tip = static_cast<int>(layout.elements.size()) - tip_begin_;
-  const double l3 = layout.elements.back().length_mm() * kMetresPerMm;
-  const int points = s.contact.points_per_tip;
-  for (int j = 0; j < points; ++j) {
-    const double arc = (j + 1.0) / points * n_tip * l3;
-    const int k = std::min(static_cast<int>(arc / l3), n_tip - 1);
-    samples_.push_back(TipSample{static_cast<std::size_t>(tip_begin_ + k), arc - k * l3 - l3 / 2,
-                                 layout.elements.back().width_mm * kMetresPerMm / 2});
-  }
-  tip_samples_ = samples_.size();
   tip_radius_m_ = layout.elements.back().width_mm * kMetresPerMm / 2;
-  // The beams' samples (used in the pull-out only): at the centre and a third from each end.
-  for (int i = 0; i < tip_begin_; ++i) {
-    const double l = layout.elements[i].length_mm() * kMetresPerMm;
-    for (double at : {-l / 3, 0.0, l / 3}) {
-      samples_.push_back(TipSample{static_cast<std::size_t>(i), at,
-                                   layout.elements[i].width_mm * kMetresPerMm / 2});
+
+  std::size_t sites = 0;
+  if (solid_) {
+    // Every element's two ends and the projections of the object's features onto it: the
+    // exact nearest points of a capsule to the contour (ObjectShape::features).
+    sites_per_element_ = 2 + object_.shape().features().size();
+    sites = (chain_->size() + 1) * sites_per_element_;
+    contacts_.reserve(3 * sites + 2 * chain_->size() * chain_->size());
+  } else {
+    // Tip samples spaced evenly along the tip, the last one at its end.
+    const int n_tip = static_cast<int>(layout.elements.size()) - tip_begin_;
+    const double l3 = layout.elements.back().length_mm() * kMetresPerMm;
+    const int points = s.contact.points_per_tip;
+    for (int j = 0; j < points; ++j) {
+      const double arc = (j + 1.0) / points * n_tip * l3;
+      const int k = std::min(static_cast<int>(arc / l3), n_tip - 1);
+      samples_.push_back(TipSample{static_cast<std::size_t>(tip_begin_ + k), arc - k * l3 - l3 / 2,
+                                   tip_radius_m_});
     }
+    tip_samples_ = samples_.size();
+    // The beams' samples (used in the pull-out only): at the centre and a third from each end.
+    for (int i = 0; i < tip_begin_; ++i) {
+      const double l = layout.elements[i].length_mm() * kMetresPerMm;
+      for (double at : {-l / 3, 0.0, l / 3}) {
+        samples_.push_back(TipSample{static_cast<std::size_t>(i), at,
+                                     layout.elements[i].width_mm * kMetresPerMm / 2});
+      }
+    }
+    sites = samples_.size();
+    contacts_.reserve(2 * sites);
   }
-  contacts_.reserve(2 * samples_.size());
-  slip_m_.assign(samples_.size(), 0.0);
-  last_normal_n_.assign(samples_.size(), 0.0);
+  slip_m_.assign(sites, 0.0);
+  last_normal_n_.assign(sites, 0.0);
   contact_k_ = s.contact.stiffness_n_m;
   contact_b_ = s.contact.damping_n_s_m;
   margin_m_ = s.contact.margin_mm * kMetresPerMm;
@@ -65,18 +83,95 @@ void HalfModel::set_time_step(double h) {
   contact_soft_ = spring_damper(contact_k_, contact_b_, h);
 }
 
+Capsule HalfModel::capsule(std::size_t i) const {
+  if (i == chain_->size()) {
+    const dReal* p = dBodyGetPosition(root_);
+    const Vec2 e(p[0], p[1]);
+    return Capsule{root_, e, e + Vec2(side_ * root_half_length_m_, 0), middle_width_m_ / 2};
+  }
+  return Capsule{chain_->body(i), chain_->start(i), chain_->end(i), chain_->width(i) / 2};
+}
+
+std::vector<Capsule> HalfModel::lower_capsules() const {
+  std::vector<Capsule> out;
+  for (std::size_t i = static_cast<std::size_t>(vertical_begin_); i < chain_->size(); ++i)
+    out.push_back(capsule(i));
+  return out;
+}
+
 void HalfModel::prepare_step(double root_vy, double mu, bool table) {
   mu_ = mu;
   dBodySetLinearVel(root_, 0, root_vy, 0);
   contacts_.clear();
+  if (solid_) {
+    prepare_solid_contacts(mu, table);
+  } else {
+    prepare_thesis_contacts(mu, table);
+  }
+}
+
+void HalfModel::prepare_thesis_contacts(double mu, bool table) {
   const std::size_t active = beam_contacts_ ? samples_.size() : tip_samples_;
   for (std::size_t k = 0; k < active; ++k) {
     const TipSample& ts = samples_[k];
     const Vec2 p = chain_->point(ts.element, ts.offset_m);
-    add_contact(k, false, p, object_.query(p), mu);
+    const Site site{k, chain_->body(ts.element), ts.radius_m};
+    add_contact(site, ContactKind::kObject, p, object_.query(p), mu);
     // The object stands on a table: tips cannot pass through the ground (y = 0) either.
-    if (table && k < tip_samples_) add_contact(k, true, p, SurfacePoint{p.y(), Vec2(0, 1)}, 0.0);
+    if (table && k < tip_samples_)
+      add_contact(site, ContactKind::kTable, p, SurfacePoint{p.y(), Vec2(0, 1)}, 0.0);
   }
+}
+
+void HalfModel::prepare_solid_contacts(double mu, bool table) {
+  const std::vector<Vec2> features = object_.world_features();
+  for (std::size_t i = 0; i <= chain_->size(); ++i) {
+    const Capsule c = capsule(i);
+    const std::size_t base = i * sites_per_element_;
+    // The ends touch the table and the mirror plane (a straight segment is nearest a line at an
+    // end); the ends and the features' projections touch the object.
+    const Vec2 ends[2] = {c.a, c.b};
+    for (int k = 0; k < 2; ++k) {
+      const Site site{base + k, c.body, c.radius};
+      add_contact(site, ContactKind::kObject, ends[k], object_.query(ends[k]), mu);
+      if (table)
+        add_contact(site, ContactKind::kTable, ends[k], SurfacePoint{ends[k].y(), Vec2(0, 1)}, 0);
+      // The mirror plane: the half's elements meet their mirror images at x = 0 (frictionless:
+      // mirror images slide along the plane at the same speed). Not the middle element, which
+      // is one rigid body across the plane, nor the top beam, which continues it.
+      if (mirror_plane_ && i >= static_cast<std::size_t>(vertical_begin_) && i < chain_->size())
+        add_contact(site, ContactKind::kMirror, ends[k],
+                    SurfacePoint{side_ * ends[k].x(), Vec2(side_, 0)}, 0);
+    }
+    const Vec2 ab = c.b - c.a;
+    const double len2 = ab.squaredNorm();
+    for (std::size_t f = 0; f < features.size(); ++f) {
+      const double t = (features[f] - c.a).dot(ab) / len2;
+      if (!(t > 0 && t < 1)) continue;
+      const Vec2 p = c.a + t * ab;
+      add_contact(Site{base + 2 + f, c.body, c.radius}, ContactKind::kObject, p, object_.query(p),
+                  mu);
+    }
+  }
+}
+
+void HalfModel::add_element_contact(dBodyID mine, dBodyID other, const Vec2& at,
+                                    const Vec2& normal, double gap) {
+  if (contacts_.size() == contacts_.capacity()) return;  // feedback addresses must stay put
+  dContact c{};
+  c.surface.mode = dContactSoftERP | dContactSoftCFM;
+  c.surface.mu = 0;
+  c.surface.soft_erp = contact_soft_.erp;
+  c.surface.soft_cfm = contact_soft_.cfm;
+  c.geom.pos[0] = at.x();
+  c.geom.pos[1] = at.y();
+  c.geom.normal[0] = normal.x();
+  c.geom.normal[1] = normal.y();
+  c.geom.depth = -gap;
+  dJointID j = dJointCreateContact(world_, group_, &c);
+  dJointAttach(j, mine, other);
+  contacts_.push_back(ActiveContact{0, ContactKind::kOtherHalf, mine, at, normal, -gap, {}});
+  dJointSetFeedback(j, &contacts_.back().feedback);
 }
 
 double HalfModel::ActiveContact::normal_force() const {
@@ -86,28 +181,30 @@ double HalfModel::ActiveContact::normal_force() const {
 void HalfModel::after_step(double h) {
   std::fill(last_normal_n_.begin(), last_normal_n_.end(), 0.0);
   for (const ActiveContact& ac : contacts_) {
-    if (!ac.ground) last_normal_n_[ac.sample] = ac.normal_force();
+    if (ac.kind == ContactKind::kObject)
+      last_normal_n_[ac.site] = std::max(last_normal_n_[ac.site], ac.normal_force());
   }
-  if (!object_.released()) return;  // slip is measured in the pull-out only (reset_slip)
+  if (!object_.released()) return;  // slip is measured once the object moves (reset_slip)
   for (const ActiveContact& ac : contacts_) {
-    if (ac.ground || ac.normal_force() <= 0) continue;
-    const TipSample& ts = samples_[ac.sample];
+    if (ac.kind != ContactKind::kObject || ac.normal_force() <= 0) continue;
     dVector3 v;
-    dBodyGetPointVel(chain_->body(ts.element), ac.position.x(), ac.position.y(), 0, v);
+    dBodyGetPointVel(ac.body, ac.position.x(), ac.position.y(), 0, v);
     const Vec2 relative = Vec2(v[0], v[1]) - object_.point_velocity(ac.position);
     const Vec2 tangent(-ac.normal.y(), ac.normal.x());
-    slip_m_[ac.sample] += std::abs(relative.dot(tangent)) * h;
+    slip_m_[ac.site] += std::abs(relative.dot(tangent)) * h;
   }
 }
 
-double HalfModel::max_slip() const { return *std::max_element(slip_m_.begin(), slip_m_.end()); }
+double HalfModel::max_slip() const {
+  return slip_m_.empty() ? 0.0 : *std::max_element(slip_m_.begin(), slip_m_.end());
+}
 
 void HalfModel::reset_slip() { std::fill(slip_m_.begin(), slip_m_.end(), 0.0); }
 
 Vec2 HalfModel::force_on_object() const {
   Vec2 f(0, 0);
   for (const ActiveContact& ac : contacts_) {
-    if (ac.ground) continue;
+    if (ac.kind != ContactKind::kObject) continue;
     // Split into normal and friction parts; the friction row's bound lagged one step, so
     // friction is counted only up to mu times this step's own normal force (Coulomb's law).
     const Vec2 on_tip(ac.feedback.f1[0], ac.feedback.f1[1]);
@@ -123,7 +220,7 @@ Vec2 HalfModel::force_on_object() const {
 double HalfModel::normal_force_on_object() const {
   double f = 0;
   for (const ActiveContact& ac : contacts_) {
-    if (!ac.ground) f += ac.normal_force();
+    if (ac.kind == ContactKind::kObject) f += ac.normal_force();
   }
   return f;
 }
@@ -131,16 +228,25 @@ double HalfModel::normal_force_on_object() const {
 double HalfModel::normal_lift_on_object() const {
   double f = 0;
   for (const ActiveContact& ac : contacts_) {
-    if (!ac.ground) f -= ac.normal_force() * ac.normal.y();  // ac.normal points out of the object
+    // ac.normal points out of the object
+    if (ac.kind == ContactKind::kObject) f -= ac.normal_force() * ac.normal.y();
   }
   return f;
 }
 
 bool HalfModel::touches_object() const {
   for (const ActiveContact& ac : contacts_) {
-    if (!ac.ground && ac.normal_force() > 0) return true;
+    if (ac.kind == ContactKind::kObject && ac.normal_force() > 0) return true;
   }
   return false;
+}
+
+double HalfModel::largest_contact_force() const {
+  double f = 0;
+  for (const ActiveContact& ac : contacts_) {
+    if (ac.kind == ContactKind::kObject) f = std::max(f, ac.normal_force());
+  }
+  return f;
 }
 
 double HalfModel::max_speed() const {
@@ -152,19 +258,19 @@ double HalfModel::max_speed() const {
   return v;
 }
 
-void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, const SurfacePoint& q,
-                            double mu) {
-  const TipSample& ts = samples_[sample];
-  const double gap = q.distance - ts.radius_m;
-  const bool speculative = !ground && speculative_margin_m_ > 0;
+void HalfModel::add_contact(const Site& site, ContactKind kind, const Vec2& p,
+                            const SurfacePoint& q, double mu) {
+  const double gap = q.distance - site.radius;
+  const bool speculative = kind == ContactKind::kObject && speculative_margin_m_ > 0;
   if (gap >= (speculative ? speculative_margin_m_ : margin_m_)) return;
+  if (contacts_.size() == contacts_.capacity()) return;  // feedback addresses must stay put
   dContact c{};
   c.surface.mode = dContactSoftERP | dContactSoftCFM;
-  c.surface.mu = 0;  // friction is off during the descent and the hold (thesis)
-  const double bound = ground ? 0.0 : mu * last_normal_n_[sample];
+  c.surface.mu = 0;  // thesis model: friction is off during the descent and the hold
+  const double bound = kind == ContactKind::kObject ? mu * last_normal_n_[site.id] : 0.0;
   if (bound > 0) {
     // 2D Coulomb friction: one row along the contact tangent (none out of the plane, mu2 = 0)
-    // whose force limit is mu times this sample's normal force in the previous step. ODE's own
+    // whose force limit is mu times this site's normal force in the previous step. ODE's own
     // pyramid mode (Approx1) bounds friction by the normal force *before* friction acts; a
     // pulled tip bends and relieves its normal force, and friction then reached 1.0·N for mu
     // = 0.68. One step of lag is nothing in the quasi-static pull (docs/model.md).
@@ -190,9 +296,8 @@ void HalfModel::add_contact(std::size_t sample, bool ground, const Vec2& p, cons
   c.geom.normal[1] = q.normal.y();
   c.geom.depth = -gap;
   dJointID j = dJointCreateContact(world_, group_, &c);
-  dJointAttach(j, chain_->body(ts.element), ground ? nullptr : object_.body());
-  // contacts_ holds at most two per sample (reserved), so the feedback addresses stay put.
-  contacts_.push_back(ActiveContact{sample, ground, at, q.normal, c.geom.depth, {}});
+  dJointAttach(j, site.body, kind == ContactKind::kObject ? object_.body() : nullptr);
+  contacts_.push_back(ActiveContact{site.id, kind, site.body, at, q.normal, c.geom.depth, {}});
   dJointSetFeedback(j, &contacts_.back().feedback);
 }
 
@@ -211,16 +316,36 @@ bool HalfModel::valid_final_state() const {
     const Vec2 joint = i == 0 ? anchor : chain_->end(i - 1);
     if ((chain_->start(i) - joint).norm() > 0.05 * chain_->length(i)) return false;
   }
-  for (std::size_t k = 0; k < tip_samples_; ++k) {
-    const TipSample& ts = samples_[k];
-    if (object_.query(chain_->point(ts.element, ts.offset_m)).distance < 0) return false;
+  if (solid_) {
+    for (std::size_t i = 0; i <= chain_->size(); ++i) {
+      const Capsule c = capsule(i);
+      if (object_.segment_clearance(c.a, c.b) < 0) return false;
+    }
+  } else {
+    for (std::size_t k = 0; k < tip_samples_; ++k) {
+      const TipSample& ts = samples_[k];
+      if (object_.query(chain_->point(ts.element, ts.offset_m)).distance < 0) return false;
+    }
   }
   // The forces are read from the last step's contacts: their depths (before that step) must be
   // plausible too.
   for (const ActiveContact& ac : contacts_) {
-    if (ac.depth > tip_radius_m_) return false;
+    if (ac.kind == ContactKind::kObject && ac.depth > tip_radius_m_) return false;
   }
   return true;
+}
+
+JointStrain HalfModel::max_joint_strain(const MaterialSpec& mat) const {
+  // ε = M·(w/2)/(E·I) = 6·M/(E·h·w²) on the thinner of the two elements a joint joins.
+  const double eh = mat.youngs_modulus_pa * mat.thickness_mm * kMetresPerMm;
+  JointStrain out;
+  for (std::size_t i = 0; i < chain_->size(); ++i) {
+    const double before = i == 0 ? middle_width_m_ : chain_->width(i - 1);
+    const double w = std::min(before, chain_->width(i));
+    const double strain = 6 * std::abs(chain_->joint_moment(i)) / (eh * w * w);
+    if (strain > out.strain) out = JointStrain{strain, static_cast<int>(i)};
+  }
+  return out;
 }
 
 HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
@@ -228,13 +353,14 @@ HalfOutcome HalfModel::outcome(double mu, const std::string& side_name) const {
   for (const ActiveContact& ac : contacts_) {
     const double fn = ac.normal_force();
     if (fn == 0 && ac.depth <= 0) continue;  // within the margin, not touching
-    if (ac.ground) {
+    if (ac.kind == ContactKind::kTable) {
       out.ground_force_n += fn;
       continue;
     }
+    if (ac.kind != ContactKind::kObject) continue;
     ContactReport c;
     c.side = side_name;
-    c.index = static_cast<int>(ac.sample);
+    c.index = static_cast<int>(ac.site);
     c.position_mm = {ac.position.x() / kMetresPerMm, ac.position.y() / kMetresPerMm};
     c.depth_mm = ac.depth / kMetresPerMm;
     c.normal_force_n = fn;

@@ -1,6 +1,8 @@
 #include "worker/object_body.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Geometry>
 
@@ -32,8 +34,28 @@ SurfacePoint ObjectBody::query(const Vec2& p) const {
   return q;
 }
 
-void ObjectBody::release(double mass_kg, bool vertical_only, double rest_weight_n) {
-  rest_weight_n_ = rest_weight_n;
+std::vector<Vec2> ObjectBody::world_features() const {
+  std::vector<Vec2> out;
+  out.reserve(shape_.features().size());
+  for (const Vec2& f : shape_.features()) out.push_back(to_world(f));
+  return out;
+}
+
+double ObjectBody::segment_clearance(const Vec2& a, const Vec2& b) const {
+  if (!released_) return shape_.segment_clearance(a, b);
+  const Eigen::Rotation2Dd back(-angle());
+  auto local = [&](const Vec2& p) { return Vec2(centroid_ + back * (p - centroid_ - displacement())); };
+  return shape_.segment_clearance(local(a), local(b));
+}
+
+double ObjectBody::lowest_y() const {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const Vec2& rest : outline_) lowest = std::min(lowest, to_world(rest).y());
+  return lowest;
+}
+
+void ObjectBody::release(double mass_kg, bool vertical_only, double weight_n) {
+  rest_weight_n_ = weight_n;
   body_ = dBodyCreate(world_);
   dBodySetPosition(body_, centroid_.x(), centroid_.y(), 0);
   dMass m;
@@ -41,7 +63,7 @@ void ObjectBody::release(double mass_kg, bool vertical_only, double rest_weight_
   const double izz = mass_kg * polar_per_area_;
   dMassSetParameters(&m, mass_kg, 0, 0, 0, izz, izz, izz, 0, 0, 0);
   dBodySetMass(body_, &m);
-  dBodySetGravityMode(body_, 0);  // the object's own weight is off during the pull-out
+  dBodySetGravityMode(body_, 0);  // its weight is the force apply_rest_weight adds
   if (vertical_only) {
     dJointID slider = dJointCreateSlider(world_, nullptr);
     dJointAttach(slider, body_, nullptr);

@@ -1,7 +1,8 @@
 #pragma once
-// The object in the simulated world. During the descent and the hold it is fixed on the table
-// (contacts attach to the static world, as the thesis has it); for the pull-out it is released
-// as a free rigid body with its weight off, standing on the table until the gripper lifts it,
+// The object in the simulated world. In the thesis contact model it is fixed on the table during
+// the descent and the hold (contacts attach to the static world, as the thesis has it); in the
+// solid model it is a free rigid body resting on the table under its weight from the start. For
+// the pull-out it is free with its weight off, standing on the table until the gripper lifts it,
 // and is then pulled down out of the gripper at a constant speed (docs/model.md).
 
 #include <vector>
@@ -23,18 +24,27 @@ class ObjectBody {
 
   /// The contour at the current pose: signed distance and outward normal, world frame.
   SurfacePoint query(const Vec2& p) const;
+  /// The shape's features (ObjectShape::features) at the current pose, world frame.
+  std::vector<Vec2> world_features() const;
+  /// ObjectShape::segment_clearance at the current pose, world frame.
+  double segment_clearance(const Vec2& a, const Vec2& b) const;
   const ObjectShape& shape() const { return shape_; }
 
   /// The body contacts attach to: null (the static world) until released.
   dBodyID body() const { return released_ ? body_ : nullptr; }
   bool released() const { return released_; }
 
-  /// Makes the object a free rigid body of `mass_kg` with its in-plane inertia from its shape and
-  /// its weight off except `rest_weight_n` (N, a small share of it, applied until the pull starts
-  /// by apply_rest_weight). `vertical_only`: on a vertical slider (the mirror-symmetric half).
-  void release(double mass_kg, bool vertical_only, double rest_weight_n);
-  /// Adds this step's rest weight (call before each step).
+  /// Makes the object a free rigid body of `mass_kg` with its in-plane inertia from its shape,
+  /// weighing `weight_n` (N, applied by apply_rest_weight: its whole weight in the enclosure, a
+  /// small share of it in the pull-out, until the pull starts). `vertical_only`: on a vertical
+  /// slider (the mirror-symmetric half).
+  void release(double mass_kg, bool vertical_only, double weight_n);
+  /// Changes the weight applied before each step (N).
+  void set_weight(double weight_n) { rest_weight_n_ = weight_n; }
+  /// Adds this step's weight (call before each step).
   void apply_rest_weight();
+  /// Height of the object's lowest outline point above the table (m).
+  double lowest_y() const;
   /// While on, the object's velocity is damped a little every step (ODE body damping), so that a
   /// weightless object set free by a squeezing gripper drifts instead of being shot away.
   void set_damped(bool on);

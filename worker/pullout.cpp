@@ -1,15 +1,19 @@
 #include "worker/pullout.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace gripfarm {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-/// A load counts as still rising while it exceeds the last rise by this factor.
-constexpr double kRise = 1.01;
+/// A load counts as still rising while it exceeds the last rise by this share of its size.
+constexpr double kRise = 0.01;
+/// ... and by at least this much (N): a load hovering at zero is not rising.
+constexpr double kRiseFloorN = 1e-7;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -19,6 +23,8 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   const PulloutSpec& po = s.pullout;
   const double h = s.simulation.time_step_s;
   const double mu = s.object.mu;
+  const double max_strain = s.material.max_strain;
+  const bool solid = s.contact.model == ContactModel::kSolid;
   PulloutOutcome out;
   out.report.done = true;
 
@@ -31,12 +37,13 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   scene.set_joint_damping(po.joint_damping);
   scene.set_time_step(h_lift);
   scene.release_object(s.object.mass_g * 1e-3);
-  // Loaded tips pull the beams towards the object: from now on the beams touch it too.
-  scene.enable_beam_contacts();
+  // Thesis model: loaded tips pull the beams towards the object, so from now on they touch it.
+  if (!solid) scene.enable_beam_contacts();
   // The object moves up to a speed times the step per step relative to the tips; contacts are
   // made three times that far ahead so that none is missed between steps.
   const double reach = std::max(po.speed_mm_s * h_lift, po.pull_speed_mm_s * h) * kMetresPerMm;
   scene.set_speculative_margin(3 * reach + s.contact.margin_mm * kMetresPerMm);
+  const double margin_m = s.contact.margin_mm * kMetresPerMm;
 
   // One step of dt with E moving at root_vy; false (and the outcome unstable) once a body left
   // the scene or turned non-finite.
@@ -48,37 +55,56 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
     if (!out.unstable && observe) observe(phase, out.sim_time_s);
     return !out.unstable;
   };
+  // The strain limit belongs to the solid model (the thesis model reproduces the thesis).
+  auto strained = [&] {
+    return solid && scene.max_joint_strain(s.material).first.strain > max_strain;
+  };
 
-  // 1. The lift: E rises lift_mm with a cosine velocity profile peaking at speed_mm_s, from rest
-  //    to rest, so the object (standing on the table) is not jerked: it comes along only if the
-  //    gripper holds it, and its inertia hardly matters (F_hold must not depend on its mass).
+  // 1. The lift: E rises in strokes of lift_mm, each with a cosine velocity profile peaking at
+  //    speed_mm_s, from rest to rest, and held until at rest, so the object (standing on the
+  //    table) is not jerked: it comes along only if the gripper holds it. A soft gripper that
+  //    pressed the object into the table must first unload it, so the strokes go on until the
+  //    object has left the table, while the gripper still touches it, at most max_lift_mm.
   auto t0 = Clock::now();
-  const double lift_m = po.lift_mm * kMetresPerMm;
   const double peak_speed = po.speed_mm_s * kMetresPerMm;
-  const long long lift_steps =
-      std::max(2LL, static_cast<long long>(std::ceil(2 * lift_m / peak_speed / h_lift)));
-  for (long long k = 0; k < lift_steps; ++k) {
-    // The mean of (1 - cos)/2 over the step, scaled so that the steps add up to lift_mm exactly.
-    const double phase = 2 * std::numbers::pi * (k + 0.5) / lift_steps;
-    const double vy = (1 - std::cos(phase)) * lift_m / (lift_steps * h_lift);
-    if (!advance(vy, true, h_lift, "lift")) return out;
+  const double max_lift_m = po.max_lift_mm * kMetresPerMm;
+  double lifted_m = 0;
+  while (lifted_m < max_lift_m * (1 - 1e-12)) {
+    const double stroke_m = std::min(po.lift_mm * kMetresPerMm, max_lift_m - lifted_m);
+    const long long stroke_steps =
+        std::max(2LL, static_cast<long long>(std::ceil(2 * stroke_m / peak_speed / h_lift)));
+    for (long long k = 0; k < stroke_steps; ++k) {
+      // The mean of (1 - cos)/2 over the step, scaled so that the steps add up to the stroke.
+      const double phase = 2 * std::numbers::pi * (k + 0.5) / stroke_steps;
+      const double vy = (1 - std::cos(phase)) * stroke_m / (stroke_steps * h_lift);
+      if (!advance(vy, true, h_lift, "lift")) return out;
+    }
+    if (!scene.settle(s.simulation, h, mu, out.steps, out.sim_time_s, [&] {
+          if (observe) observe("lift", out.sim_time_s);
+        })) {
+      out.unstable = true;
+      return out;
+    }
+    lifted_m += stroke_m;
+    if (strained()) {
+      out.overstrained = true;
+      break;
+    }
+    if (scene.object().lowest_y() > margin_m) break;  // off the table: in the gripper's hold
+    if (!scene.touches_object()) break;                // left behind: it will not come along
   }
-  // ... and held there until at rest, like the hold after the descent.
-  if (!scene.settle(s.simulation, h, mu, out.steps, out.sim_time_s, [&] {
-        if (observe) observe("lift", out.sim_time_s);
-      })) {
-    out.unstable = true;
-    return out;
-  }
-  out.report.lifted = scene.object().displacement().y() >= lift_m / 2;
+  out.report.lift_mm = lifted_m / kMetresPerMm;
+  out.report.lifted = scene.object().lowest_y() > margin_m;
   out.lift_wall_s = seconds_since(t0);
+  if (out.overstrained) return out;
 
   // 2. The pull: in the air (no table), the object is pulled straight down at pull_speed with
   //    its sideways motion and rotation free, as a tensile tester would; the upward force the
-  //    gripper exerts on it is the load it holds. F_hold is the peak of that load. The pull ends
-  //    once the object has slid slip_mm further without the gripper taking 1 % more load (under
-  //    a hanging load of F_hold it would slip out), once no tip has touched the object for
-  //    slip_mm, or after travel_mm.
+  //    gripper exerts on it is the load it holds. F_hold is the peak of that load while no joint
+  //    passes the strain limit. The pull ends once the object has slid slip_mm further without
+  //    the load rising (on the signed load: a gripper still pressing the object down is
+  //    unloading, which is a rise), once no contact has touched the object for slip_mm, once a
+  //    joint passes the strain limit, or after travel_mm.
   t0 = Clock::now();
   const double speed = po.pull_speed_mm_s * kMetresPerMm;
   const double slip_limit = po.slip_mm * kMetresPerMm;
@@ -89,7 +115,8 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
   const long long max_steps = static_cast<long long>(
       std::ceil((po.travel_mm * kMetresPerMm + speed * ramp_s / 2) / (speed * h)));
   scene.reset_slip();
-  double peak = 0, rise = 0, last_rise = 0, last_touch = 0, travel = 0, t = 0;
+  double peak = 0, rise = -std::numeric_limits<double>::infinity(), last_rise = 0,
+         last_touch = 0, travel = 0, t = 0;
   out.report.end = "travel";
   for (long long k = 1; k <= max_steps; ++k) {
     const double v = t + h <= ramp_s
@@ -105,6 +132,11 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
       out.report.end = "beam_inside";
       break;
     }
+    // Beyond the strain limit the glue yields and creeps: the load held up to here counts.
+    if (strained()) {
+      out.report.end = "overstrained";
+      break;
+    }
     const double load = scene.load_on_object().y();
     if (load > peak) {
       peak = load;
@@ -112,12 +144,13 @@ PulloutOutcome run_pullout(GripperScene& scene, const Scenario& s, const Pullout
       out.report.peak_normal_n = scene.normal_force_on_object();
       out.report.peak_normal_up_n = scene.normal_lift_on_object();
     }
-    if (load > 0 && load > kRise * rise) {
+    if (load > rise + std::max(kRise * std::abs(rise), kRiseFloorN) || k == 1) {
       rise = load;
       last_rise = travel;
     }
     if (scene.touches_object()) last_touch = travel;
     out.report.travel_mm = travel / kMetresPerMm;
+    out.report.last_rise_mm = last_rise / kMetresPerMm;
     out.report.slip_mm = scene.max_slip() / kMetresPerMm;
     if (travel >= po.travel_mm * kMetresPerMm) break;
     if (travel - last_touch > slip_limit) {

@@ -1,8 +1,9 @@
 #pragma once
 // The pull-out test after the hold (docs/model.md, "The pull-out"): with friction on and the
-// object free (weight off), the robot raises E, then the object is pulled down out of the
-// gripper at a constant speed, as a tensile tester would; the largest load it takes before it
-// slips out is the holding force F_hold.
+// object free (weight off), the robot raises E until the object has left the table, then the
+// object is pulled down out of the gripper at a constant speed, as a tensile tester would; the
+// largest load it takes before it slips out (or a joint passes the strain limit) is the holding
+// force F_hold.
 
 #include <functional>
 
@@ -15,7 +16,8 @@ namespace gripfarm {
 struct PulloutOutcome {
   double f_hold_n{0};
   PulloutReport report;
-  bool unstable{false};  ///< a body left the scene or turned non-finite
+  bool unstable{false};      ///< a body left the scene or turned non-finite
+  bool overstrained{false};  ///< a joint passed material.max_strain in the lift
   long long steps{0};
   double sim_time_s{0};
   double lift_wall_s{0}, pull_wall_s{0};

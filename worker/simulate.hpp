@@ -18,7 +18,8 @@ struct TraceFrame {
   std::string phase;  ///< "descent" | "hold" | "lift" | "pull"
   /// The object's pose relative to where it stands at rest (it moves only in the pull-out).
   double object_dx_mm{0}, object_dy_mm{0}, object_angle_deg{0};
-  double load_n{0};  ///< pull: the upward force the gripper exerts on the object
+  double load_n{0};  ///< the upward force the gripper exerts on the object (once it is free)
+  double max_contact_n{0};  ///< the largest normal force of any object contact in this step
   struct Element {
     std::string side;  ///< "left" | "right" | "middle"
     int index{0};      ///< along the chain from the middle element outwards

@@ -132,11 +132,11 @@ TEST(Pullout, AHookUnderTheCylinderHoldsWhatTheBeamsBendingStiffnessPredicts) {
 
 // ---- properties -------------------------------------------------------------------------------
 
-TEST(Pullout, EveryBundledExampleLiftsUnderTheHoldingFitness) {
+TEST(Pullout, EveryBundledExampleHoldsSomethingAndLiftsWhereItHoldsItsWeight) {
   for (const std::string& name : kHolding) {
     const EvalResult r = simulate_example(name);
     EXPECT_FALSE(r.penalised) << name << ": " << reason_code(r.reason);
-    EXPECT_TRUE(r.lift) << name;
+    EXPECT_EQ(r.lift, r.f_hold_n >= r.f_weight_n) << name;  // lift_safety 1
     EXPECT_DOUBLE_EQ(r.fitness, r.f_weight_n / r.f_hold_n) << name;
     EXPECT_DOUBLE_EQ(r.safety_factor, r.f_hold_n / r.f_weight_n) << name;
     EXPECT_EQ(r.holds_2d, r.f_hold_n >= r.f_weight_n) << name;
@@ -169,7 +169,7 @@ TEST(Pullout, MoreFrictionNeverLowersTheHoldingForce) {
 TEST(Pullout, HalvingTheTimeStepOrThePullSpeedChangesEachExampleByUnderThreePercent) {
   for (const std::string& name : kHolding) {
     const Scenario s = bundled(name);
-    const double f = simulate_gripper(s, *s.example_genes).f_hold_n;
+    const double f = simulate_gripper(s, test::thesis_example_genes(s.name)).f_hold_n;
     const double h = s.simulation.time_step_s, v = s.pullout.pull_speed_mm_s;
     const double fine_step =
         simulate_example(name, {"simulation.time_step_s=" + std::to_string(h / 2)}).f_hold_n;

@@ -45,12 +45,12 @@ TEST(Simulate, EveryBundledExampleDesignTouchesItsObjectAndScores) {
 TEST(Simulate, ContactForcesBalanceTheDriveAndTheGrippersWeightAtTheFinalState) {
   for (const char* name : {"cylinder", "box", "prism45", "polygon"}) {
     const Scenario s = bundled(name);
-    const EvalResult r = simulate_gripper(s, *s.example_genes);
+    const EvalResult r = simulate_gripper(s, test::thesis_example_genes(s.name));
     ASSERT_FALSE(r.contacts.empty()) << name;
     // Forces on the gripper: drive + object contacts + table + gravity = 0.
     double fx = r.drive_force_n[0],
-           fy = r.drive_force_n[1] + r.ground_force_n - gripper_weight_n(s, *s.example_genes);
-    double scale = gripper_weight_n(s, *s.example_genes);
+           fy = r.drive_force_n[1] + r.ground_force_n - gripper_weight_n(s, test::thesis_example_genes(s.name));
+    double scale = gripper_weight_n(s, test::thesis_example_genes(s.name));
     for (const ContactReport& c : r.contacts) {
       fx -= c.normal_force_n * c.normal[0];  // c.normal is the push on the object
       fy -= c.normal_force_n * c.normal[1];
@@ -68,7 +68,7 @@ TEST(Simulate, MirrorSymmetricDesignGivesMirrorSymmetricContactsWhenBothHalvesAr
       "\"points_mm\":[[-12,0],[12,0],[16,16],[10,34],[-10,34],[-16,16]]}",
       "simulation.use_symmetry=false"};
   const Scenario s = bundled("polygon", hexagon);
-  const EvalResult r = simulate_gripper(s, *s.example_genes);
+  const EvalResult r = simulate_gripper(s, test::thesis_example_genes(s.name));
   ASSERT_FALSE(r.contacts.empty());
   std::vector<const ContactReport*> left, right;
   for (const auto& c : r.contacts) (c.side == "left" ? left : right).push_back(&c);
@@ -91,7 +91,7 @@ TEST(Simulate, EveryRestingContactPushesWithTheContactStiffnessTimesItsDepth) {
   for (const std::string& name : kScenarios) {
     for (const double k : {1e4, 1e5}) {
       const Scenario s = bundled(name, {"contact.stiffness_n_m=" + std::to_string(k), kThesisKind});
-      const EvalResult r = simulate_gripper(s, *s.example_genes);
+      const EvalResult r = simulate_gripper(s, test::thesis_example_genes(s.name));
       if (r.penalised) continue;  // a stiffer contact may turn a design into a penalty
       for (const ContactReport& c : r.contacts) {
         if (c.depth_mm <= 0) continue;  // inside the margin, not pushing
@@ -109,7 +109,7 @@ TEST(Simulate, AnAsymmetricObjectIsSimulatedWithBothHalvesNotAMirror) {
   // taken even though use_symmetry is on: the two halves' contacts differ.
   const Scenario s = bundled("polygon", {kThesisKind});
   ASSERT_TRUE(s.simulation.use_symmetry);
-  const EvalResult r = simulate_gripper(s, *s.example_genes);
+  const EvalResult r = simulate_gripper(s, test::thesis_example_genes(s.name));
   ASSERT_FALSE(r.penalised);
   double left_n = 0, right_n = 0;
   for (const ContactReport& c : r.contacts)
@@ -160,11 +160,11 @@ TEST(Simulate, SameInputGivesBitIdenticalOutput) {
 TEST(Simulate, HalvingTheTimeStepChangesEachExampleFitnessByUnderTwoPercent) {
   for (const std::string& name : kScenarios) {
     const Scenario s = bundled(name, {kThesisKind});
-    const EvalResult coarse = simulate_gripper(s, *s.example_genes);
+    const EvalResult coarse = simulate_gripper(s, test::thesis_example_genes(s.name));
     const Scenario fine_s = bundled(
         name,
         {kThesisKind, "simulation.time_step_s=" + std::to_string(s.simulation.time_step_s / 2)});
-    const EvalResult fine = simulate_gripper(fine_s, *s.example_genes);
+    const EvalResult fine = simulate_gripper(fine_s, test::thesis_example_genes(s.name));
     ASSERT_FALSE(coarse.penalised) << name;
     ASSERT_FALSE(fine.penalised) << name;
     EXPECT_NEAR(fine.fitness / coarse.fitness, 1.0, 0.02) << name;

@@ -1,0 +1,11 @@
+#include "common/lift_verdict.hpp"
+
+namespace gripfarm {
+
+bool lifts(const Scenario& s, const EvalResult& r) {
+  if (s.is_gripper() && s.fitness_kind == FitnessKind::kHolding)
+    return !r.penalised && r.f_hold_n >= s.lift_safety * r.f_weight_n;
+  return r.fitness <= s.lift_threshold;
+}
+
+}  // namespace gripfarm

@@ -1,0 +1,15 @@
+#pragma once
+// The lift verdict of one result (docs/model.md, "What it means"): one rule for the simulation,
+// the coordinator's plausibility check and every report.
+
+#include "common/eval_result.hpp"
+#include "common/scenario.hpp"
+
+namespace gripfarm {
+
+/// Holding kind: not penalised and F_hold >= lift_safety × F_weight (plain statics; the thesis'
+/// ×16 compensated its own 100× too stiff joints and does not carry over). Thesis kind and the
+/// analytic objectives: fitness <= lift_threshold.
+bool lifts(const Scenario& scenario, const EvalResult& result);
+
+}  // namespace gripfarm
