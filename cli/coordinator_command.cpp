@@ -38,6 +38,7 @@ int run_coordinator(CoordinatorArgs& args) {
   Coordinator coordinator(std::move(scenario), args.options, std::move(optimizer));
   write_endpoint_file(args.endpoint_file, coordinator);
   const RunOutcome outcome = coordinator.run(g_stop_requested);
+  if (outcome.no_usable_worker) return kNoUsableWorkerExit;  // logged, resumable
   if (!outcome.finished) return stopped_exit_code();
   report_finished(args.progress, args.options.run_dir, outcome.result);
   return 0;
@@ -56,6 +57,11 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
   cmd->add_option("--deadline-slack-s", options.deadline_slack_s,
                   "Seconds beyond timeout_s before an unanswered job is re-queued")
       ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  cmd->add_option("--give-up-heartbeats", options.give_up_heartbeats,
+                  "Stop (exit 4, resumable) after this many heartbeats without a usable worker "
+                  "when every worker that called meanwhile was refused or banned; 0: never")
+      ->check(CLI::Range(0, 100000000))
       ->capture_default_str();
   cmd->add_option("--drop-after-deadlines", options.drop_after_deadlines,
                   "Job deadlines a worker may let pass in a row before it is dropped")

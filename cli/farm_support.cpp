@@ -29,6 +29,9 @@ void install_stop_handlers() {
   action.sa_flags = 0;  // no SA_RESTART: a blocking poll returns and the loop sees the flag
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  // SIGHUP (a closed terminal, `kill -HUP`, `systemctl kill -s HUP`) stops like SIGTERM: with a
+  // checkpoint and status "stopped", exit 129, instead of dying mid-run.
+  sigaction(SIGHUP, &action, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 }
 

@@ -34,6 +34,9 @@ void install_stop_handlers();
 
 /// Exit status after a stop by signal: 128 + signal number, as shells report it.
 int stopped_exit_code();
+/// Exit status of `coordinator` and `run` stopped by the give-up rule (no usable worker: every
+/// one that called was refused or banned; docs/farm.md). The run dir is resumable.
+inline constexpr int kNoUsableWorkerExit = 4;
 
 /// The scenario of a run: from `scenario_path` with `overrides` for a fresh run; for a resume the
 /// run dir's snapshot, which must match `scenario_path` + overrides if those are given.

@@ -336,6 +336,8 @@ LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& opt
   workers.stop_all();
   if (run.outcome.finished) {
     run.exit_code = 0;
+  } else if (run.outcome.no_usable_worker) {
+    run.exit_code = kNoUsableWorkerExit;  // logged by the coordinator; resumable
   } else if (exhausted) {
     std::cerr << "gripfarm run: error: every local worker died and the restart budget ("
               << farm.max_worker_restarts

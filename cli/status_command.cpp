@@ -18,6 +18,7 @@
 #include <zmq.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/security_options.hpp"
 #include "common/protocol.hpp"
 #include "coordinator/membership.hpp"
 
@@ -38,12 +39,11 @@ struct StatusArgs {
   std::string key_file, server_key_file;
 };
 
-// CURVE hook: a coordinator with CURVE on answers only clients with keys. The key options are
-// parsed here; applying them to the socket belongs to the security code (apply_client_security),
-// which this build does not have yet, so asking for it is a clear error instead of a hang.
-void apply_status_client_security(zmq::socket_t& /*socket*/, const StatusArgs& args) {
-  if (args.key_file.empty() && args.server_key_file.empty()) return;
-  throw std::invalid_argument("--key/--server-key: CURVE is not available in this build");
+// A coordinator with CURVE on answers only clients whose key its ZAP handler admits (a key of
+// its allow-list, or its own): the client side of the handshake, as a worker does it.
+void apply_status_client_security(zmq::socket_t& socket, const StatusArgs& args) {
+  if (const auto keys = client_keys_of(ClientSecurityArgs{args.key_file, args.server_key_file}))
+    apply_client_security(socket, *keys);
 }
 
 std::string text_of(const nlohmann::json& j, const char* key) {
@@ -129,6 +129,7 @@ int status_of_endpoint(const StatusArgs& args) {
   zmq::context_t context(1);
   zmq::socket_t socket(context, zmq::socket_type::dealer);
   socket.set(zmq::sockopt::linger, 0);
+  if (is_ipv6_endpoint(args.target)) socket.set(zmq::sockopt::ipv6, 1);
   apply_status_client_security(socket, args);
   try {
     socket.connect(args.target);

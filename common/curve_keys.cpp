@@ -193,14 +193,16 @@ CurveKeyPair read_secret_key_file(const std::string& path) {
     throw CurveKeyError(path + ": public-key does not belong to secret-key");
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0 && (st.st_mode & 0077) != 0) {
-    throw CurveKeyError(path + ": readable by others (mode " +
+    throw CurveKeyError(path + ": open to its group or others (mode " +
                         [&] {
                           char mode[8];
                           std::snprintf(mode, sizeof mode, "%04o",
                                         static_cast<unsigned>(st.st_mode & 07777));
                           return std::string(mode);
                         }() +
-                        "); a secret key must be private: chmod 600 " + path);
+                        "); a secret key must be private: chmod 600 " + path +
+                        " and chown it to the user gripfarm runs as (for the systemd units: "
+                        "gripfarm)");
   }
   return keys;
 }
@@ -251,6 +253,17 @@ bool is_loopback_endpoint(const std::string& endpoint) {
   if (endpoint.rfind("tcp://", 0) != 0) return false;
   const std::string host = tcp_host(endpoint);
   return host == "localhost" || host == "::1" || is_ipv4_loopback(host);
+}
+
+bool is_ipv6_endpoint(const std::string& endpoint) {
+  return endpoint.rfind("tcp://", 0) == 0 && tcp_host(endpoint).find(':') != std::string::npos;
+}
+
+std::string bindable_endpoint(const std::string& endpoint) {
+  if (endpoint.rfind("tcp://", 0) != 0 || tcp_host(endpoint) != "localhost") return endpoint;
+  const std::string rest = endpoint.substr(6);
+  if (rest.find(';') != std::string::npos) return endpoint;  // a source;destination pair
+  return "tcp://127.0.0.1" + rest.substr(std::string_view("localhost").size());
 }
 
 std::string check_bind_security(const std::string& endpoint, bool keyed, bool insecure) {

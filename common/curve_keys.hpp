@@ -72,6 +72,14 @@ std::string z85_of_binary_key(const void* data, std::size_t size);
 /// ::1 or localhost. Everything else (tcp://*, 0.0.0.0, an interface, another address) is not.
 bool is_loopback_endpoint(const std::string& endpoint);
 
+/// True for a tcp:// endpoint whose host is an IPv6 address (`tcp://[::1]:5555`): the socket
+/// needs ZMQ_IPV6 for it.
+bool is_ipv6_endpoint(const std::string& endpoint);
+
+/// `endpoint` as libzmq can bind it: `tcp://localhost:PORT` becomes `tcp://127.0.0.1:PORT`
+/// (libzmq resolves no host names when binding: "No such device"); anything else unchanged.
+std::string bindable_endpoint(const std::string& endpoint);
+
 /// The bind rule: a non-loopback endpoint needs keys unless `insecure`. Throws CurveKeyError
 /// (saying how to make keys) when refused; returns a warning to print ("" if none).
 std::string check_bind_security(const std::string& endpoint, bool keyed, bool insecure);

@@ -188,11 +188,10 @@ class FastReader {
 
 std::optional<ResultsMsg> fast_results(std::string_view payload, int& version) {
   FastReader r(payload);
-  if (!r.lit(R"({"type":"results","protocol":)") || !r.version(version) ||
-      !r.lit(R"(,"results":[)")) {
-    return std::nullopt;
-  }
   ResultsMsg m;
+  if (!r.lit(R"({"type":"results","protocol":)") || !r.version(version)) return std::nullopt;
+  if (r.lit(R"(,"run_id":)") && (!r.plain_string(m.run_id) || version < 3)) return std::nullopt;
+  if (!r.lit(R"(,"results":[)")) return std::nullopt;
   std::string reason;
   do {
     JobResult jr;
@@ -251,8 +250,9 @@ std::optional<JobsMsg> fast_jobs(std::string_view payload, int& version) {
 
 /// Results without diagnostics, written directly (same fields and order as job_result_to_json).
 static std::string encode_plain_results(const ResultsMsg& m, int version) {
-  std::string out =
-      R"({"type":"results","protocol":)" + std::to_string(version) + R"(,"results":[)";
+  std::string out = R"({"type":"results","protocol":)" + std::to_string(version);
+  if (!m.run_id.empty() && version >= 3) out += R"(,"run_id":)" + json(m.run_id).dump();
+  out += R"(,"results":[)";
   for (std::size_t i = 0; i < m.results.size(); ++i) {
     const JobResult& r = m.results[i];
     check_job_id(r.job_id);
@@ -471,6 +471,7 @@ std::string encode(const Message& message, int version) {
                      fast = encode_plain_results(m, version);
                      return;
                    }
+                   if (!m.run_id.empty() && version >= 3) j["run_id"] = m.run_id;
                    json results = json::array();
                    for (const auto& r : m.results) results.push_back(job_result_to_json(r));
                    j["results"] = std::move(results);
@@ -618,11 +619,15 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
     return m;
   }
   if (type == "results") {
-    only_keys(j, type, {"type", "protocol", "results"});
+    only_keys(j, type, {"type", "protocol", "results", "run_id"});
     const json& results = field(j, type, "results");
     if (!results.is_array() || results.empty())
       fail("results.results", "must be a non-empty array");
     ResultsMsg m;
+    if (j.contains("run_id")) {
+      if (given.get<long long>() < 3) fail("results.run_id", "unknown field");
+      m.run_id = text(j, type, "run_id");
+    }
     m.results.reserve(results.size());
     for (const auto& r : results) m.results.push_back(job_result_from_json(r));
     return m;

@@ -99,6 +99,9 @@ struct JobResult {
 /// worker -> coordinator: results of one or more jobs, in any order.
 struct ResultsMsg {
   std::vector<JobResult> results;
+  /// The run they answer (its welcome's run_id; protocol 3, optional when read, "" = not sent):
+  /// the coordinator refuses results of another run.
+  std::string run_id;
 };
 
 /// worker -> coordinator: jobs the worker cannot run. `error` is "unknown_scenario" (send the

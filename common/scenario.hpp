@@ -5,6 +5,7 @@
 // the simulation converts to SI.
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -202,7 +203,10 @@ std::span<const KeyRange> scenario_key_ranges();
 /// as a string) applied before validation. Throws ConfigError naming the key and the problem.
 Scenario parse_scenario(const nlohmann::json& document,
                         const std::vector<std::string>& overrides = {});
-/// Reads and parses a file; errors are prefixed with the file name.
+/// Largest scenario file load_scenario() reads (1 MiB; the bundled ones are a few KiB).
+inline constexpr std::size_t kMaxScenarioFileBytes = std::size_t{1} << 20;
+/// Reads (at most kMaxScenarioFileBytes, else ConfigError) and parses a file; errors are
+/// prefixed with the file name.
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// Thesis-style default gene bounds derived from the object and environment (MODEL.md §6).

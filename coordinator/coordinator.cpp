@@ -25,6 +25,7 @@
 #include "coordinator/optimizers/state_io.hpp"
 #include "coordinator/plausibility.hpp"
 #include "coordinator/result_cache.hpp"
+#include "coordinator/run_lock.hpp"
 #include "coordinator/run_record.hpp"
 #include "coordinator/verification.hpp"
 #include "coordinator/zap_authenticator.hpp"
@@ -137,12 +138,20 @@ class Coordinator::Impl {
     // limit (max_message_bytes) is checked on every payload and logged.
     router_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options_.max_message_bytes + 65536));
     start_security();  // before the bind: libzmq lets every client in while no ZAP handler is bound
+    // One coordinator per run directory, before anything in it is read or written: an existing
+    // directory is locked before the bind (a second coordinator on the same endpoint is told who
+    // holds the directory, not that the port is taken); a new one is made only after the bind.
+    if (std::filesystem::is_directory(options_.run_dir))
+      lock_ = std::make_unique<RunDirLock>(options_.run_dir);
+    const std::string bind_to = bindable_endpoint(options_.bind_endpoint);
+    if (is_ipv6_endpoint(bind_to)) router_.set(zmq::sockopt::ipv6, 1);  // e.g. tcp://[::1]:5555
     try {
-      router_.bind(options_.bind_endpoint);
+      router_.bind(bind_to);
     } catch (const zmq::error_t& e) {
       throw std::runtime_error("--bind " + options_.bind_endpoint + ": " + e.what());
     }
     endpoint_ = router_.get(zmq::sockopt::last_endpoint);
+    if (!lock_) lock_ = std::make_unique<RunDirLock>(options_.run_dir);
     JournalReplay replay;
     std::string snapshot_crc;
     bool restored = false, checkpoint_ignored = false;
@@ -158,6 +167,7 @@ class Coordinator::Impl {
         checkpoint_ignored = true;
         replay = JournalReplay{};
         read_options.offset = 0;
+        read_options.run_id.clear();
         told_ = timeouts_ = crashes_ = lost_ = unique_designs_ = 0;
         checkpoint_figures_ = CheckpointState{};
         cache_.clear();
@@ -221,7 +231,7 @@ class Coordinator::Impl {
     auto last_tick = start_;
     log("listening on " + endpoint_ + " (run " + run_id_ + ", scenario " + hash_ + ")");
     last_checkpoint_ = start_;
-    while (!optimizer_->done() && !stop) {
+    while (!optimizer_->done() && !stop && !no_usable_worker_) {
       forget_finished_jobs();
       maybe_checkpoint();
       refill();
@@ -236,6 +246,8 @@ class Coordinator::Impl {
       const auto now = Clock::now();
       check_workers(now);
       check_deadlines(now);
+      cut_off_revoked_keys();
+      check_usable_workers(now);
       maybe_write_status(now);
       if (options_.progress && console().tick_due())
         console().tick(progress_state(optimizer_->history().size()));
@@ -249,6 +261,7 @@ class Coordinator::Impl {
     journal_->sync();
     if (options_.checkpoint_s > 0 && told_ != checkpointed_told_) write_checkpoint_now();
     RunOutcome outcome;
+    outcome.no_usable_worker = no_usable_worker_;
     if (!optimizer_->done()) {
       log("stopped before the end; resume with --resume (run dir " + paths_.dir + ")");
       end_membership("stopped", stop);
@@ -367,6 +380,14 @@ class Coordinator::Impl {
       throw JournalError(where + "written for scenario " + state.scenario_hash +
                          ", not this run's " + hash_);
     }
+    if (const std::string journal_run = journal_head(paths_.journal()).run_id;
+        state.run_id != journal_run) {
+      throw JournalError(where + "written by run " + state.run_id + ", but " + paths_.journal() +
+                         " is the journal of run " +
+                         (journal_run.empty() ? std::string("(none: it is empty)") : journal_run) +
+                         ": a checkpoint from another run directory; delete it, or resume with "
+                         "--repair to ignore it and replay the whole journal");
+    }
     std::error_code ec;
     const auto journal_size = std::filesystem::file_size(paths_.journal(), ec);
     if (ec || journal_size < state.journal_offset) {
@@ -396,6 +417,7 @@ class Coordinator::Impl {
     replay.crash_attempts = std::move(state.crash_attempts);
     replay.max_job_id = next_job_id_ - 1;
     read_options.offset = state.journal_offset;
+    read_options.run_id = state.run_id;
     checkpointed_told_ = told_;  // nothing new to checkpoint until something is told
     checkpointed_offset_ = state.journal_offset;
     return true;
@@ -755,7 +777,7 @@ class Coordinator::Impl {
     for (auto it = kept.rbegin(); it != kept.rend(); ++it) queue_.push_front(*it);
     if (msg_jobs.empty()) return 0;
     journal_->append(
-        Journal::dispatch_line(w.name, journaled));  // on disk before the worker can answer
+        Journal::dispatch_line(run_id_, w.name, journaled));  // on disk before the worker can answer
     const std::size_t sent = msg_jobs.size();
     const std::string payload =
         encode_jobs(run_id_, w.protocol == 1 ? hash_v1_ : hash_,
@@ -827,9 +849,14 @@ class Coordinator::Impl {
             std::to_string(frames.size() - 1));
         continue;
       }
-      if (banned_identities_.contains(identity)) continue;  // a connection caught forging
       peer_address_ = frame_property(frames[1], "Peer-Address");
       peer_key_id_ = frame_property(frames[1], "User-Id");
+      // A banned connection (caught forging, or its key removed from the allow-list): whatever
+      // it says is refused, and it is told why.
+      if (const auto ban = banned_identities_.find(identity); ban != banned_identities_.end()) {
+        send_payload(identity, encode(RefusedMsg{ban->second}, kProtocolVersion));
+        continue;
+      }
       handle(identity, frames[1].to_string_view(), peer_key_id_);
     }
   }
@@ -859,11 +886,10 @@ class Coordinator::Impl {
       return;
     }
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
-      if (untrusted(key, *hello)) {
-        banned_identities_.insert(identity);
-        log("refused hello from " + hello->host + ":" + std::to_string(hello->pid) +
-            (key.empty() ? "" : " (key " + key + ")") +
-            ": its results failed the plausibility check earlier in this run");
+      if (const auto ban = key.empty() ? untrusted_keys_.end() : untrusted_keys_.find(key);
+          ban != untrusted_keys_.end()) {
+        banned_identities_.emplace(identity, ban->second);
+        refuse(identity, hello, version, ban->second);
         return;
       }
       if (const auto why = hello_refusal(*hello)) {
@@ -971,6 +997,17 @@ class Coordinator::Impl {
   }
 
   void on_results(WorkerState& w, const ResultsMsg& msg) {
+    // Answers of another run (a worker still holding work of an earlier coordinator on this
+    // endpoint, or forged): none of them counts; the worker starts afresh.
+    if (!msg.run_id.empty() && msg.run_id != run_id_) {
+      log("dropped " + std::to_string(msg.results.size()) + " result(s) from " + w.name +
+          ": they answer run " + msg.run_id + ", not this run " + run_id_ +
+          "; asking it to say hello again");
+      const std::string identity = w.identity;
+      remove_worker(identity, "other_run", "results of run " + msg.run_id);
+      send_to(identity, ReconnectMsg{});
+      return;
+    }
     // Journal first, then act: a result the optimiser has seen is always on disk.
     ++message_serial_;
     std::vector<std::pair<JobState*, EvalResult>> finals;
@@ -1012,7 +1049,7 @@ class Coordinator::Impl {
       journaled.push_back(Journal::Result{job->id, /*final=*/true, &finals.back().second});
     }
     if (!liars.empty() && drop_liars(liars, w.identity)) return;  // w lied: nothing of it counts
-    if (!journaled.empty()) journal_->append(Journal::result_line(w.name, journaled));
+    if (!journaled.empty()) journal_->append(Journal::result_line(run_id_, w.name, journaled));
     for (JobState* job : retries) {
       ++job->crash_attempts;
       job->excluded.insert(w.identity);
@@ -1063,10 +1100,6 @@ class Coordinator::Impl {
     apply_server_security(router_, *options_.curve);
   }
 
-  bool untrusted(const std::string& key, const HelloMsg& hello) const {
-    return (!key.empty() && untrusted_keys_.contains(key)) ||
-           untrusted_names_.contains(hello.host + ":" + std::to_string(hello.pid));
-  }
 
   /// A result that breaks the plausibility rule: journaled as evidence (never as a result),
   /// logged, and its worker dropped for the rest of the run (its key refused at the next
@@ -1074,17 +1107,68 @@ class Coordinator::Impl {
   /// Takes its strings by value: they may be the dropped worker's own, which remove_worker frees.
   void drop_forger(std::string identity, std::string name, std::string key, std::uint64_t job_id,
                    double fitness, const std::string& problem) {
-    journal_->append(Journal::implausible_line(name, key, job_id, fitness, problem));
+    journal_->append(Journal::implausible_line(run_id_, name, key, job_id, fitness, problem));
     log("implausible result for job " + std::to_string(job_id) + " from " + name +
         (key.empty() ? "" : " (key " + key + ")") + ": " + problem +
         "; dropping the worker for the rest of the run, its jobs go to others");
-    untrusted_names_.insert(name);
+    // Banned by what the peer cannot choose: its CURVE key, and this connection; never by the
+    // host:pid it announced (an impersonator could get an honest worker banned).
+    const std::string reason = "banned for the rest of run " + run_id_ + ": its result for job " +
+                               std::to_string(job_id) + " broke the plausibility rule (" +
+                               problem + ")";
     if (!key.empty()) {
-      untrusted_keys_.insert(key);
+      untrusted_keys_.emplace(key, reason);
       if (zap_) zap_->deny(key);
     }
-    banned_identities_.insert(identity);
+    banned_identities_.emplace(identity, reason);
+    ++refusals_;
+    const auto w = workers_.find(identity);
+    send_payload(identity,
+                 encode(RefusedMsg{reason}, w == workers_.end() ? kProtocolVersion : w->second.protocol));
     remove_worker(identity, "implausible", problem);  // if still connected
+  }
+
+  /// After an allow-list reload: a connected worker whose key the list no longer admits is cut
+  /// off at once: told why (`refused`), its jobs re-queued, its connection refused from then on.
+  void cut_off_revoked_keys() {
+    if (!zap_) return;
+    const std::size_t reloads = zap_->counters().reloads;
+    if (reloads == seen_reloads_) return;
+    seen_reloads_ = reloads;
+    std::vector<std::string> revoked;
+    for (const auto& [id, w] : workers_)
+      if (!w.key.empty() && !zap_->admits(w.key)) revoked.push_back(id);
+    for (const std::string& id : revoked) {
+      const WorkerState& w = workers_.at(id);
+      const std::string reason =
+          "key " + w.key + " is no longer in the allow-list " + options_.allow_list;
+      log("cutting off " + w.name + ": " + reason + "; its jobs go to others");
+      banned_identities_.emplace(id, reason);
+      ++refusals_;
+      send_payload(id, encode(RefusedMsg{reason}, w.protocol));
+      remove_worker(id, "revoked", reason);
+    }
+  }
+
+  /// The give-up rule (docs/farm.md): no usable worker for options.give_up_heartbeats heartbeats
+  /// while every worker that called meanwhile was refused or banned (at least one): the run
+  /// stops, resumable, instead of waiting for ever.
+  void check_usable_workers(Clock::time_point now) {
+    const bool usable = std::any_of(workers_.begin(), workers_.end(),
+                                    [](const auto& e) { return !e.second.disabled; });
+    if (usable || options_.give_up_heartbeats <= 0) {
+      last_usable_ = now;
+      refusals_at_last_usable_ = refusals_;
+      return;
+    }
+    if (refusals_ == refusals_at_last_usable_) return;  // nobody refused: workers may yet come
+    if (now - last_usable_ < options_.heartbeat * options_.give_up_heartbeats) return;
+    no_usable_worker_ = true;
+    log("error: no usable worker for " + std::to_string(options_.give_up_heartbeats) +
+        " heartbeats, and every worker that called meanwhile was refused or banned (" +
+        std::to_string(refusals_ - refusals_at_last_usable_) +
+        " refusal(s), see workers.jsonl); stopping with a checkpoint: fix or replace the "
+        "workers and resume with --resume (run dir " + paths_.dir + ")");
   }
 
   // ---- --verify-share (coordinator/verification.hpp) --------------------------------------
@@ -1140,7 +1224,7 @@ class Coordinator::Impl {
   void accept_held(JobState& job, std::size_t index) {
     const JobState::HeldAnswer h = job.held[index];
     job.held.clear();
-    journal_->append(Journal::result_line(h.name, {Journal::Result{job.id, true, &h.result}}));
+    journal_->append(Journal::result_line(run_id_, h.name, {Journal::Result{job.id, true, &h.result}}));
     ++simulated_;
     finish(job, h.result);
   }
@@ -1150,7 +1234,7 @@ class Coordinator::Impl {
     bool sender_lied = false;
     for (const Liar& l : liars) {
       sender_lied = sender_lied || l.answer.identity == sender;
-      if (untrusted_names_.contains(l.answer.name)) continue;  // caught twice in one message
+      if (banned_identities_.contains(l.answer.identity)) continue;  // caught twice in one message
       char text[160];
       std::snprintf(text, sizeof text,
                     "--verify-share: its answer (fitness %.17g) differs bit for bit from the one "
@@ -1235,7 +1319,7 @@ class Coordinator::Impl {
     log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
         std::to_string(job.requeues) + " times; scored lost (penalties.timeout " +
         format(result.fitness) + ")");
-    journal_->append(Journal::result_line(last_worker, {Journal::Result{job.id, true, &result}}));
+    journal_->append(Journal::result_line(run_id_, last_worker, {Journal::Result{job.id, true, &result}}));
     finish(job, result);
   }
 
@@ -1254,6 +1338,7 @@ class Coordinator::Impl {
     const std::string who =
         hello != nullptr ? m.name : "unknown peer " + printable_identity(identity);
     log("refused " + who + (m.address.empty() ? "" : " at " + m.address) + ": " + reason);
+    ++refusals_;
     workers_log_->refused(m, reason);
     if (workers_.contains(identity)) remove_worker(identity, "refused");
     send_payload(identity, encode(RefusedMsg{reason}, version));
@@ -1346,6 +1431,9 @@ class Coordinator::Impl {
     }
   }
 
+  /// Held from before the run dir is touched until every other member is gone (declared first,
+  /// destroyed last: the journal is closed and synced before another coordinator may take over).
+  std::unique_ptr<RunDirLock> lock_;
   std::unique_ptr<WorkersLog> workers_log_;
   std::deque<MemberRecord> departed_;       ///< the last 256 workers that left, oldest first
   std::string peer_address_, peer_key_id_;  ///< of the message being handled
@@ -1388,8 +1476,14 @@ class Coordinator::Impl {
   zmq::socket_t router_{context_, zmq::socket_type::router};
   std::string endpoint_;
   std::unique_ptr<ZapAuthenticator> zap_;  ///< with CURVE: who may connect (docs/security.md)
-  std::set<std::string> untrusted_keys_, untrusted_names_;  ///< workers caught forging
-  std::set<std::string> banned_identities_;                 ///< their connections: messages ignored
+  /// Workers caught forging, by CURVE key, and connections banned (forgers, revoked keys): what
+  /// they send is refused with the reason (docs/security.md).
+  std::map<std::string, std::string> untrusted_keys_, banned_identities_;
+  std::size_t seen_reloads_{0};  ///< allow-list reloads handled by cut_off_revoked_keys()
+  /// The give-up rule: refusals and bans this session, and when a usable worker was last seen.
+  long long refusals_{0}, refusals_at_last_usable_{0};
+  Clock::time_point last_usable_{Clock::now()};
+  bool no_usable_worker_{false};
 
   double eval_time_s_{-1};
   long long told_{0}, timeouts_{0}, crashes_{0}, simulated_{0};

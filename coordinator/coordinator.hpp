@@ -63,6 +63,10 @@ struct CoordinatorOptions {
   double checkpoint_s{30.0};
   /// Designs the result cache holds at most (the oldest are evicted beyond).
   std::size_t cache_designs{1'000'000};
+  /// The give-up rule: with no usable worker for this many heartbeats, while every worker that
+  /// called meanwhile was refused or banned (at least one), the run stops, resumable
+  /// (RunOutcome::no_usable_worker). 0: wait for ever.
+  int give_up_heartbeats{60};
   /// After the run finished, seconds to keep answering `finished` to workers that call (e.g.
   /// one that was reconnecting when it ended); 0: return at once.
   double finished_linger_s{0};
@@ -72,6 +76,8 @@ struct CoordinatorOptions {
 struct RunOutcome {
   bool finished{false};     ///< false when stopped early (signal); the run dir is resumable
   nlohmann::json result;    ///< the result.json document (empty when not finished)
+  /// Stopped by the give-up rule (CoordinatorOptions::give_up_heartbeats); resumable.
+  bool no_usable_worker{false};
 };
 
 /// Bytes the largest first jobs message for `scenario` can take (the scenario document and one

@@ -21,8 +21,16 @@ namespace {
 constexpr std::string_view kCrcField = R"(,"crc":")";
 constexpr std::size_t kSealLength = kCrcField.size() + 8 + 2;  // ,"crc":"xxxxxxxx"}
 
-/// The body of a sealed line (without the checksum field and closing brace), or an error text.
-bool unseal(std::string_view line, std::string_view& body, std::string& error) {
+/// A line's checksum: CRC-32C over the run id, then the body (format 3), so a line copied from
+/// another run's journal fails it.
+std::string line_crc(std::string_view run_id, std::string_view body) {
+  return crc32c_hex(crc32c(body, crc32c(run_id)));
+}
+
+/// The body of a line sealed for `run_id` (without the checksum field and closing brace), or an
+/// error text.
+bool unseal(std::string_view line, std::string_view run_id, std::string_view& body,
+            std::string& error) {
   if (line.size() < kSealLength + 1 || line.substr(line.size() - 2) != "\"}" ||
       line.substr(line.size() - kSealLength, kCrcField.size()) != kCrcField) {
     error = "no checksum field";
@@ -30,12 +38,48 @@ bool unseal(std::string_view line, std::string_view& body, std::string& error) {
   }
   body = line.substr(0, line.size() - kSealLength);
   const std::string recorded(line.substr(line.size() - 10, 8));
-  const std::string actual = crc32c_hex(crc32c(body));
+  const std::string actual = line_crc(run_id, body);
   if (recorded != actual) {
-    error = "checksum mismatch (recorded " + recorded + ", computed " + actual + ")";
+    error = "checksum mismatch (recorded " + recorded + ", computed " + actual + " for run " +
+            std::string(run_id) + "): a damaged line, or one copied from another run's journal";
     return false;
   }
   return true;
+}
+
+/// What a journal's first line says before its checksum can be checked (the checksum needs the
+/// run id the line names): refuses a journal of another format, naming it.
+struct FirstLine {
+  bool is_start{false};
+  std::string run_id;
+};
+
+FirstLine peek_first_line(const std::string& path, std::string_view line) {
+  FirstLine out;
+  const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+  if (!j.is_object() || j.value("type", "") != "start") return out;
+  const auto format = j.find("format");
+  const int version = format != j.end() && format->is_number_integer() ? format->get<int>()
+                      : j.contains("crc")                                ? -1
+                                                                         : 1;
+  if (version == 1) {
+    throw JournalError(path +
+                       ": journal format 1 (written by an older gripfarm without checksums); this "
+                       "gripfarm reads journal format " +
+                       std::to_string(kJournalFormat) +
+                       " only: finish that run with the version that started it");
+  }
+  if (version == 2) {
+    throw JournalError(path +
+                       ": journal format 2 (written by an older gripfarm whose lines are not bound "
+                       "to the run id); this gripfarm reads journal format " +
+                       std::to_string(kJournalFormat) +
+                       " only: finish that run with the version that started it");
+  }
+  out.is_start = true;
+  const auto id = j.find("run_id");
+  if (id != j.end() && id->is_string()) out.run_id = id->get<std::string>();
+  return out;
 }
 
 std::vector<double> genes_of(const nlohmann::json& v) {
@@ -125,6 +169,12 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
   in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (!in) throw JournalError(path + ": cannot read journal");
   replay.valid_bytes = options.offset;
+  // Every line's checksum is bound to the run id: the checkpoint's when reading from its offset,
+  // else the one the first start line names.
+  std::string run_id = options.run_id;
+  if (options.offset > 0 && run_id.empty())
+    refuse(path, "read from a checkpoint's offset without the checkpoint's run id");
+  replay.run_id = run_id;
   std::size_t pos = 0;
   long long line_number = 0;
   while (pos < text.size()) {
@@ -142,19 +192,17 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
     replay.valid_bytes = options.offset + pos;
     const std::string where = path + ":" + std::to_string(line_number) +
                               (options.offset > 0 ? " (after the checkpoint)" : "");
-    std::string error;
-    std::string_view body;
-    bool sealed = unseal(line, body, error);
-    if (!sealed && options.offset == 0 && line_number == 1) {
-      const nlohmann::json old = nlohmann::json::parse(line, nullptr, false);
-      if (old.is_object() && old.value("type", "") == "start" && !old.contains("crc")) {
-        refuse(path, "journal format " + std::to_string(old.value("format", 1)) +
-                         " (written by an older gripfarm without checksums); this gripfarm reads "
-                         "journal format " +
-                         std::to_string(kJournalFormat) +
-                         " only: finish that run with the version that started it");
+    if (options.offset == 0 && line_number == 1) {
+      const FirstLine first = peek_first_line(path, line);
+      if (run_id.empty()) run_id = first.run_id;
+      if (run_id.empty()) {
+        refuse(where, "not a start line naming the run id (the journal's first line must be one: "
+                      "without it no line's checksum can be checked)");
       }
     }
+    std::string error;
+    std::string_view body;
+    bool sealed = unseal(line, run_id, body, error);
     // A line found damaged part-way is counted as skipped only, not also as what it claimed to be.
     const long long dispatch_lines_before = replay.dispatch_lines;
     const long long result_lines_before = replay.result_lines;
@@ -177,10 +225,13 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                             "; this gripfarm reads journal format " +
                             std::to_string(kJournalFormat));
         }
-        if (replay.run_id.empty()) {
-          replay.run_id = j.at("run_id").get<std::string>();
-          replay.scenario_crc = j.at("scenario_crc").get<std::string>();
+        if (const std::string id = j.at("run_id").get<std::string>(); id != run_id) {
+          refuse(where, "start line of run " + id + " in the journal of run " + run_id +
+                            " (a line from another run's journal)");
         }
+        if (replay.run_id.empty()) replay.run_id = run_id;
+        if (replay.scenario_crc.empty())
+          replay.scenario_crc = j.at("scenario_crc").get<std::string>();
         const double t = line_time(j);
         replay.sessions.push_back(JournalReplay::Session{t, t});
       } else if (type == "dispatch") {
@@ -256,21 +307,18 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
   }
 }
 
-std::string journal_scenario_crc(const std::string& path) {
+JournalHead journal_head(const std::string& path) {
+  JournalHead head;
   std::ifstream in(path, std::ios::binary);
   std::string line;
-  if (!in || !std::getline(in, line) || in.eof()) return "";  // empty, or only a torn first line
+  if (!in || !std::getline(in, line) || in.eof()) return head;  // empty, or a torn first line
+  const FirstLine first = peek_first_line(path, line);
   std::string_view body;
   std::string error;
-  if (!unseal(line, body, error)) {
-    const nlohmann::json old = nlohmann::json::parse(line, nullptr, false);
-    if (old.is_object() && old.value("type", "") == "start" && !old.contains("crc")) {
-      throw JournalError(
-          path +
-          ": journal format 1 (written by an older gripfarm without checksums); this "
-          "gripfarm reads journal format " +
-          std::to_string(kJournalFormat) + " only");
-    }
+  if (!first.is_start || first.run_id.empty())
+    throw JournalError(path + ":1: not a start line naming the run id; the scenario snapshot "
+                              "cannot be checked");
+  if (!unseal(line, first.run_id, body, error)) {
     throw JournalError(path + ":1: damaged start line (" + error +
                        "); the scenario snapshot cannot be checked");
   }
@@ -278,7 +326,9 @@ std::string journal_scenario_crc(const std::string& path) {
   if (!j.is_object() || !j.contains("scenario_crc") || !j["scenario_crc"].is_string()) {
     throw JournalError(path + ":1: start line without a scenario checksum");
   }
-  return j["scenario_crc"].get<std::string>();
+  head.run_id = first.run_id;
+  head.scenario_crc = j["scenario_crc"].get<std::string>();
+  return head;
 }
 
 Journal::Journal(const std::string& path, std::uint64_t valid_bytes)
@@ -317,8 +367,8 @@ void Journal::append(const std::string& lines) {
 
 void Journal::sync() { ::fdatasync(fd_); }
 
-std::string Journal::seal(std::string body) {
-  const std::string crc = crc32c_hex(crc32c(body));
+std::string Journal::seal(const std::string& run_id, std::string body) {
+  const std::string crc = line_crc(run_id, body);
   body += kCrcField;
   body += crc;
   body += "\"}\n";
@@ -343,10 +393,11 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
       {"pid", ::getpid()},
       {"t", now_t()}}.dump();
   text.pop_back();  // the closing brace: seal() adds it after the checksum
-  return seal(std::move(text));
+  return seal(run_id, std::move(text));
 }
 
-std::string Journal::dispatch_line(const std::string& worker, const std::vector<Dispatch>& jobs) {
+std::string Journal::dispatch_line(const std::string& run_id, const std::string& worker,
+                                   const std::vector<Dispatch>& jobs) {
   std::string line = R"({"type":"dispatch","worker":)";
   line += nlohmann::json(worker).dump();
   line += R"(,"t":)";
@@ -372,10 +423,11 @@ std::string Journal::dispatch_line(const std::string& worker, const std::vector<
     }
     if (!first) line += ']';
   }
-  return seal(std::move(line));
+  return seal(run_id, std::move(line));
 }
 
-std::string Journal::result_line(const std::string& worker, const std::vector<Result>& results) {
+std::string Journal::result_line(const std::string& run_id, const std::string& worker,
+                                 const std::vector<Result>& results) {
   std::string line = R"({"type":"result","worker":)";
   line += nlohmann::json(worker).dump();
   line += R"(,"t":)";
@@ -407,17 +459,17 @@ std::string Journal::result_line(const std::string& worker, const std::vector<Re
     line += ']';
   }
   line += ']';
-  return seal(std::move(line));
+  return seal(run_id, std::move(line));
 }
 
-std::string Journal::implausible_line(const std::string& worker, const std::string& worker_key,
+std::string Journal::implausible_line(const std::string& run_id, const std::string& worker, const std::string& worker_key,
                                       std::uint64_t job_id, double fitness,
                                       const std::string& problem) {
   nlohmann::json j{{"type", "implausible"}, {"worker", worker},   {"key", worker_key},
                    {"job_id", job_id},      {"fitness", fitness}, {"problem", problem}};
   std::string text = j.dump();
   text.pop_back();  // the closing brace: seal() adds it after the checksum
-  return seal(std::move(text));
+  return seal(run_id, std::move(text));
 }
 
 }  // namespace gripfarm

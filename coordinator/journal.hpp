@@ -1,6 +1,7 @@
 #pragma once
-// The run journal (run-dir/journal.jsonl), format 2 (docs/journal.md): one JSON object per line,
-// append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`). A dispatch line lists
+// The run journal (run-dir/journal.jsonl), format 3 (docs/journal.md): one JSON object per line,
+// append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`) over the run id and
+// the line, so a line copied from another run's journal is refused like a damaged one. A dispatch line lists
 // the jobs one message sent (a job's genes appear once, in its first dispatch); a result line
 // lists the results one message brought, by job id. Each group of lines reaches the kernel
 // before the coordinator acts on it, so a SIGKILL loses nothing; sync() makes it durable (once
@@ -21,7 +22,8 @@
 
 namespace gripfarm {
 
-inline constexpr int kJournalFormat = 2;
+/// 3: checksums bound to the run id (2: checksums of the line alone, 1: none; both refused).
+inline constexpr int kJournalFormat = 3;
 
 /// A damaged or unreadable journal, checkpoint or snapshot: the CLI refuses to continue (exit 2).
 class JournalError : public std::runtime_error {
@@ -44,6 +46,9 @@ struct JournalJobSeen {
 
 struct JournalReadOptions {
   std::uint64_t offset{0};  ///< start here: a checkpoint covers the lines before
+  /// The run id every line's checksum is bound to: the checkpoint's (required with an offset);
+  /// "" to take it from the journal's first start line.
+  std::string run_id;
   bool repair{
       false};  ///< skip damaged lines (their designs get simulated again) instead of refusing
   bool quiet{false};  ///< no messages on stderr for a torn or (under repair) skipped line
@@ -85,9 +90,14 @@ struct JournalReplay {
 void read_journal(const std::string& path, const JournalReadOptions& options, ResultCache& cache,
                   JournalReplay& replay);
 
-/// The scenario checksum the journal's first line records; "" when there is none (empty
-/// journal). Throws JournalError when that line is damaged or of another format.
-std::string journal_scenario_crc(const std::string& path);
+/// What the journal's first (start) line records.
+struct JournalHead {
+  std::string run_id;        ///< "" for an empty journal
+  std::string scenario_crc;  ///< CRC-32C of scenario.json at the run's start
+};
+/// Reads and checks the journal's first line; empty fields when there is none (empty journal).
+/// Throws JournalError when that line is damaged, no start line, or of another format.
+JournalHead journal_head(const std::string& path);
 
 class Journal {
  public:
@@ -108,29 +118,35 @@ class Journal {
   static std::string start_line(const std::string& run_id, const std::string& scenario_hash,
                                 const std::string& scenario_crc, std::uint64_t seed, bool resumed);
 
+  // The line builders take the run id: it seeds every line's checksum (format 3).
+
   struct Dispatch {
     std::uint64_t job_id{0};
     std::string_view genes_json;
     int attempt{1};
     bool with_genes{true};  ///< the job's first dispatch line: its genes are written (once)
   };
-  static std::string dispatch_line(const std::string& worker, const std::vector<Dispatch>& jobs);
+  static std::string dispatch_line(const std::string& run_id, const std::string& worker,
+                                   const std::vector<Dispatch>& jobs);
 
   struct Result {
     std::uint64_t job_id{0};
     bool final{true};
     const EvalResult* result{nullptr};
   };
-  static std::string result_line(const std::string& worker, const std::vector<Result>& results);
+  static std::string result_line(const std::string& run_id, const std::string& worker,
+                                 const std::vector<Result>& results);
 
   /// A result refused by the plausibility rule (docs/security.md): who sent it, for which job,
   /// and why. Replay reads and ignores it (the job stays open and is simulated again).
-  static std::string implausible_line(const std::string& worker, const std::string& worker_key,
+  static std::string implausible_line(const std::string& run_id, const std::string& worker,
+                                      const std::string& worker_key,
                                       std::uint64_t job_id, double fitness,
                                       const std::string& problem);
 
-  /// `body` (a JSON object without its closing brace) with its checksum field and "}\n".
-  static std::string seal(std::string body);
+  /// `body` (a JSON object without its closing brace) with its checksum field (CRC-32C over
+  /// `run_id` then `body`) and "}\n".
+  static std::string seal(const std::string& run_id, std::string body);
 
   /// The wall-clock time a line records (`t`): unix seconds, to the millisecond.
   static double now_t();

@@ -88,7 +88,7 @@ Scenario load_scenario_snapshot(const RunPaths& paths) {
   if (!std::filesystem::exists(paths.scenario())) {
     throw std::runtime_error(paths.dir + ": not a run directory (no scenario.json to resume from)");
   }
-  const std::string recorded = journal_scenario_crc(paths.journal());
+  const std::string recorded = journal_head(paths.journal()).scenario_crc;
   if (!recorded.empty()) {
     const std::string actual = scenario_snapshot_crc(paths);
     if (actual != recorded) {

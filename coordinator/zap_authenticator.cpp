@@ -59,6 +59,11 @@ void ZapAuthenticator::deny(const std::string& z85_key) {
   denied_.insert(z85_key);
 }
 
+bool ZapAuthenticator::admits(const std::string& z85_key) const {
+  std::lock_guard lock(mutex_);
+  return !denied_.contains(z85_key) && (allowed_.contains(z85_key) || always_.contains(z85_key));
+}
+
 ZapAuthenticator::Counters ZapAuthenticator::counters() const {
   std::lock_guard lock(mutex_);
   return counters_;

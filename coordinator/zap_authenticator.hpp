@@ -39,6 +39,10 @@ class ZapAuthenticator {
   /// Refuses `z85_key` from now on, whatever the allow-list says (the rest of this run).
   void deny(const std::string& z85_key);
 
+  /// Whether a handshake with `z85_key` would be accepted now (the list as last reloaded): the
+  /// coordinator cuts off connected workers whose key a reload removed.
+  bool admits(const std::string& z85_key) const;
+
   struct Counters {
     std::size_t accepted{0}, refused{0}, reloads{0}, failed_handshakes{0};
   };

@@ -218,8 +218,10 @@ TEST_F(FarmDamage, ADeeplyNestedLineWithAValidChecksumIsRefusedByTheDepthLimit) 
   const std::string journal = read_file(run + "/journal.jsonl");
   const std::size_t lines =
       static_cast<std::size_t>(std::count(journal.begin(), journal.end(), '\n'));
+  const std::string run_id =
+      nlohmann::json::parse(journal.substr(0, journal.find('\n'))).at("run_id").get<std::string>();
   write_file(run + "/journal.jsonl",
-             journal + Journal::seal(R"({"type":"results","x":)" + std::string(100000, '[')));
+             journal + Journal::seal(run_id, R"({"type":"results","x":)" + std::string(100000, '[')));
   FarmProcess refused({"run", "--resume", run, "--workers", "1", "--quiet"});
   ASSERT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
   EXPECT_EQ(refused.count_lines("nests deeper than 64 levels"), 1u) << refused.all_output();

@@ -1,6 +1,6 @@
 // Journal lines carry their wall-clock time `t` (unix seconds, milliseconds), non-decreasing; a
-// format-2 journal written before timestamps existed still resumes to the uninterrupted result,
-// bit for bit (docs/journal.md).
+// journal whose lines have no time (`t` is optional when read) still resumes to the
+// uninterrupted result, bit for bit (docs/journal.md).
 
 #include <gtest/gtest.h>
 
@@ -10,12 +10,11 @@
 namespace gripfarm::test {
 namespace {
 
-/// The line without its "t" field, sealed again with the checksum of the new body: what the
-/// previous gripfarm wrote.
-std::string without_time(const std::string& line) {
+/// The line without its "t" field, sealed again for `run_id` with the checksum of the new body.
+std::string without_time(const std::string& line, const std::string& run_id) {
   const std::regex t(R"(,"t":[0-9.]+)");
   std::string body = std::regex_replace(line.substr(0, line.size() - 18), t, "");
-  const std::string crc = crc32c_hex(crc32c(body));
+  const std::string crc = crc32c_hex(crc32c(body, crc32c(run_id)));
   return body + R"(,"crc":")" + crc + "\"}";
 }
 
@@ -49,23 +48,24 @@ TEST(JournalTime, EveryLineHasANonDecreasingTimeWithinTheRun) {
   EXPECT_GT(results, 0u);
 }
 
-TEST(JournalTime, AFormat2JournalWithoutTimesResumesBitIdentically) {
+TEST(JournalTime, AJournalWithoutTimesResumesBitIdentically) {
   TempDir dir;
   write_file(dir.path("s.json"), slow_scenario(10, 12, 0.001).dump());
   FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
                          dir.path("ref"), "--quiet", "--checkpoint-s", "0"});
   ASSERT_EQ(reference.wait_exit(60s), std::optional<int>(0)) << reference.all_output();
 
-  // The first half of the reference's journal, as the previous gripfarm wrote it (no "t").
+  // The first half of the reference's journal without any "t".
   std::filesystem::create_directories(dir.path("old"));
   std::filesystem::copy_file(dir.path("ref/scenario.json"), dir.path("old/scenario.json"));
   std::vector<std::string> lines;
   std::istringstream in(read_file(dir.path("ref/journal.jsonl")));
   for (std::string line; std::getline(in, line);) lines.push_back(line);
   ASSERT_GT(lines.size(), 8u);
+  const std::string run_id = nlohmann::json::parse(lines[0]).at("run_id").get<std::string>();
   std::string old;
   for (std::size_t i = 0; i < lines.size() / 2; ++i) {
-    const std::string plain = without_time(lines[i]);
+    const std::string plain = without_time(lines[i], run_id);
     ASSERT_EQ(plain.find(R"("t":)"), std::string::npos) << plain;
     old += plain + "\n";
   }

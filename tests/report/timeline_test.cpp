@@ -53,12 +53,12 @@ std::string write_run(const std::string& tag, bool stamps) {
   };
   const std::string g1 = genes_json(0), g2 = genes_json(1), g3 = genes_json(2);
   std::string text = Journal::start_line("r1", scenario_hash(s), crc, s.seed, false);
-  text += Journal::dispatch_line("w1", {{1, g1, 1, true}});
-  text += Journal::dispatch_line("w2", {{2, g2, 1, true}, {3, g3, 1, true}});
+  text += Journal::dispatch_line("r1", "w1", {{1, g1, 1, true}});
+  text += Journal::dispatch_line("r1", "w2", {{2, g2, 1, true}, {3, g3, 1, true}});
   auto result = [&](const std::string& worker, const std::string& entry, double t) {
     std::string body = R"({"type":"result","worker":")" + worker + "\"";
     if (stamps) body += ",\"t\":" + nlohmann::json(t).dump();
-    return Journal::seal(body + ",\"results\":[" + entry + "]");
+    return Journal::seal("r1", body + ",\"results\":[" + entry + "]");
   };
   text += result("w1", "[1,0.5,0.2]", 1000.2);
   text += result("w2", R"([2,370,0.1,"tip_crossing"])", 1000.5);

@@ -81,7 +81,7 @@ TEST(CurveKeys, MalformedKeyFilesGiveClearErrors) {
   write_text(dir.path("open.key"), zcert(keys.public_key, keys.secret_key), 0640);
   EXPECT_NE(error_of([&] {
               read_secret_key_file(dir.path("open.key"));
-            }).find("readable by others (mode 0640)"),
+            }).find("open to its group or others (mode 0640)"),
             std::string::npos);
   write_text(dir.path("closed.key"), zcert(keys.public_key, keys.secret_key), 0600);
   EXPECT_EQ(read_secret_key_file(dir.path("closed.key")).secret_key, keys.secret_key);

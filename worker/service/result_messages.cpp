@@ -10,8 +10,10 @@ namespace {
 /// Results per message before any size check: keeps one encode bounded for quick evaluations.
 constexpr std::size_t kMaxResultsPerMessage = 256;
 
-void pack(std::span<const JobResult> results, std::size_t max_bytes, PackedResults& out) {
+void pack(std::span<const JobResult> results, std::size_t max_bytes, const std::string& run_id,
+          PackedResults& out) {
   ResultsMsg message;
+  message.run_id = run_id;
   message.results.assign(results.begin(), results.end());
   std::optional<std::string> payload;
   std::string error;
@@ -33,17 +35,18 @@ void pack(std::span<const JobResult> results, std::size_t max_bytes, PackedResul
     return;
   }
   const std::size_t half = results.size() / 2;
-  pack(results.first(half), max_bytes, out);
-  pack(results.subspan(half), max_bytes, out);
+  pack(results.first(half), max_bytes, run_id, out);
+  pack(results.subspan(half), max_bytes, run_id, out);
 }
 
 }  // namespace
 
-PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes) {
+PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes,
+                           const std::string& run_id) {
   PackedResults out;
   const std::span<const JobResult> all(results);
   for (std::size_t i = 0; i < all.size(); i += kMaxResultsPerMessage) {
-    pack(all.subspan(i, std::min(kMaxResultsPerMessage, all.size() - i)), max_bytes, out);
+    pack(all.subspan(i, std::min(kMaxResultsPerMessage, all.size() - i)), max_bytes, run_id, out);
   }
   return out;
 }

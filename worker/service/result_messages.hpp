@@ -17,8 +17,9 @@ struct PackedResults {
   std::vector<RejectMsg> refused;
 };
 
-/// Splits `results` into as few messages as fit, halving a batch that is too large. Never throws
-/// for a result's content.
-PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes);
+/// Splits `results` into as few messages as fit, halving a batch that is too large; each names
+/// `run_id` (the run they answer; "" for none). Never throws for a result's content.
+PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes,
+                           const std::string& run_id = {});
 
 }  // namespace gripfarm

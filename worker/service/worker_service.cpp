@@ -105,6 +105,7 @@ class Worker {
     // Retry soon when the coordinator is not there yet (libzmq doubles it up to the maximum).
     socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
+    if (is_ipv6_endpoint(options_.endpoint)) socket_->set(zmq::sockopt::ipv6, 1);
     if (options_.curve) apply_client_security(*socket_, *options_.curve);
     try {
       socket_->connect(options_.endpoint);
@@ -261,6 +262,7 @@ class Worker {
             " is below the coordinator's " + std::to_string(w->max_message_bytes) +
             ": larger jobs messages from it will be dropped");
       }
+      run_id_ = w->run_id;
       if (options_.verbose) log("joined run " + w->run_id);
     } else if (const auto* j = std::get_if<JobsMsg>(&message)) {
       on_jobs(*j);
@@ -456,7 +458,7 @@ class Worker {
 
   void flush_results() {
     if (!outgoing_.empty()) {
-      PackedResults packed = pack_results(std::move(outgoing_), max_message_bytes_);
+      PackedResults packed = pack_results(std::move(outgoing_), max_message_bytes_, run_id_);
       for (auto& refused : packed.refused) {
         log("job " + std::to_string(refused.job_ids.front()) + ": " + refused.detail +
             "; answering it as an error");
@@ -494,6 +496,7 @@ class Worker {
   std::chrono::milliseconds heartbeat_{1000};
   int liveness_{3};
   std::size_t max_message_bytes_{kDefaultMaxMessageBytes};
+  std::string run_id_;  ///< the welcome's: every results message names the run it answers
   Clock::time_point last_heard_{}, last_sent_{};
   bool heard_since_connect_{false};
   bool finished_{false};          ///< the coordinator said the run is over: idle
