@@ -198,7 +198,10 @@ class Coordinator::Impl {
     // A finished run is left as it is: nothing appended, result.json and history untouched
     // (unless a repair skipped damage: its checkpoint must then be written past it).
     const bool repaired = replay.repaired_lines > 0 || checkpoint_ignored;
-    if (options_.resume && !repaired && finished_before()) return;
+    if (options_.resume && !repaired && finished_before()) {
+      lock_->restore_previous_holder();  // a finished run is left byte for byte as it was
+      return;
+    }
     journal_ = std::make_unique<Journal>(paths_.journal(), replay.valid_bytes);
     const std::string start =
         Journal::start_line(run_id_, hash_, snapshot_crc, scenario_.seed, options_.resume);

@@ -54,6 +54,8 @@ RunDirLock::RunDirLock(const std::string& dir) {
   std::filesystem::create_directories(dir, ec);
   if (ec) throw std::runtime_error(dir + ": cannot create run directory (" + ec.message() + ")");
   const std::string path = path_in(dir);
+  path_ = path;
+  existed_ = std::filesystem::exists(path);
   // O_CLOEXEC: a local worker started with fork + exec must not inherit (and keep) the lock.
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0)
@@ -74,6 +76,7 @@ RunDirLock::RunDirLock(const std::string& dir) {
                              ")");
   }
   // Ours now: say who holds it (the previous holder's text is stale, its lock died with it).
+  previous_ = read_all(fd_);
   const std::string me = nlohmann::json{{"pid", ::getpid()},
                                         {"host", this_host()},
                                         {"since", iso8601_utc(unix_seconds_now())}}
@@ -81,6 +84,18 @@ RunDirLock::RunDirLock(const std::string& dir) {
                          "\n";
   if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0) {
     // The lock holds all the same; only the name shown to a refused coordinator is missing.
+  }
+}
+
+void RunDirLock::restore_previous_holder() {
+  if (fd_ < 0) return;
+  if (!existed_) {
+    std::error_code ec;
+    std::filesystem::remove(path_, ec);  // the lock on the open file stays ours until we exit
+    return;
+  }
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, previous_.data(), previous_.size(), 0) < 0) {
+    // Only the holder's name differs; the run's own files are untouched.
   }
 }
 

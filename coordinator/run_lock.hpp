@@ -29,8 +29,16 @@ class RunDirLock {
   /// The lock file's path (RUN_DIR/lock).
   static std::string path_in(const std::string& dir) { return dir + "/lock"; }
 
+  /// Puts back what the lock file said before this holder (removes it if it did not exist), so
+  /// a coordinator that finds its run already finished leaves the directory byte for byte as it
+  /// was. The lock itself is held until destruction.
+  void restore_previous_holder();
+
  private:
   int fd_{-1};
+  std::string path_;
+  bool existed_{false};
+  std::string previous_;  ///< the file's content before this holder wrote its name
 };
 
 }  // namespace gripfarm
