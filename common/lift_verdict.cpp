@@ -8,4 +8,10 @@ bool lifts(const Scenario& s, const EvalResult& r) {
   return r.fitness <= s.lift_threshold;
 }
 
+bool lifts(const Scenario& s, bool penalised, double safety_factor, double fitness) {
+  if (s.is_gripper() && s.fitness_kind == FitnessKind::kHolding)
+    return !penalised && safety_factor >= s.lift_safety;
+  return fitness <= s.lift_threshold;
+}
+
 }  // namespace gripfarm

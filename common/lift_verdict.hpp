@@ -11,5 +11,7 @@ namespace gripfarm {
 /// ×16 compensated its own 100× too stiff joints and does not carry over). Thesis kind and the
 /// analytic objectives: fitness <= lift_threshold.
 bool lifts(const Scenario& scenario, const EvalResult& result);
+/// The same rule from a result's figures (a cached result: penalised, F_hold / F_weight, fitness).
+bool lifts(const Scenario& scenario, bool penalised, double safety_factor, double fitness);
 
 }  // namespace gripfarm

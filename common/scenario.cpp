@@ -31,6 +31,14 @@ constexpr KeyRange kKeyRanges[] = {
     {"robustness.deviations.w3", {0, 100, "mm"}},
     {"robustness.deviations.alpha", {0, 90, "deg"}},
     {"robustness.deviations.beta", {0, 90, "deg"}},
+    {"robustness.relative_pct.l1", {0, 100, "%"}},
+    {"robustness.relative_pct.w1", {0, 100, "%"}},
+    {"robustness.relative_pct.l2", {0, 100, "%"}},
+    {"robustness.relative_pct.w2", {0, 100, "%"}},
+    {"robustness.relative_pct.l3", {0, 100, "%"}},
+    {"robustness.relative_pct.w3", {0, 100, "%"}},
+    {"robustness.relative_pct.alpha", {0, 100, "%"}},
+    {"robustness.relative_pct.beta", {0, 100, "%"}},
     {"object.mass_g", {0.01, 1e4, "g"}},
     {"object.mu", {0, 10, ""}},
     {"object.table_mu", {0, 10, ""}},
@@ -495,9 +503,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     auto pull = r.child("pullout");
     PulloutSpec& po = s.pullout;
     po.lift_mm = ranged(pull, "lift_mm", po.lift_mm);
-    po.max_lift_mm = ranged(pull, "max_lift_mm", po.max_lift_mm);
-    if (po.max_lift_mm < po.lift_mm)
-      pull.fail("max_lift_mm", "must be >= pullout.lift_mm (" + std::to_string(po.lift_mm) + ")");
+    po.max_lift_mm = ranged(pull, "max_lift_mm", po.max_lift_mm);  // a shorter cap: one stroke
     po.speed_mm_s = ranged(pull, "speed_mm_s", s.environment.speed_mm_s);
     po.pull_speed_mm_s = ranged(pull, "pull_speed_mm_s", po.pull_speed_mm_s);
     po.slip_mm = ranged(pull, "slip_mm", po.slip_mm);
@@ -524,6 +530,14 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     check_physical_bound(s.bounds.upper, b.key_path("upper"));
     {
       auto rob = r.child("robustness");
+      s.robustness.relative =
+          rob.choice("mode", "relative", {"relative", "absolute"}) == "relative";
+      auto pct = rob.child("relative_pct");
+      for (std::size_t i = 0; i < kGeneCount; ++i) {
+        const std::string gene(kGeneNames[i]);
+        s.robustness.relative_pct[i] = ranged(pct, gene, s.robustness.relative_pct[i]);
+      }
+      pct.reject_unknown();
       auto dev = rob.child("deviations");
       for (std::size_t i = 0; i < kGeneCount; ++i) {
         const std::string gene(kGeneNames[i]);

@@ -189,7 +189,16 @@ struct SyntheticSpec {
 /// thesis' measured build deviations, MODEL.md §8, mm or deg per gene in gene order) and how
 /// many random designs inside that box it checks besides the 2^8 corners.
 struct RobustnessSpec {
+  /// `relative` (default): gene i may be off by relative_pct[i] % of its nominal value, the
+  /// thesis' relative column; `absolute`: by deviations[i] (mm or deg, its other column, which
+  /// are one build's measured errors rather than tolerances: docs/robustness.md).
+  bool relative{true};
+  std::array<double, kGeneCount> relative_pct{10, 43, 12, 25, 9.5, 40, 2, 1};
   std::array<double, kGeneCount> deviations{0.5, 5, 1, 2, 0.5, 4, 0.3, 0.4};
+  /// The deviation of gene i around `nominal` (mm or deg).
+  double deviation(std::size_t i, double nominal) const {
+    return relative ? relative_pct[i] / 100 * (nominal < 0 ? -nominal : nominal) : deviations[i];
+  }
   int samples{64};
   std::uint64_t seed{1};  ///< of the samples inside the box
 };

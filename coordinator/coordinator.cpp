@@ -1,5 +1,7 @@
 #include "coordinator/coordinator.hpp"
 
+#include "common/lift_verdict.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -631,9 +633,8 @@ class Coordinator::Impl {
 
   /// The lift verdict of the best design (common/lift_verdict.hpp, from its cached figures).
   bool best_lifts(const CachedResult* hit, double fitness) const {
-    if (scenario_.is_gripper() && scenario_.fitness_kind == FitnessKind::kHolding)
-      return hit != nullptr && !hit->penalised && hit->safety_factor >= scenario_.lift_safety;
-    return fitness <= scenario_.lift_threshold;
+    if (hit == nullptr) return !scenario_.is_gripper() && fitness <= scenario_.lift_threshold;
+    return lifts(scenario_, hit->penalised, hit->safety_factor, fitness);
   }
 
   // ---- job bookkeeping --------------------------------------------------------------------

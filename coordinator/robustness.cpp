@@ -1,5 +1,7 @@
 #include "coordinator/robustness.hpp"
 
+#include "common/lift_verdict.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -70,7 +72,8 @@ std::vector<RobustnessDesign> robustness_designs(const GeneVector& nominal,
   for (int k = 0; k < kRobustnessCorners; ++k) {
     RobustnessDesign d{RobustnessDesign::Kind::kCorner, k, nominal, false};
     for (std::size_t i = 0; i < kGeneCount; ++i) {
-      d.genes[i] += (k >> i) & 1 ? spec.deviations[i] : -spec.deviations[i];
+      const double dev = spec.deviation(i, nominal[i]);
+      d.genes[i] += (k >> i) & 1 ? dev : -dev;
     }
     d.clipped = clip_to_physical(d.genes);
     designs.push_back(std::move(d));
@@ -79,7 +82,7 @@ std::vector<RobustnessDesign> robustness_designs(const GeneVector& nominal,
   for (int s = 0; s < spec.samples; ++s) {
     RobustnessDesign d{RobustnessDesign::Kind::kSample, s, nominal, false};
     for (std::size_t i = 0; i < kGeneCount; ++i) {
-      d.genes[i] += spec.deviations[i] * (2 * unit(engine) - 1);
+      d.genes[i] += spec.deviation(i, nominal[i]) * (2 * unit(engine) - 1);
     }
     d.clipped = clip_to_physical(d.genes);
     designs.push_back(std::move(d));
@@ -93,6 +96,9 @@ nlohmann::json robustness_report(const Scenario& scenario,
   if (designs.empty() || designs.size() != results.size())
     throw std::invalid_argument("robustness report: one result per design needed");
   const double threshold = scenario.lift_threshold;
+  auto lifting_result = [&](const CachedResult& r) {
+    return lifts(scenario, r.penalised, r.safety_factor, r.fitness);
+  };
   auto entry = [&](std::size_t i) {
     const CachedResult& r = results[i];
     return nlohmann::json{
@@ -100,7 +106,8 @@ nlohmann::json robustness_report(const Scenario& scenario,
         {"index", designs[i].index},
         {"genes", genes_by_name(designs[i].genes)},
         {"fitness", r.fitness},
-        {"lift", r.fitness <= threshold},
+        {"lift", lifting_result(r)},
+        {"safety_factor", r.safety_factor},
         {"status", r.penalised ? "penalty" : "ok"},
         {"reason", r.penalised ? nlohmann::json(reason_code(r.reason)) : nlohmann::json(nullptr)},
         {"clipped", designs[i].clipped},
@@ -113,13 +120,14 @@ nlohmann::json robustness_report(const Scenario& scenario,
     per_design.push_back(entry(i));
     if (designs[i].kind == RobustnessDesign::Kind::kNominal) continue;
     ++checked;
-    lifting += results[i].fitness <= threshold ? 1 : 0;
+    lifting += lifting_result(results[i]) ? 1 : 0;
     clipped += designs[i].clipped ? 1 : 0;
     if (worst == 0 || results[i].fitness > results[worst].fitness) worst = i;
   }
   nlohmann::json deviations = nlohmann::json::object();
   for (std::size_t i = 0; i < kGeneCount; ++i)
-    deviations[std::string(kGeneNames[i])] = scenario.robustness.deviations[i];
+    deviations[std::string(kGeneNames[i])] =
+        scenario.robustness.deviation(i, designs.front().genes[i]);
   const nlohmann::json& nominal = per_design[0];
   nlohmann::json doc{
       {"share_meeting_verdict",
@@ -128,7 +136,9 @@ nlohmann::json robustness_report(const Scenario& scenario,
       {"corners", kRobustnessCorners},
       {"seed", scenario.robustness.seed},
       {"deviations", deviations},
+      {"deviation_mode", scenario.robustness.relative ? "relative" : "absolute"},
       {"lift_threshold", threshold},
+      {"lift_safety", scenario.lift_safety},
       {"lifting", lifting},
       {"checked", checked},
       {"clipped", clipped},

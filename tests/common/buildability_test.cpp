@@ -1,6 +1,8 @@
-// The thesis' checks (MODEL.md §5) at their boundaries: each input sits 1 % on either side of
-// the boundary, which the test derives from the geometry (a = sin(alpha)·n_vert·l2,
-// c = cos(beta - alpha)·n_tip·l3, the top beam's half length n_upper·l1/2, the object's size).
+// The thesis' checks (MODEL.md §5) at their boundaries, in the thesis contact model whose
+// pre-checks they are (the solid model's width-aware pre-checks: tests/worker/solid_model_test):
+// each input sits 1 % on either side of the boundary, which the test derives from the geometry
+// (a = sin(alpha)·n_vert·l2, c = cos(beta - alpha)·n_tip·l3, the top beam's half length
+// n_upper·l1/2, the object's size).
 
 #include <gtest/gtest.h>
 
@@ -15,7 +17,9 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-Scenario scenario_of(const nlohmann::json& object) { return parse_scenario({{"object", object}}); }
+Scenario scenario_of(const nlohmann::json& object) {
+  return parse_scenario({{"object", object}, {"contact", {{"model", "thesis"}}}});
+}
 
 const nlohmann::json kCylinder = {
     {"type", "cylinder"}, {"mass_g", 10}, {"mu", 0.72}, {"radius_mm", 23.6}};

@@ -54,7 +54,7 @@ TEST(FarmBadMessages, EveryBadMessageIsLoggedAndDroppedAndTheRunStillEndsCorrect
        "dropped message .*fitness"},
       {[&] { fake.send_raw(result_text(given, "")); }, "dropped message .*fitness"},
       {[&] {
-         fake.send(ResultsMsg{{{given + 100000, FakeWorker::answer(*first).results[0].result}}});
+         fake.send(ResultsMsg{{{given + 100000, FakeWorker::answer(*first).results[0].result}}, {}});
        },
        "dropped result for job .*never given"},
       {[&] {

@@ -101,7 +101,7 @@ TEST(ResultMessages, ResultsAreSplitIntoMessagesWithinTheLimitInOrder) {
   std::vector<JobResult> results;
   for (std::uint64_t id = 1; id <= 300; ++id)
     results.push_back(sphere_result(id, 0.5 * static_cast<double>(id)));
-  const std::size_t one = encode(ResultsMsg{{results.front()}}).size();
+  const std::size_t one = encode(ResultsMsg{{results.front()}, {}}).size();
   const std::size_t limit = 10 * one;  // room for about ten per message
   const PackedResults packed = pack_results(results, limit);
   EXPECT_TRUE(packed.refused.empty());
@@ -126,7 +126,7 @@ TEST(ResultMessages, AResultTooBigForAnyMessageIsRefusedAsABadJobNamingBothSizes
   big.result.simulated = true;  // sent with its diagnostics, contacts and all
   big.result.contacts.resize(40,
                              ContactReport{"left", 3, {1.5, 2.5}, 0.1, 2.0, {0, 1}, {1, 0}, 0.5});
-  const std::size_t size = encode(ResultsMsg{{big}}).size();
+  const std::size_t size = encode(ResultsMsg{{big}, {}}).size();
   ASSERT_GT(size, 4096u);
   const PackedResults packed =
       pack_results({sphere_result(6, 2.0), big, sphere_result(8, 3.0)}, size - 1);

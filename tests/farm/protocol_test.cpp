@@ -191,7 +191,7 @@ TEST(Protocol, RefusesARejectWithAnUnknownError) {
 }
 
 TEST(Protocol, EncodeRefusesNonFiniteValues) {
-  EXPECT_THROW(encode(ResultsMsg{{{1, ok_result(std::numeric_limits<double>::quiet_NaN())}}}),
+  EXPECT_THROW(encode(ResultsMsg{{{1, ok_result(std::numeric_limits<double>::quiet_NaN())}}, {}}),
                ProtocolError);
   EXPECT_THROW(
       encode(JobsMsg{"r", "h", std::nullopt, {{1, {std::numeric_limits<double>::infinity()}}}}),

@@ -100,7 +100,8 @@ double start_clearance(const Scenario& s, const Genes& g) {
 TEST(SolidPrecheck, ADesignThatStartsInsideTheCylinderIsRefusedWithoutSimulating) {
   // Straight-down beams 5 mm off the axis, 60 mm long from E at 90 mm: through the cylinder.
   const Scenario s = solid_bundled("cylinder");
-  const Genes g = Genes::parse_csv("2,3,12,3,5,3,0,30");
+  // Tips pointing almost straight down, so the tips keep their build gap.
+  const Genes g = Genes::parse_csv("2,3,12,3,3,3,0,80");
   const EvalResult r = simulate_gripper(s, g);
   EXPECT_EQ(r.reason, Reason::kStartsInside);
   EXPECT_FALSE(r.simulated);
@@ -113,7 +114,7 @@ TEST(SolidPrecheck, ADesignThatStartsInsideTheCylinderIsRefusedWithoutSimulating
 TEST(SolidPrecheck, StartsInsideIsDecidedWhereTheStartPoseTouchesTheObject) {
   // The same beams, shorter: find the start height at which they just touch the cylinder (the
   // clearance rises with the start height) and try 0.01 mm above and below it.
-  const Genes g = Genes::parse_csv("2,3,9,3,5,3,0,30");
+  const Genes g = Genes::parse_csv("2,3,9,3,3,3,0,80");
   double lo = 50, hi = 150;
   for (int k = 0; k < 60; ++k) {
     const double mid = (lo + hi) / 2;
@@ -188,10 +189,15 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
     ASSERT_FALSE(r.penalised) << name << ": " << reason_code(r.reason);
     ASSERT_GT(frames.size(), 100u) << name;
     const bool symmetric = object.mirror_symmetric();
+    const int vertical_begin = (s.elements.upper - 1) / 2;  // the top beam continues across x = 0
     double deepest = 0, closest_object = 1e9;  // over all frames: did anything press at all?
     for (const TraceFrame& f : frames) {
-      // A soft contact sinks in by F / k_c: that is its modelled compliance, not a pass-through.
-      const double allowed = s.contact.margin_mm + 1e3 * f.max_contact_n / s.contact.stiffness_n_m;
+      // A soft contact sinks in by F / k_c: that is its modelled compliance, not a pass-through;
+      // and a contact row made at the start of a step is linear in it, while an element moves
+      // up to the descent's v·h (0.08 mm) in a step. Beams with no contact, or tips sampled 3·l3/8
+      // apart, pass by millimetres (0.58 mm between two samples of a 15 mm tip).
+      const double allowed = s.contact.margin_mm + 1e3 * f.max_contact_n / s.contact.stiffness_n_m +
+                             s.environment.speed_mm_s * s.simulation.time_step_s;
       const std::vector<Segment> segs = segments_of(f);
       for (const Segment& seg : segs) {
         const double c = sampled_clearance(object, seg, f, centroid);
@@ -199,7 +205,7 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
         deepest = std::max(deepest, -c);
         ASSERT_GE(c, -allowed) << name << " " << seg.side << " " << seg.index << " at t = "
                                << f.time_s << " (" << f.phase << ")";
-        if (symmetric) {
+        if (symmetric && seg.index >= vertical_begin) {
           ASSERT_GE(std::min(seg.a.x(), seg.b.x()) - seg.radius, -s.contact.margin_mm - 0.05)
               << name << " crosses the mirror plane: element " << seg.index << " at t = "
               << f.time_s;
@@ -208,7 +214,9 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
       if (!symmetric) {
         for (const Segment& p : segs) {
           for (const Segment& q : segs) {
-            if (p.side != "right" || q.side != "left" || p.index < 5 || q.index < 5) continue;
+            if (p.side != "right" || q.side != "left" || p.index < vertical_begin ||
+                q.index < vertical_begin)
+              continue;
             ASSERT_GE(segment_distance(p, q) - p.radius - q.radius, -s.contact.margin_mm - 0.05)
                 << name << ": right " << p.index << " and left " << q.index << " at t = "
                 << f.time_s;
@@ -224,8 +232,11 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
 TEST(SolidContact, TipsPressedTogetherStopAtTheMirrorPlane) {
   // The fused-tips design opened to a 1.2 mm gap: the cylinder's top turns the inward-pointing
   // tips up, which moves their ends inwards, onto the plane where they meet their mirror images.
+  // Started 10 mm higher than the bundled 90 mm: the opened design would start inside the cylinder.
   const Scenario s = solid_bundled("cylinder", {"environment.max_push_n=100",
-                                                "material.max_strain=10"});
+                                                "material.max_strain=10",
+                                                "environment.pos_ground_mm=100",
+                                                "environment.descent_mm=40"});
   Genes g = kFusedTips;
   g.l1_mm = l1_for_gap(s, g, 1.2);
   std::vector<TraceFrame> frames;
@@ -234,7 +245,7 @@ TEST(SolidContact, TipsPressedTogetherStopAtTheMirrorPlane) {
   double innermost = 1e9;
   for (const TraceFrame& f : frames) {
     for (const Segment& seg : segments_of(f)) {
-      if (seg.index < 5) continue;  // vertical beams and tips
+      if (seg.index < (s.elements.upper - 1) / 2) continue;  // vertical beams and tips
       innermost = std::min(innermost, std::min(seg.a.x(), seg.b.x()) - seg.radius);
     }
   }
@@ -296,22 +307,27 @@ TEST(SolidLimits, TheStrainOfAJointIsSixTimesItsMomentOverEHW2) {
   // A straight cantilever (the top beam, long thin vertical beams hanging straight down) under
   // its own weight at rest: the clamp joint's moment is the weight of the half times its lever.
   // Checked on the hold state of a design held high above the object (no contact).
+  // At rest to 1e-5 mm/s: the sag's creep (b/k about 1 s) is then 1e-5 of its size.
   const Scenario s = solid_bundled("cylinder", {"environment.pos_ground_mm=400",
-                                                "environment.descent_mm=1"});
-  const Genes g = Genes::parse_csv("9,2,8,2,3,2,0,0");
+                                                "environment.descent_mm=1",
+                                                "simulation.rest_speed_mm_s=1e-5",
+                                                "simulation.settle_s=100"});
+  // A stiff top beam (w1 = 5 mm) so that the sag hardly moves the levers (a 2 mm top beam
+  // sagged 3° and shortened the vertical beam's lever by 6 %).
+  const Genes g = Genes::parse_csv("9,5,8,2,3,2,0,0");
   const EvalResult r = simulate_gripper(s, g);
   ASSERT_TRUE(r.simulated);
   // Moment at the clamp (x = l1/2): top elements (2 of l1) and the beam below their end.
   const double rho = s.material.density_kg_m3, h = s.material.thickness_mm * 1e-3;
   const double l1 = g.l1_mm * 1e-3, l2 = g.l2_mm * 1e-3, l3 = g.l3_mm * 1e-3;
-  const double w = 2e-3, gacc = s.environment.gravity_m_s2;
-  const double top_mass = rho * 2 * l1 * w * h, vert_mass = rho * 5 * l2 * w * h,
+  const double w = 2e-3, w_top = 5e-3, gacc = s.environment.gravity_m_s2;
+  const double top_mass = rho * 2 * l1 * w_top * h, vert_mass = rho * 5 * l2 * w * h,
                tip_mass = rho * 3 * l3 * w * h;
   // Tips point straight inwards (beta = alpha = 0): their centre is 1.5 l3 inside the corner.
   const double moment = top_mass * gacc * l1 + vert_mass * gacc * 2 * l1 +
                         tip_mass * gacc * (2 * l1 - 1.5 * l3);
-  const double expected = 6 * moment / (s.material.youngs_modulus_pa * h * w * w);
-  EXPECT_NEAR(r.strain.max_strain / expected, 1.0, 0.02)
+  const double expected = 6 * moment / (s.material.youngs_modulus_pa * h * w_top * w_top);
+  EXPECT_NEAR(r.strain.max_strain / expected, 1.0, 0.005)
       << "simulated " << r.strain.max_strain << ", beam theory " << expected;
   EXPECT_EQ(r.strain.joint, 0);
 }

@@ -18,6 +18,7 @@ TEST(RobustnessDesigns, NominalThenEveryCornerThenTheSamples) {
   // Widths of 10 mm: the thesis' width deviations (up to 5 mm) keep every corner physical.
   const GeneVector nominal{2.81, 10.0, 8.69, 10.0, 4.8, 10.0, 9.47, 27.03};
   RobustnessSpec spec;
+  spec.relative = false;  // the thesis' mm/deg column
   spec.samples = 10;
   const auto designs = robustness_designs(nominal, spec);
   ASSERT_EQ(designs.size(), 1u + 256u + 10u);
@@ -41,14 +42,31 @@ TEST(RobustnessDesigns, NominalThenEveryCornerThenTheSamples) {
 }
 
 TEST(RobustnessDesigns, TheThesisDeviationsAreTheDefaults) {
-  const RobustnessSpec spec;  // MODEL.md §8
+  const RobustnessSpec spec;  // MODEL.md §8: its relative column by default, the other on request
   const std::array<double, kGeneCount> thesis{0.5, 5, 1, 2, 0.5, 4, 0.3, 0.4};
+  const std::array<double, kGeneCount> thesis_pct{10, 43, 12, 25, 9.5, 40, 2, 1};
+  EXPECT_TRUE(spec.relative);
+  EXPECT_EQ(spec.relative_pct, thesis_pct);
   EXPECT_EQ(spec.deviations, thesis);
   EXPECT_EQ(spec.samples, 64);
 }
 
+TEST(RobustnessDesigns, RelativeCornersScaleEachGeneByItsThesisPercentage) {
+  const RobustnessSpec spec;
+  const auto designs = robustness_designs(kNominal, spec);
+  const std::array<double, kGeneCount> pct{10, 43, 12, 25, 9.5, 40, 2, 1};
+  for (int k : {0, 255, 0b10100101}) {
+    for (std::size_t i = 0; i < kGeneCount; ++i) {
+      const double sign = (k >> i) & 1 ? 1.0 : -1.0;
+      EXPECT_DOUBLE_EQ(designs[1 + k].genes[i], kNominal[i] * (1 + sign * pct[i] / 100))
+          << "corner " << k << " gene " << i;
+    }
+  }
+}
+
 TEST(RobustnessDesigns, SamplesLieInsideTheBoxAndDependOnlyOnTheSeed) {
   RobustnessSpec spec;
+  spec.relative = false;  // the thesis' mm/deg column
   spec.samples = 200;
   spec.seed = 7;
   const auto a = robustness_designs(kNominal, spec);
@@ -68,6 +86,7 @@ TEST(RobustnessDesigns, SamplesLieInsideTheBoxAndDependOnlyOnTheSeed) {
 
 TEST(RobustnessDesigns, ZeroDeviationsGiveTheNominalEverywhere) {
   RobustnessSpec spec;
+  spec.relative = false;  // the thesis' mm/deg column
   spec.deviations.fill(0.0);
   spec.samples = 5;
   for (const RobustnessDesign& d : robustness_designs(kNominal, spec)) {
@@ -78,6 +97,7 @@ TEST(RobustnessDesigns, ZeroDeviationsGiveTheNominalEverywhere) {
 
 TEST(RobustnessDesigns, ClipsOnlyToThePhysicalRanges) {
   RobustnessSpec spec;
+  spec.relative = false;  // the thesis' mm/deg column
   spec.deviations.fill(0.0);
   spec.deviations[1] = 5.0;  // w1 = 5 - 5 = 0 lies below its physical minimum 0.1 mm
   spec.deviations[6] = 0.3;  // alpha stays inside its range
@@ -109,9 +129,12 @@ TEST(RobustnessDesigns, RefusesADesignOutsideThePhysicalRanges) {
 
 TEST(RobustnessReport, ShareCountsCornersAndSamplesButNotTheNominal) {
   Scenario scenario;
+  scenario.fitness_kind = FitnessKind::kThesis;  // the verdict on the fitness: lift_threshold
   scenario.lift_threshold = 16;
   scenario.robustness.samples = 1;
+  scenario.robustness.relative = false;
   RobustnessSpec spec;
+  spec.relative = false;  // the thesis' mm/deg column
   spec.samples = 1;
   const auto designs = robustness_designs(kNominal, spec);
   std::vector<CachedResult> results(designs.size());
@@ -133,6 +156,27 @@ TEST(RobustnessReport, ShareCountsCornersAndSamplesButNotTheNominal) {
   EXPECT_EQ(r["per_design"].size(), designs.size());
   EXPECT_EQ(r["corners"], 256);
   EXPECT_EQ(r["deviations"]["w1"], 5.0);
+}
+
+TEST(RobustnessReport, TheHoldingVerdictIsTheSafetyFactorAgainstLiftSafety) {
+  Scenario scenario;  // holding kind: lifts when not penalised and F_hold >= lift_safety x F_weight
+  scenario.lift_safety = 1.5;
+  scenario.robustness.samples = 0;
+  const auto designs = robustness_designs(kNominal, scenario.robustness);
+  std::vector<CachedResult> results(designs.size());
+  for (CachedResult& r : results) r.safety_factor = 2;
+  results[1].safety_factor = 1.5;          // at the rule: lifts
+  results[2].safety_factor = 1.4999999;    // just below: does not
+  results[3].penalised = true;             // penalised: never lifts, whatever it held
+  results[3].reason = Reason::kOverstrained;
+  const nlohmann::json r = robustness_report(scenario, designs, results);
+  EXPECT_EQ(r["checked"], 256);
+  EXPECT_EQ(r["lifting"], 254);
+  EXPECT_EQ(r["per_design"][1]["lift"], true);
+  EXPECT_EQ(r["per_design"][2]["lift"], false);
+  EXPECT_EQ(r["per_design"][3]["lift"], false);
+  EXPECT_EQ(r["deviation_mode"], "relative");
+  EXPECT_DOUBLE_EQ(r["deviations"]["w1"].get<double>(), 0.43 * kNominal[1]);
 }
 
 TEST(FixedDesigns, AsksEachDesignOnceInBatchesThenStops) {
