@@ -55,7 +55,7 @@ std::pair<double, int> evaluation_time(const std::filesystem::path& journal) {
 Figures median_figures(const std::filesystem::path& dir, int workers) {
   std::vector<Figures> runs;
   for (int i = 0; i < 3; ++i) {
-    const auto run_dir = dir / ("w" + std::to_string(workers) + "-" + std::to_string(i));
+    const auto run_dir = dir / (std::string("w") + std::to_string(workers) + "-" + std::to_string(i));
     const auto start = std::chrono::steady_clock::now();
     const int code = run_gripfarm(
         {"run", "--scenario", std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinder.json",

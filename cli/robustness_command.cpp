@@ -127,7 +127,7 @@ int run_robustness(RobustnessArgs& args) {
     for (const RobustnessDesign& d : designs) list.push_back(d.genes);
     auto optimizer = std::make_unique<FixedDesigns>(std::move(list), kRobustnessBatch);
     const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
-                         "gripfarm robustness " + args.run_dir};
+                         "gripfarm robustness " + args.run_dir, {}, {}, {}};  // no endpoint file, key, tick
     const LocalRun local =
         run_with_local_workers(scenario, args.options, std::move(optimizer), farm);
     if (!local.outcome.finished) return local.exit_code;

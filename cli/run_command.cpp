@@ -295,11 +295,9 @@ int run_local(RunArgs& args) {
       scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
   report::ReportRefresher report(args.options.run_dir, args.report_every);
-  LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
-                 "gripfarm run --resume " + args.options.run_dir};
-  farm.endpoint_file = args.endpoint_file;
-  farm.key_file = args.security.key_file;
-  farm.on_tick = [&report] { report.tick(); };
+  const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
+                       "gripfarm run --resume " + args.options.run_dir, args.endpoint_file,
+                       args.security.key_file, [&report] { report.tick(); }};
   const LocalRun run =
       run_with_local_workers(std::move(scenario), args.options, std::move(optimizer), farm);
   report.finish();

@@ -31,7 +31,7 @@ TEST(FarmReconnect, AWorkerReconnectsAfterTheCoordinatorRestartsAndTheRunFinishe
 
   FarmProcess second({"coordinator", "--run-dir", dir.path("run"), "--resume", "--bind", endpoint,
                       "--heartbeat-ms", "100", "--liveness", "3"});
-  EXPECT_TRUE(second.wait_for_line(":" + std::to_string(worker->pid()) + " joined", 20s)) << second.all_output();
+  EXPECT_TRUE(second.wait_for_line(std::string(":") + std::to_string(worker->pid()) + " joined", 20s)) << second.all_output();
   EXPECT_EQ(second.wait_exit(60s), std::optional<int>(0)) << second.all_output();
   EXPECT_FALSE(worker->wait_exit(0ms)) << "the same worker process served both coordinators";
   EXPECT_EQ(read_json(dir.path("run/result.json")).at("best_genes"),
