@@ -13,7 +13,9 @@ endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(GRIPFARM_BUILD_TESTS "Build the test suite" ON)
-option(GRIPFARM_BUILD_BENCH "Build the benchmarks" ON)
+# The benchmarks (bench/, `build/bench/...` in the docs) print figures and are no part of the
+# suite: off unless asked for, e.g. `bash deploy/build.sh -DGRIPFARM_BUILD_BENCH=ON`.
+option(GRIPFARM_BUILD_BENCH "Build the benchmarks (bench/)" OFF)
 # Checking builds (docs/testing.md): each in a build directory of its own.
 option(GRIPFARM_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(GRIPFARM_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang only; implies GRIPFARM_SANITIZE)" OFF)
