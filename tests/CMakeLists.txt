@@ -10,10 +10,13 @@ function(gripfarm_test_suite name dir label)
   endif()
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main gripfarm_warnings)
-  target_compile_definitions(${name} PRIVATE
-    GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
-  add_dependencies(${name} gripfarm)
+  target_compile_definitions(${name} PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(label STREQUAL "integration")
+    # Integration suites start the `gripfarm` binary (GRIPFARM_BINARY), so they wait for it to be
+    # linked; unit suites are in-process and build in parallel with the CLI.
+    target_compile_definitions(${name} PRIVATE GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
+    add_dependencies(${name} gripfarm)
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
