@@ -44,6 +44,22 @@ endif()
 add_library(gripfarm_warnings INTERFACE)
 target_compile_options(gripfarm_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
+# Precompiled headers (docs/testing.md has the figures): nlohmann/json.hpp, which most translation
+# units include through the project's headers, and the standard headers most files use. One header
+# is built in gripfarm_common and reused by every other library, the CLI, the benchmarks and the
+# fuzz harnesses (gripfarm_reuse_pch); the test suites share one that adds gtest
+# (tests/CMakeLists.txt). -DGRIPFARM_PCH=OFF builds without, e.g. to check that every file
+# includes what it uses.
+option(GRIPFARM_PCH "Precompiled headers for nlohmann/json, gtest and the standard library" ON)
+set(GRIPFARM_PCH_HEADERS
+  <nlohmann/json.hpp> <algorithm> <chrono> <cmath> <fstream> <functional> <map> <memory>
+  <optional> <sstream> <stdexcept> <string> <vector>)
+function(gripfarm_reuse_pch target)
+  if(GRIPFARM_PCH)
+    target_precompile_headers(${target} REUSE_FROM gripfarm_common)
+  endif()
+endfunction()
+
 add_subdirectory(common)
 add_subdirectory(worker)
 add_subdirectory(coordinator)

@@ -4,6 +4,7 @@ foreach(source ${GRIPFARM_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE gripfarm_sim gripfarm_ga gripfarm_warnings)
+  gripfarm_reuse_pch(${name})
   target_compile_definitions(${name} PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
 endforeach()

@@ -2,6 +2,7 @@
 file(GLOB GRIPFARM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(gripfarm ${GRIPFARM_CLI_SOURCES})
 target_link_libraries(gripfarm PRIVATE gripfarm_sim CLI11::CLI11 gripfarm_warnings)
+gripfarm_reuse_pch(gripfarm)
 if(TARGET gripfarm_worker)
   target_link_libraries(gripfarm PRIVATE gripfarm_worker)
 endif()

@@ -6,6 +6,9 @@ target_include_directories(gripfarm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gripfarm_common
   PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen
   PRIVATE gripfarm_warnings)
+if(GRIPFARM_PCH)
+  target_precompile_headers(gripfarm_common PRIVATE ${GRIPFARM_PCH_HEADERS})  # reused by the others
+endif()
 
 # Build info (common/build_info.hpp): a header regenerated at every build by
 # cmake/build_info.cmake (git commit, dirty flag, physics id); it changes only when a value does.
@@ -33,3 +36,4 @@ target_include_directories(gripfarm_common PRIVATE ${GRIPFARM_BUILD_INFO_DIR})
 # CURVE key files, allow-lists and socket security (docs/security.md): both ends, links ZeroMQ.
 add_library(gripfarm_curve STATIC ${CMAKE_CURRENT_SOURCE_DIR}/curve_keys.cpp)
 target_link_libraries(gripfarm_curve PUBLIC gripfarm_common cppzmq PRIVATE gripfarm_warnings)
+gripfarm_reuse_pch(gripfarm_curve)

@@ -3,6 +3,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(fuzz)  # the fuzz harnesses; here they replay their corpus as tests
 
+# The suites' precompiled header (GRIPFARM_PCH): the project's one plus gtest, built once in
+# gripfarm_test_pch with the suites' common flags and reused by each suite.
+if(GRIPFARM_PCH)
+  add_library(gripfarm_test_pch OBJECT pch.cpp)
+  target_link_libraries(gripfarm_test_pch PRIVATE gripfarm_common GTest::gtest gripfarm_warnings)
+  target_compile_definitions(gripfarm_test_pch PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_precompile_headers(gripfarm_test_pch PRIVATE ${GRIPFARM_PCH_HEADERS} <filesystem> <gtest/gtest.h>)
+endif()
+
 function(gripfarm_test_suite name dir label)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
   if(NOT sources)
@@ -11,6 +20,9 @@ function(gripfarm_test_suite name dir label)
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main gripfarm_warnings)
   target_compile_definitions(${name} PRIVATE GRIPFARM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(GRIPFARM_PCH)
+    target_precompile_headers(${name} REUSE_FROM gripfarm_test_pch)
+  endif()
   if(label STREQUAL "integration")
     # Integration suites start the `gripfarm` binary (GRIPFARM_BINARY), so they wait for it to be
     # linked; unit suites are in-process and build in parallel with the CLI.

@@ -3,3 +3,4 @@ file(GLOB GRIPFARM_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_library(gripfarm_report STATIC ${GRIPFARM_REPORT_SOURCES})
 target_link_libraries(gripfarm_report PUBLIC gripfarm_sim gripfarm_coordinator
   PRIVATE gripfarm_warnings)
+gripfarm_reuse_pch(gripfarm_report)

@@ -13,6 +13,7 @@ function(gripfarm_fuzz_harness name)
     set_tests_properties(fuzz_corpus.${name} PROPERTIES LABELS unit)
   endif()
   target_link_libraries(${name}_fuzz PRIVATE ${ARGN} gripfarm_warnings)
+  gripfarm_reuse_pch(${name}_fuzz)
 endfunction()
 
 gripfarm_fuzz_harness(protocol gripfarm_common)

@@ -5,6 +5,7 @@ find_program(GRIPFARM_PYTHON3 NAMES python3 HINTS /usr/bin DOC "Python 3 with py
 
 add_executable(print_scenario_hash print_scenario_hash.cpp)
 target_link_libraries(print_scenario_hash PRIVATE gripfarm_common gripfarm_warnings)
+gripfarm_reuse_pch(print_scenario_hash)
 
 set(dir ${CMAKE_CURRENT_SOURCE_DIR})
 set(gripfarm $<TARGET_FILE:gripfarm>)
