@@ -60,6 +60,19 @@ function(gripfarm_reuse_pch target)
   endif()
 endfunction()
 
+# ccache, when installed, for every compile: a fresh build directory or a rebuild after switching
+# branches takes the unchanged objects from the cache (docs/testing.md). pch_defines,time_macros
+# is what ccache needs to cache compiles that use the precompiled headers. -DGRIPFARM_CCACHE=OFF,
+# or a CMAKE_CXX_COMPILER_LAUNCHER of one's own, leaves it out.
+option(GRIPFARM_CCACHE "Compile through ccache when it is installed" ON)
+if(GRIPFARM_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(GRIPFARM_CCACHE_PROGRAM ccache)
+  if(GRIPFARM_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER
+        ${CMAKE_COMMAND} -E env CCACHE_SLOPPINESS=pch_defines,time_macros ${GRIPFARM_CCACHE_PROGRAM})
+  endif()
+endif()
+
 add_subdirectory(common)
 add_subdirectory(worker)
 add_subdirectory(coordinator)
