@@ -101,14 +101,28 @@ std::string settings_html(const RunData& run, const BestDesign* best) {
   if (run.best_genes) row("best fitness", sig(run.best_fitness, 6));
   if (best != nullptr) {
     const EvalResult& e = best->sim.result;
-    row("verdict (lift)", yes_no(e.lift) + " (fitness " + sig(e.fitness, 6) +
-                              (e.lift ? " ≤ " : " > ") + "lift_threshold " + sig(s.lift_threshold) +
-                              ", fitness.kind " + esc(to_string(s.fitness_kind)) +
+    const bool holding = s.fitness_kind == FitnessKind::kHolding;
+    const std::string rule =
+        holding ? "F_hold " + std::string(e.lift ? "≥ " : "< ") + "lift_safety " +
+                      sig(s.lift_safety) + " × F_weight"
+                : "fitness " + sig(e.fitness, 6) + (e.lift ? " ≤ " : " > ") + "lift_threshold " +
+                      sig(s.lift_threshold);
+    row("verdict (lift)", yes_no(e.lift) + " (" + rule + ", fitness.kind " +
+                              esc(to_string(s.fitness_kind)) + ", contact.model " +
+                              esc(to_string(s.contact.model)) +
                               (e.penalised ? ", penalised: " + esc(reason_code(e.reason)) : "") +
                               ")");
     row("F_hold", sig(e.f_hold_n) + " N (F_weight " + sig(e.f_weight_n) +
                       " N; holds in 2D: " + yes_no(e.holds_2d) + ")");
     row("safety factor", sig(e.safety_factor) + " (F_hold / F_weight)");
+    row("robot's push", sig(e.peak_push_n) + " N at most (environment.max_push_n " +
+                            sig(s.environment.max_push_n) + " N)");
+    row("largest strain",
+        sig(100 * e.strain.max_strain) + " % (" + sig(e.strain.max_stress_pa / 1e6) + " MPa; " +
+            (e.strain.phase.empty() ? std::string("never bent")
+                                    : esc(e.strain.phase) + ", " + esc(e.strain.side) +
+                                          " joint " + std::to_string(e.strain.joint)) +
+            "; material.max_strain " + sig(100 * s.material.max_strain) + " %)");
   } else if (r.is_object()) {
     row("verdict (lift)",
         r.contains("lift") && r["lift"].is_boolean() ? yes_no(r["lift"].get<bool>()) : "–");

@@ -70,8 +70,11 @@ TEST(EvalCommand, APenaltyIsACompletedEvaluationAndExitsZero) {
   ASSERT_EQ(o.exit_code, 0) << o.out;
   const auto j = nlohmann::json::parse(o.out);
   EXPECT_EQ(j["status"], "penalty");
-  EXPECT_EQ(j["reason"], "tip_crossing");
-  EXPECT_EQ(j["fitness"], 370);
+  // The tips cross at rest: tip end x = 5·2/2 + 0 − 3·6 = −13 mm, so the gap between the tips'
+  // inner edges is 2·(−13 − 1.5) = −29 mm, 30 mm short of build.min_gap_mm (1): the graded
+  // penalty 370 + 30 / (30 + R), R = 23.6 (the cylinder's half-width).
+  EXPECT_EQ(j["reason"], "tip_gap");
+  EXPECT_NEAR(j["fitness"].get<double>(), 370 + 30 / (30 + 23.6), 1e-9);
   EXPECT_TRUE(o.err.empty()) << o.err;  // these genes lie inside the bounds
 }
 

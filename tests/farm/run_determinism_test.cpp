@@ -79,7 +79,7 @@ TEST(FarmRun, AGripperRunReportsWhatItsBestDesignHolds) {
   EXPECT_EQ(result.at("safety_factor").get<double>(), expected.safety_factor);
   EXPECT_EQ(result.at("holds_2d").get<bool>(), expected.holds_2d);
   EXPECT_EQ(result.at("thesis_fitness").get<double>(), expected.thesis_fitness);
-  EXPECT_EQ(result.at("lift").get<bool>(), expected.fitness <= 16);
+  EXPECT_EQ(result.at("lift").get<bool>(), expected.lift);  // F_hold >= lift_safety x F_weight
 }
 
 TEST(FarmRun, SteadyStateRunsToItsEvaluationBudget) {

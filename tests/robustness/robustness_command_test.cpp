@@ -23,7 +23,15 @@ namespace {
 const std::string kCylinder = std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinder.json";
 /// The bundled cylinder with a coarser time step and a shorter pull: about 3 times quicker to
 /// simulate, and the example design still lifts (fitness 0.086).
-const std::vector<std::string> kQuick{"simulation.time_step_s=0.02", "pullout.travel_mm=10"};
+// The farm's part of `gripfarm robustness` is what these tests check, so the verdict is the one
+// that a threshold among the corners' fitnesses can split (the thesis kind: fitness <=
+// lift_threshold) and the deviations are the absolute column that corners_of applies. The
+// strain limit is lifted and the start is 5 mm higher (same lowest position): the solid model's
+// cylinder best sits on both limits, so a 1 um build error would cross them.
+const std::vector<std::string> kQuick{"simulation.time_step_s=0.02", "pullout.travel_mm=10",
+                                      "fitness.kind=thesis", "robustness.mode=absolute",
+                                      "material.max_strain=1", "environment.pos_ground_mm=95",
+                                      "environment.descent_mm=35"};
 
 /// A run directory as a finished run leaves it, as far as robustness reads it: the scenario
 /// snapshot and result.json with the best genes (here: the cylinder's example design).

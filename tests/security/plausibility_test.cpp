@@ -101,8 +101,12 @@ TEST_F(GripperPlausibility, AnOkFitnessMustBeWeightOverHoldWithinRounding) {
 
 TEST_F(GripperPlausibility, FHoldIsCappedByPhysicsOnBothSides) {
   const double cap = plausible_force_cap_n(*cylinder_, example_genes(*cylinder_));
-  // By hand: (1 + mu) * k * widest width (5 mm) * (2 * (8 + 1) + 3 * (5 + 2 * 5)) contact points.
-  EXPECT_DOUBLE_EQ(cap, (1 + cylinder_->object.mu) * cylinder_->contact.stiffness_n_m * 5e-3 * 63);
+  // By hand, solid model: (1 + mu) * k * widest width * contact sites, 2 halves * (5 top + 2 * 5
+  // vertical + 2 * 3 tip elements) * (2 ends + 1 feature, the cylinder's centre) = 126.
+  const Genes g = *cylinder_->example_genes;
+  const double widest = std::max({g.w1_mm, g.w2_mm, g.w3_mm}) * 1e-3;
+  EXPECT_DOUBLE_EQ(cap,
+                   (1 + cylinder_->object.mu) * cylinder_->contact.stiffness_n_m * widest * 126);
   EXPECT_EQ(check(holding(cap * (1 - 1e-9))), "");
   EXPECT_NE(check(holding(cap * (1 + 1e-9))).find("outside [m*g / force cap"), std::string::npos);
   // Holding almost nothing is no_grip, not ok: the bound F_hold * no_grip > F_weight.
