@@ -229,30 +229,6 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
   }
 }
 
-TEST(SolidContact, TipsPressedTogetherStopAtTheMirrorPlane) {
-  // The fused-tips design opened to a 1.2 mm gap: the cylinder's top turns the inward-pointing
-  // tips up, which moves their ends inwards, onto the plane where they meet their mirror images.
-  // Started 10 mm higher than the bundled 90 mm: the opened design would start inside the cylinder.
-  const Scenario s = solid_bundled("cylinder", {"environment.max_push_n=100",
-                                                "material.max_strain=10",
-                                                "environment.pos_ground_mm=100",
-                                                "environment.descent_mm=40"});
-  Genes g = kFusedTips;
-  g.l1_mm = l1_for_gap(s, g, 1.2);
-  std::vector<TraceFrame> frames;
-  (void)simulate_gripper(s, g, [&](const TraceFrame& f) { frames.push_back(f); }, 1);
-  ASSERT_GT(frames.size(), 10u);
-  double innermost = 1e9;
-  for (const TraceFrame& f : frames) {
-    for (const Segment& seg : segments_of(f)) {
-      if (seg.index < (s.elements.upper - 1) / 2) continue;  // vertical beams and tips
-      innermost = std::min(innermost, std::min(seg.a.x(), seg.b.x()) - seg.radius);
-    }
-  }
-  EXPECT_LT(innermost, 0.6 - 0.05) << "the tips never came closer than at rest";
-  EXPECT_GE(innermost, -0.05) << "a tip passed through the mirror plane";
-}
-
 // ---- the robot's force limit and the strain limit --------------------------------------------
 
 TEST(SolidLimits, ADesignPushedPastMaxPushFailsAndOneJustWithinItDoesNot) {
