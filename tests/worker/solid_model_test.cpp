@@ -229,6 +229,45 @@ TEST(SolidContact, EveryElementOfEveryBundledBestStaysOutOfTheObjectAndTheOtherH
   }
 }
 
+/// How deep the apex (25, 31) of a prism15-shaped triangle shifted 25 mm to the right sinks into
+/// the right half's tip (its capsules), deepest over every frame of the design's simulation.
+double apex_depth_mm(const std::string& model) {
+  const std::vector<std::string> overrides{
+      "object={\"type\":\"polygon\",\"mass_g\":5,\"mu\":0.73,"
+      "\"points_mm\":[[16.69,0],[33.31,0],[25,31]]}",
+      "contact.model=" + model, "environment.max_push_n=100", "material.max_strain=10",
+      "contact.stiffness_n_m=10000"};
+  const Scenario s = solid_bundled("prism15", overrides);
+  // A long thin tip (l3 = 15, w3 = 2 mm) nearly level, whose middle comes down on the apex:
+  // vertical beams at x = 2.5 l1 = 46.5 mm, bottom 28 mm below E; the tip 5° below level.
+  const Genes g = Genes::parse_csv("18.6,3,5.6,3,15,2,0,5");
+  std::vector<TraceFrame> frames;
+  (void)simulate_gripper(s, g, [&](const TraceFrame& f) { frames.push_back(f); }, 1);
+  const Vec2 apex(25, 31);
+  const int tip_begin = (s.elements.upper - 1) / 2 + s.elements.vertical;
+  double deepest = -1e9;
+  for (const TraceFrame& f : frames) {
+    const Vec2 moved = apex + Vec2(f.object_dx_mm, f.object_dy_mm);  // it barely turns
+    for (const Segment& seg : segments_of(f)) {
+      if (seg.side != "right" || seg.index < tip_begin) continue;
+      deepest = std::max(deepest, seg.radius - point_segment_distance(moved, seg.a, seg.b));
+    }
+  }
+  return deepest;
+}
+
+TEST(SolidContact, AThinLongTipOnAPrismApexSinksNoDeeperThanTheContactsOwnCompliance) {
+  // Solid model: the apex is a feature of the contour, so its projection onto the tip is a
+  // contact candidate wherever it falls. Sinking in: the margin, F/k_c of the largest contact
+  // force (about 0.1 N here on 1e4 N/m: 0.01 mm) and a step of travel.
+  const double solid = apex_depth_mm("solid");
+  EXPECT_GT(solid, -0.01) << "the tip never reached the apex";
+  EXPECT_LT(solid, 0.01 + 0.03 + 0.08);
+  // The thesis' 8 samples per tip, 3·l3/8 = 5.6 mm apart on discs of 1 mm: the apex passes
+  // between two of them (by r - sqrt(r² - (d/2)²) in the limit, all of the 1 mm here).
+  EXPECT_GT(apex_depth_mm("thesis"), 0.3);
+}
+
 // ---- the robot's force limit and the strain limit --------------------------------------------
 
 TEST(SolidLimits, ADesignPushedPastMaxPushFailsAndOneJustWithinItDoesNot) {
