@@ -164,7 +164,8 @@ TEST(RevokedKeys, AWorkerWhoseKeyIsRemovedFromTheAllowListIsCutOffAtOnce) {
   const long long dispatched_before = dispatches_to(dir.path("run/journal.jsonl"), w2_name);
   EXPECT_GT(dispatched_before, 0);
   ASSERT_EQ(w2.wait_exit(20s), std::optional<int>(5)) << w2.all_output();
-  EXPECT_EQ(w2.count_lines("refused by the coordinator: key .* is no longer in the allow-list"), 1u)
+  // Told why at least once: a worker with two messages in flight reads a refusal for each.
+  EXPECT_GE(w2.count_lines("refused by the coordinator: key .* is no longer in the allow-list"), 1u)
       << w2.all_output();
   ASSERT_EQ(coordinator.wait_exit(120s), std::optional<int>(0)) << coordinator.all_output();
   EXPECT_EQ(dispatches_to(dir.path("run/journal.jsonl"), w2_name), dispatched_before)
