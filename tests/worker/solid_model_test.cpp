@@ -268,6 +268,39 @@ TEST(SolidContact, AThinLongTipOnAPrismApexSinksNoDeeperThanTheContactsOwnCompli
   EXPECT_GT(apex_depth_mm("thesis"), 0.3);
 }
 
+TEST(SolidContact, ATopBeamPressedOnASpikeInTheDescentTakesTheCantileverForce) {
+  // Two spikes of a symmetric polygon stand under the top beam, at x = ±27 mm, 20 mm high; the
+  // top beam (11 elements of l1 = 6 mm, w1 = 3 mm: clamped at the held middle element's end
+  // x = 3 mm, the spike 4 l1 = 24 mm out) comes down to E at 21 mm, so its lower face (E − w1/2)
+  // would pass 0.5 mm below the apex. No gravity and no friction: the spike's push is the only
+  // load, and beam theory gives it from the cantilever's compliance a³/(3 E I) in series with the
+  // apex contact (1/k_c) and the object's two table contacts (1/(2 k_c)).
+  const std::vector<std::string> overrides{
+      "object={\"type\":\"polygon\",\"mass_g\":5,\"mu\":0,\"points_mm\":[[-30,0],[30,0],"
+      "[30,4],[29,4],[27,20],[25,4],[-25,4],[-27,20],[-29,4],[-30,4]]}",
+      "elements.upper=11", "environment.gravity_m_s2=0", "environment.descent_mm=69",
+      "contact.stiffness_n_m=100000", "simulation.rest_speed_mm_s=1e-5",
+      "simulation.settle_s=100"};
+  const Scenario s = solid_bundled("box", overrides);
+  // Vertical beams splayed 45° out from the corner at x = 33 mm, tips level: both clear.
+  const Genes g = Genes::parse_csv("6,3,3,3,3,3,45,45");
+  const EvalResult r = simulate_gripper(s, g);
+  ASSERT_TRUE(r.simulated) << reason_code(r.reason);
+  double pushed = 0;
+  for (const ContactReport& c : r.contacts) {
+    if (c.side != "right") continue;
+    EXPECT_NEAR(c.position_mm[0], 27, 0.1) << "only the spike's apex touches";
+    pushed += c.normal_force_n;
+  }
+  const double e_i = s.material.youngs_modulus_pa * (s.material.thickness_mm * 1e-3) *
+                     std::pow(3e-3, 3) / 12;
+  const double a = 24e-3, depth = 0.5e-3, k = s.contact.stiffness_n_m;
+  const double expected = depth / (a * a * a / (3 * e_i) + 1 / k + 1 / (2 * k));
+  ASSERT_GT(pushed, 0);
+  EXPECT_NEAR(pushed / expected, 1.0, 0.01) << "simulated " << pushed << " N, beam theory "
+                                           << expected << " N";
+}
+
 // ---- the robot's force limit and the strain limit --------------------------------------------
 
 TEST(SolidLimits, ADesignPushedPastMaxPushFailsAndOneJustWithinItDoesNot) {
