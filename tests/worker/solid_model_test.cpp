@@ -301,6 +301,29 @@ TEST(SolidContact, ATopBeamPressedOnASpikeInTheDescentTakesTheCantileverForce) {
                                            << expected << " N";
 }
 
+TEST(SolidContact, TipsPressedTogetherOnAFlatTopStopAtTheMirrorPlane) {
+  // Tips 30° below level with a 1.2 mm gap land on the box's flat top (frictionless, so they can
+  // slide): pressed up, each tip turns towards level, which moves its end inwards, onto the
+  // plane x = 0 where it meets its mirror image. There it stops, sunk in by no more than the
+  // contact's compliance (k_c 1e4 N/m) and a step of travel.
+  const Scenario s = solid_bundled("box", {"object.mu=0", "environment.max_push_n=100",
+                                           "material.max_strain=10"});
+  Genes g = Genes::parse_csv("6,3,4.35,3,7.07,3,10,40");
+  g.l1_mm = l1_for_gap(s, g, 1.2);
+  std::vector<TraceFrame> frames;
+  (void)simulate_gripper(s, g, [&](const TraceFrame& f) { frames.push_back(f); }, 1);
+  ASSERT_GT(frames.size(), 10u);
+  double innermost = 1e9;
+  for (const TraceFrame& f : frames) {
+    for (const Segment& seg : segments_of(f)) {
+      if (seg.index < (s.elements.upper - 1) / 2) continue;  // vertical beams and tips
+      innermost = std::min(innermost, std::min(seg.a.x(), seg.b.x()) - seg.radius);
+    }
+  }
+  EXPECT_LT(innermost, 0.05) << "the tips never reached the plane (0.6 mm away at rest)";
+  EXPECT_GT(innermost, -0.1) << "a tip passed through the mirror plane";
+}
+
 // ---- the robot's force limit and the strain limit --------------------------------------------
 
 TEST(SolidLimits, ADesignPushedPastMaxPushFailsAndOneJustWithinItDoesNot) {
