@@ -19,7 +19,8 @@ namespace gripfarm {
 
 namespace {
 
-/// How far the gripper can fall freely before a tip sample comes within `clearance` of the object.
+/// Thesis model: how far the gripper can fall freely before a tip sample comes within
+/// `clearance` of the object.
 double free_descent_mm(const HalfLayout& layout, const Scenario& s, const ObjectShape& object_mm,
                        bool both_sides) {
   const auto& tip = layout.elements;
