@@ -84,7 +84,7 @@ std::string fitness_history_svg(const std::vector<HistoryRow>& history, double t
     s += "<line class=\"gf-threshold\" x1=\"" + num(x.px_lo) + "\" x2=\"" + num(x.px_hi) +
          "\" y1=\"" + num(y(threshold)) + "\" y2=\"" + num(y(threshold)) + "\" data-value=\"" +
          sig(threshold, 8) + "\"/><text class=\"gf-small\" x=\"" + num(x.px_hi - 4) + "\" y=\"" +
-         num(y(threshold) - 4) + "\" text-anchor=\"end\">lift_threshold " + sig(threshold) +
+         num(y(threshold) - 4) + "\" text-anchor=\"end\">fitness " + sig(threshold) +
          ": lifts at or below</text>";
   }
   s += "</g><g class=\"gf-key\"><line class=\"gf-best\" x1=\"80\" y1=\"12\" x2=\"100\" y2=\"12\"/>"

@@ -10,7 +10,7 @@
 namespace gripfarm::report {
 
 /// Best and mean fitness per generation (like MATLAB's gaplotbestf), log scale when the values
-/// span more than two decades; `threshold` (the verdict's lift_threshold) drawn when > 0.
+/// span more than two decades; `threshold` (the fitness at or below which a design lifts) drawn when > 0.
 std::string fitness_history_svg(const std::vector<HistoryRow>& history, double threshold);
 /// Per gene, the designs simulated in each generation: min-max band and median, normalised to
 /// the gene's bounds (0 = lower, 1 = upper).

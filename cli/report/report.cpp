@@ -20,6 +20,15 @@ std::string report_build_version() { return build_info_text(); }
 
 namespace {
 
+/// The fitness at or below which a design lifts: the thesis kind's lift_threshold; for the
+/// holding kind F_weight / F_hold <= 1 / lift_safety (a design that passed every check).
+double lift_fitness(const Scenario& s) {
+  if (!s.is_gripper()) return 0;
+  if (s.fitness_kind == FitnessKind::kThesis) return s.lift_threshold;
+  return s.lift_safety > 0 ? 1 / s.lift_safety : 0;
+}
+
+
 constexpr const char* kStyle = R"(
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;color:#222;margin:0;background:#f6f7f9}
 main{max-width:1000px;margin:0 auto;padding:16px 24px 48px;background:#fff}
@@ -203,7 +212,7 @@ ReportFiles write_report(const std::string& run_dir) {
   html += "<section id=\"settings\"><h2>Run</h2>" + settings_html(run, best ? &*best : nullptr) +
           "</section>";
   html += "<section id=\"fitness\"><h2>Fitness per generation</h2>" +
-          fitness_history_svg(run.history, s.is_gripper() ? s.lift_threshold : 0) + "</section>";
+          fitness_history_svg(run.history, lift_fitness(s)) + "</section>";
   if (best) {
     html += "<section id=\"gripper\"><h2>The best gripper, to scale</h2>" +
             design_figure_svg(s, best->genes, best->sim, "design") + "</section>";
