@@ -62,18 +62,11 @@ FirstLine peek_first_line(const std::string& path, std::string_view line) {
   const int version = format != j.end() && format->is_number_integer() ? format->get<int>()
                       : j.contains("crc")                                ? -1
                                                                          : 1;
-  if (version == 1) {
-    throw JournalError(path +
-                       ": journal format 1 (written by an older gripfarm without checksums); this "
-                       "gripfarm reads journal format " +
-                       std::to_string(kJournalFormat) +
-                       " only: finish that run with the version that started it");
-  }
-  if (version == 2) {
-    throw JournalError(path +
-                       ": journal format 2 (written by an older gripfarm whose lines are not bound "
-                       "to the run id); this gripfarm reads journal format " +
-                       std::to_string(kJournalFormat) +
+  if (version == 1 || version == 2) {
+    const char* older = version == 1 ? "without checksums" : "whose lines are not bound to the run id";
+    throw JournalError(path + ": journal format " + std::to_string(version) +
+                       " (written by an older gripfarm " + older +
+                       "); this gripfarm reads journal format " + std::to_string(kJournalFormat) +
                        " only: finish that run with the version that started it");
   }
   out.is_start = true;

@@ -24,8 +24,9 @@ bool close(double a, double b, double rel) {
   return std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b));
 }
 
-/// The penalty a check reason carries in `s`; nullopt for reasons that are not fixed penalties.
-std::optional<double> fixed_penalty(const Scenario& s, Reason reason) {
+/// The penalty a check reason carries in `s` (for a graded reason, its base: fitness = base +
+/// grade); nullopt for no_grip, lost and kNone, which have rules of their own.
+std::optional<double> penalty_of(const Scenario& s, Reason reason) {
   const PenaltySpec& p = s.penalties;
   switch (reason) {
     case Reason::kTimeout:
@@ -48,16 +49,6 @@ std::optional<double> fixed_penalty(const Scenario& s, Reason reason) {
       return p.hits_ground;
     case Reason::kUnstable:
       return p.unstable;
-    default:
-      return std::nullopt;
-  }
-}
-
-/// The base penalty of a graded check reason (fitness = base + grade, grade in [0, 1)); nullopt
-/// for other reasons. no_grip has rules of its own (gripper_rule).
-std::optional<double> graded_base(const Scenario& s, Reason reason) {
-  const PenaltySpec& p = s.penalties;
-  switch (reason) {
     case Reason::kTipGap:
       return p.tip_gap;
     case Reason::kStartsInside:
@@ -128,10 +119,10 @@ std::string gripper_rule(const Scenario& s, std::span<const double> genes, const
     }
     return "";
   }
-  if (r.penalised && graded_base(s, r.reason)) {
+  if (r.penalised && graded_reason(r.reason)) {  // no_grip, graded too, was handled above
     if (s.contact.model != ContactModel::kSolid)
       return "reason " + reason_code(r.reason) + " exists in the solid contact model only";
-    const double base = *graded_base(s, r.reason);
+    const double base = *penalty_of(s, r.reason);
     if (!(r.grade >= 0 && r.grade < 1) || !close(r.fitness, base + r.grade, kPlausibilityRelTolerance))
       return "fitness " + num(r.fitness) + " of a " + reason_code(r.reason) +
              " result is not its penalty + grade = " + num(base) + " + " + num(r.grade) +
@@ -140,7 +131,7 @@ std::string gripper_rule(const Scenario& s, std::span<const double> genes, const
     return "";
   }
   if (r.penalised) {
-    const auto penalty = fixed_penalty(s, r.reason);
+    const auto penalty = penalty_of(s, r.reason);
     if (!penalty) return "reason " + reason_code(r.reason) + " is never sent by a worker";
     if (r.fitness != *penalty) {
       return "fitness " + num(r.fitness) + " of a " + reason_code(r.reason) +

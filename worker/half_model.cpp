@@ -124,7 +124,8 @@ void HalfModel::prepare_thesis_contacts(double mu, bool table) {
 }
 
 void HalfModel::prepare_solid_contacts(double mu, bool table) {
-  const std::vector<Vec2> features = object_.world_features();
+  object_.world_features(features_);
+  const std::vector<Vec2>& features = features_;
   for (std::size_t i = 0; i <= chain_->size(); ++i) {
     const Capsule c = capsule(i);
     const std::size_t base = i * sites_per_element_;

@@ -172,7 +172,7 @@ class HalfModel {
   std::size_t tip_samples_{0};
   bool beam_contacts_{false};
   std::size_t sites_per_element_{0};  ///< solid model: 2 ends + one per object feature
-  std::vector<double> fractions_;     ///< scratch: candidate positions along an element
+  std::vector<Vec2> features_;  ///< scratch: the object's features in the world, this step
   struct ActiveContact {
     std::size_t site;
     ContactKind kind;

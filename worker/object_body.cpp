@@ -34,11 +34,9 @@ SurfacePoint ObjectBody::query(const Vec2& p) const {
   return q;
 }
 
-std::vector<Vec2> ObjectBody::world_features() const {
-  std::vector<Vec2> out;
-  out.reserve(shape_.features().size());
+void ObjectBody::world_features(std::vector<Vec2>& out) const {
+  out.clear();
   for (const Vec2& f : shape_.features()) out.push_back(to_world(f));
-  return out;
 }
 
 double ObjectBody::segment_clearance(const Vec2& a, const Vec2& b) const {

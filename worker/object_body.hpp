@@ -24,8 +24,9 @@ class ObjectBody {
 
   /// The contour at the current pose: signed distance and outward normal, world frame.
   SurfacePoint query(const Vec2& p) const;
-  /// The shape's features (ObjectShape::features) at the current pose, world frame.
-  std::vector<Vec2> world_features() const;
+  /// The shape's features (ObjectShape::features) at the current pose, world frame, into `out`
+  /// (reused from step to step: no allocation in the stepping loop).
+  void world_features(std::vector<Vec2>& out) const;
   /// ObjectShape::segment_clearance at the current pose, world frame.
   double segment_clearance(const Vec2& a, const Vec2& b) const;
   const ObjectShape& shape() const { return shape_; }

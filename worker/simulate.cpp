@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <stdexcept>
@@ -70,12 +71,17 @@ double free_fall_mm(const HalfLayout& rest, const Scenario& s, const ObjectShape
 /// Tracks the largest joint strain of a run and where it happened.
 struct StrainTracker {
   StrainReport report;
-  void observe(const GripperScene& scene, const MaterialSpec& m, const char* phase, double t) {
+  /// Reads the scene's largest strain now; a strain above `counted_up_to` is not recorded (the
+  /// pull's steps past the strain limit do not count, pullout.cpp).
+  void observe(const GripperScene& scene, const MaterialSpec& m, const char* phase, double t,
+               double counted_up_to = std::numeric_limits<double>::infinity()) {
     const auto [strain, side] = scene.max_joint_strain(m);
-    if (strain.strain <= report.max_strain) return;
+    if (strain.strain <= report.max_strain || strain.strain > counted_up_to) return;
     report = StrainReport{strain.strain, strain.strain * m.youngs_modulus_pa, phase, side,
                           strain.joint, t};
   }
+  /// The grade of a strain beyond `limit`.
+  double grade(double limit) const { return violation_grade(report.max_strain - limit, limit); }
 };
 
 }  // namespace
@@ -155,9 +161,8 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
                                        violation_grade(remaining_mm, descent_total_mm)));
   };
   auto overstrained_result = [&] {
-    const double over = strain.report.max_strain - s.material.max_strain;
     return ended(graded_penalty_result(Reason::kOverstrained, s.penalties.overstrained,
-                                       violation_grade(over, s.material.max_strain)));
+                                       strain.grade(s.material.max_strain)));
   };
   PhaseTimes wall;
   record("descent");
@@ -233,7 +238,6 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   r.beam_end_right_mm = {right.beam_end_mm.x(), right.beam_end_mm.y()};
   r.object_shift_mm = std::abs(scene.object().displacement().x()) / kMetresPerMm;
   r.object_tilt_deg = std::abs(scene.object().angle()) * 180 / std::numbers::pi;
-  r.strain = strain.report;
 
   auto finish = [&] {
     r.steps = steps;
@@ -283,9 +287,9 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
     traced_phase = phase;
     // The pull's strain limit bounds F_hold (pullout.cpp); a step past it is not counted.
     if (solid) {
-      const auto [now, side] = scene.max_joint_strain(s.material);
-      if (std::string_view(phase) != "pull" || now.strain <= s.material.max_strain)
-        strain.observe(scene, s.material, phase, time_s);
+      const bool pulling = std::string_view(phase) == "pull";
+      strain.observe(scene, s.material, phase, time_s,
+                     pulling ? s.material.max_strain : std::numeric_limits<double>::infinity());
     }
   });
   steps += pull.steps;
@@ -296,11 +300,9 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   if (pull.unstable) return unstable_result();
   r.pullout = pull.report;
   if (pull.overstrained) {
-    r.strain = strain.report;
     r.penalised = true;
     r.reason = Reason::kOverstrained;
-    r.grade = violation_grade(strain.report.max_strain - s.material.max_strain,
-                              s.material.max_strain);
+    r.grade = strain.grade(s.material.max_strain);
     r.fitness = pen.overstrained + r.grade;
     return finish();
   }
