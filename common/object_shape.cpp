@@ -144,6 +144,17 @@ SurfacePoint ObjectShape::query(const Vec2& p) const {
   return polygon_query(std::get<Polygon>(shape_).points, p);
 }
 
+double ObjectShape::bounding_radius(const Vec2& centre) const {
+  // The features are the centres of the contour's arcs (circle, rounded corners) or its
+  // vertices (polygon): the farthest point is a feature plus its arc's radius.
+  double rounding = 0;
+  if (const auto* c = std::get_if<Circle>(&shape_)) rounding = c->radius;
+  if (const auto* b = std::get_if<RoundedBox>(&shape_)) rounding = b->corner_radius;
+  double farthest = 0;
+  for (const Vec2& f : features_) farthest = std::max(farthest, (f - centre).norm());
+  return farthest + rounding;
+}
+
 std::vector<Vec2> ObjectShape::outline(int arc_segments) const {
   std::vector<Vec2> out;
   const int quarter = std::max(arc_segments, 1);

@@ -50,6 +50,9 @@ class ObjectShape {
   /// projections (the distance to each edge is convex along the segment), so they are exact
   /// contact candidates for a capsule (docs/model.md, "Contact").
   const std::vector<Vec2>& features() const { return features_; }
+  /// The radius of the smallest circle about `centre` that holds the whole object: every point
+  /// farther than this from `centre` is outside it by at least the difference.
+  double bounding_radius(const Vec2& centre) const;
 
   /// Where along the segment a -> b the candidates lie: 0 and 1 (the ends) and every feature's
   /// projection strictly inside (0, 1), as fractions of the segment.

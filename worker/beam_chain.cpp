@@ -20,6 +20,28 @@ SoftConstraint spring_damper(double k, double b, double h) {
   return SoftConstraint{h * k / (h * k + b), 1.0 / (h * k + b)};
 }
 
+namespace {
+
+/// A rotation about z as the (w, z) part of its unit quaternion: (cos θ/2, sin θ/2).
+Vec2 planar_rotation(dBodyID b) {
+  if (b == nullptr) return Vec2(1, 0);  // the static world
+  const dReal* q = dBodyGetQuaternion(b);
+  return Vec2(q[0], q[3]);
+}
+
+/// a · conj(b) for two rotations about z: the rotation from b to a.
+Vec2 relative_rotation(const Vec2& a, const Vec2& b) {
+  return Vec2(a.x() * b.x() + a.y() * b.y(), a.y() * b.x() - a.x() * b.y());
+}
+
+/// The angle of a rotation about z, in (−π, π] (q and −q are the same rotation).
+double rotation_angle(Vec2 q) {
+  if (q.x() < 0) q = -q;
+  return 2 * std::atan2(q.y(), q.x());
+}
+
+}  // namespace
+
 BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElement>& elements,
                      const std::vector<double>& stiffness, double damping, double thickness_m,
                      double density_kg_m3)
@@ -43,24 +65,63 @@ BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElemen
     widths_.push_back(e.width_m);
   }
   for (std::size_t i = 0; i < elements.size(); ++i) {
-    dJointID j = dJointCreateHinge(world, nullptr);
-    dJointAttach(j, bodies_[i], i == 0 ? root : bodies_[i - 1]);
-    dJointSetHingeAnchor(j, elements[i].start.x(), elements[i].start.y(), 0);
-    dJointSetHingeAxis(j, 0, 0, 1);  // the rest pose is angle 0
-    joints_.push_back(j);
+    dBodyID parent = i == 0 ? root : bodies_[i - 1];
+    // A ball joint pins the two ends together (3 rows) and a one-axis angular motor about z
+    // carries the spring (1 row): 4 rows a joint where a hinge takes 6 (its two out-of-plane
+    // rotation rows constrain nothing in a planar model, and ODE's dense LCP costs m^3 in the
+    // rows). Nothing pushes out of the plane; project_to_plane removes the round-off.
+    dJointID ball = dJointCreateBall(world, nullptr);
+    dJointAttach(ball, bodies_[i], parent);
+    dJointSetBallAnchor(ball, elements[i].start.x(), elements[i].start.y(), 0);
+    joints_.push_back(ball);
+    dJointID spring = dJointCreateAMotor(world, nullptr);
+    dJointAttach(spring, bodies_[i], parent);
+    dJointSetAMotorMode(spring, dAMotorUser);
+    dJointSetAMotorNumAxes(spring, 1);
+    dJointSetAMotorAxis(spring, 0, 1, 0, 0, 1);  // z of element i (the same in every frame)
+    springs_.push_back(spring);
+    rest_rotation_.push_back(
+        relative_rotation(planar_rotation(bodies_[i]), planar_rotation(parent)));
   }
   dJointSetFeedback(joints_.front(), &root_feedback_);
+  root_ = root;
+  update_spring_angles();
+}
+
+double BeamChain::joint_angle(std::size_t i) const {
+  const Vec2 parent = planar_rotation(i == 0 ? root_ : bodies_[i - 1]);
+  const Vec2 bent = relative_rotation(planar_rotation(bodies_[i]), parent);
+  return rotation_angle(relative_rotation(bent, rest_rotation_[i]));
+}
+
+void BeamChain::update_spring_angles() {
+  for (std::size_t i = 0; i < springs_.size(); ++i)
+    dJointSetAMotorAngle(springs_[i], 0, joint_angle(i));
+}
+
+void BeamChain::project_to_plane() {
+  for (dBodyID b : bodies_) {
+    const dReal* p = dBodyGetPosition(b);
+    dBodySetPosition(b, p[0], p[1], 0);
+    const dReal* v = dBodyGetLinearVel(b);
+    dBodySetLinearVel(b, v[0], v[1], 0);
+    const dReal* w = dBodyGetAngularVel(b);
+    dBodySetAngularVel(b, 0, 0, w[2]);
+    const Vec2 q = planar_rotation(b).normalized();
+    const dQuaternion planar{q.x(), 0, 0, q.y()};
+    dBodySetQuaternion(b, planar);
+  }
 }
 
 void BeamChain::set_time_step(double h) {
-  for (std::size_t i = 0; i < joints_.size(); ++i) {
+  for (std::size_t i = 0; i < springs_.size(); ++i) {
     const SoftConstraint sc = spring_damper(stiffness_[i], damping_, h);
     // lo = hi = 0 keeps the stop row always active with unbounded force: a two-sided spring.
-    dJointSetHingeParam(joints_[i], dParamLoStop, 0);
-    dJointSetHingeParam(joints_[i], dParamHiStop, 0);
-    dJointSetHingeParam(joints_[i], dParamStopERP, sc.erp);
-    dJointSetHingeParam(joints_[i], dParamStopCFM, sc.cfm);
-    dJointSetHingeParam(joints_[i], dParamBounce, 0);
+    dJointSetAMotorParam(springs_[i], dParamLoStop, 0);
+    dJointSetAMotorParam(springs_[i], dParamHiStop, 0);
+    dJointSetAMotorParam(springs_[i], dParamStopERP, sc.erp);
+    dJointSetAMotorParam(springs_[i], dParamStopCFM, sc.cfm);
+    dJointSetAMotorParam(springs_[i], dParamBounce, 0);
   }
 }
 
@@ -75,14 +136,9 @@ Vec2 BeamChain::centre(std::size_t i) const {
   return Vec2(p[0], p[1]);
 }
 
-double BeamChain::angle(std::size_t i) const {
-  const dReal* r = dBodyGetRotation(bodies_[i]);  // row-major 3x4; first column is the body x axis
-  return std::atan2(r[4], r[0]);
-}
+double BeamChain::angle(std::size_t i) const { return rotation_angle(planar_rotation(bodies_[i])); }
 
-double BeamChain::joint_moment(std::size_t i) const {
-  return stiffness_[i] * dJointGetHingeAngle(joints_[i]);
-}
+double BeamChain::joint_moment(std::size_t i) const { return stiffness_[i] * joint_angle(i); }
 
 Vec2 BeamChain::root_force() const { return Vec2(root_feedback_.f1[0], root_feedback_.f1[1]); }
 

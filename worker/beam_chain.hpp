@@ -72,10 +72,20 @@ class BeamChain {
   /// Bending moment (N·m) in the spring of the joint at element i's start: k·θ, θ its angle from
   /// the rest pose (ODE's implicit spring row holds exactly k·θ at equilibrium).
   double joint_moment(std::size_t i) const;
+  /// Joint i's angle from its rest pose, rad (element i against the previous one or the root).
+  double joint_angle(std::size_t i) const;
+
+  /// Before every world step: the springs' motors read their angles from here (user mode).
+  void update_spring_angles();
+  /// After every world step: z, out-of-plane velocities and tilts back to exactly zero.
+  void project_to_plane();
 
  private:
   std::vector<dBodyID> bodies_;
-  std::vector<dJointID> joints_;
+  dBodyID root_{nullptr};
+  std::vector<dJointID> joints_;     ///< ball joints, element i's start to its parent
+  std::vector<dJointID> springs_;    ///< the joints' angular springs (one-axis motors about z)
+  std::vector<Vec2> rest_rotation_;  ///< each joint's rest rotation, (cos θ/2, sin θ/2)
   std::vector<double> lengths_, widths_, stiffness_;
   double damping_{0};
   dJointFeedback root_feedback_{};

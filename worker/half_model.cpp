@@ -102,6 +102,7 @@ std::vector<Capsule> HalfModel::lower_capsules() const {
 void HalfModel::prepare_step(double root_vy, double mu, bool table) {
   mu_ = mu;
   dBodySetLinearVel(root_, 0, root_vy, 0);
+  chain_->update_spring_angles();
   contacts_.clear();
   if (solid_) {
     prepare_solid_contacts(mu, table);
@@ -132,9 +133,14 @@ void HalfModel::prepare_solid_contacts(double mu, bool table) {
     // The ends touch the table and the mirror plane (a straight segment is nearest a line at an
     // end); the ends and the features' projections touch the object.
     const Vec2 ends[2] = {c.a, c.b};
+    // An element farther from the object's bounding circle than any contact reaches cannot
+    // touch it: its object queries (a tenth of a polygon's step) are skipped, nothing else.
+    const bool near_object =
+        object_.segment_clearance_bound(c.a, c.b) - c.radius < object_reach_m();
     for (int k = 0; k < 2; ++k) {
       const Site site{base + k, c.body, c.radius};
-      add_contact(site, ContactKind::kObject, ends[k], object_.query(ends[k]), mu);
+      if (near_object)
+        add_contact(site, ContactKind::kObject, ends[k], object_.query(ends[k]), mu);
       if (table)
         add_contact(site, ContactKind::kTable, ends[k], SurfacePoint{ends[k].y(), Vec2(0, 1)}, 0);
       // The mirror plane: the half's elements meet their mirror images at x = 0 (frictionless:
@@ -146,7 +152,7 @@ void HalfModel::prepare_solid_contacts(double mu, bool table) {
     }
     const Vec2 ab = c.b - c.a;
     const double len2 = ab.squaredNorm();
-    for (std::size_t f = 0; f < features.size(); ++f) {
+    for (std::size_t f = 0; near_object && f < features.size(); ++f) {
       const double t = (features[f] - c.a).dot(ab) / len2;
       if (!(t > 0 && t < 1)) continue;
       const Vec2 p = c.a + t * ab;
@@ -180,6 +186,7 @@ double HalfModel::ActiveContact::normal_force() const {
 }
 
 void HalfModel::after_step(double h) {
+  chain_->project_to_plane();
   std::fill(last_normal_n_.begin(), last_normal_n_.end(), 0.0);
   for (const ActiveContact& ac : contacts_) {
     if (ac.kind == ContactKind::kObject)
@@ -263,7 +270,7 @@ void HalfModel::add_contact(const Site& site, ContactKind kind, const Vec2& p,
                             const SurfacePoint& q, double mu) {
   const double gap = q.distance - site.radius;
   const bool speculative = kind == ContactKind::kObject && speculative_margin_m_ > 0;
-  if (gap >= (speculative ? speculative_margin_m_ : margin_m_)) return;
+  if (gap >= (kind == ContactKind::kObject ? object_reach_m() : margin_m_)) return;
   if (contacts_.size() == contacts_.capacity()) return;  // feedback addresses must stay put
   dContact c{};
   c.surface.mode = dContactSoftERP | dContactSoftCFM;

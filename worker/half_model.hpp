@@ -189,6 +189,10 @@ class HalfModel {
   std::vector<double> last_normal_n_;  ///< per site: object contact's normal force, last step
   double margin_m_{0};
   double speculative_margin_m_{0};
+  /// How far outside the object a site still gets a contact row (speculative in the pull-out).
+  double object_reach_m() const {
+    return speculative_margin_m_ > 0 ? speculative_margin_m_ : margin_m_;
+  }
   double mu_{0};  ///< friction coefficient of the latest step
   double root_half_length_m_{0};
   double tip_radius_m_{0}, contact_k_{0}, contact_b_{0}, h_{0};

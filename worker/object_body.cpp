@@ -18,18 +18,30 @@ ObjectBody::ObjectBody(dWorldID world, const ObjectShape& shape_m)
   const ObjectShape::AreaMoments m = shape_.area_moments();
   centroid_ = m.centroid;
   polar_per_area_ = m.polar_per_area;
+  bounding_radius_ = shape_.bounding_radius(centroid_);
   outline_ = shape_.outline(16);
+}
+
+Eigen::Matrix2d ObjectBody::turn() const {
+  // The in-plane part of the body's rotation matrix (row-major 3x4), read without trigonometry:
+  // every contact query goes through it.
+  const dReal* r = dBodyGetRotation(body_);
+  const double n = std::hypot(r[0], r[4]);
+  const double c = r[0] / n, s = r[4] / n;
+  Eigen::Matrix2d m;
+  m << c, -s, s, c;
+  return m;
 }
 
 Vec2 ObjectBody::to_world(const Vec2& rest) const {
   if (!released_) return rest;
-  return centroid_ + displacement() + Eigen::Rotation2Dd(angle()) * (rest - centroid_);
+  return centroid_ + displacement() + turn() * (rest - centroid_);
 }
 
 SurfacePoint ObjectBody::query(const Vec2& p) const {
   if (!released_) return shape_.query(p);
-  const Eigen::Rotation2Dd turn(angle());
-  SurfacePoint q = shape_.query(centroid_ + turn.inverse() * (p - centroid_ - displacement()));
+  const Eigen::Matrix2d turn = this->turn();
+  SurfacePoint q = shape_.query(centroid_ + turn.transpose() * (p - centroid_ - displacement()));
   q.normal = turn * q.normal;
   return q;
 }
@@ -39,9 +51,17 @@ void ObjectBody::world_features(std::vector<Vec2>& out) const {
   for (const Vec2& f : shape_.features()) out.push_back(to_world(f));
 }
 
+double ObjectBody::segment_clearance_bound(const Vec2& a, const Vec2& b) const {
+  const Vec2 centre = centroid_ + displacement();
+  const Vec2 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((centre - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - centre).norm() - bounding_radius_;
+}
+
 double ObjectBody::segment_clearance(const Vec2& a, const Vec2& b) const {
   if (!released_) return shape_.segment_clearance(a, b);
-  const Eigen::Rotation2Dd back(-angle());
+  const Eigen::Matrix2d back = turn().transpose();
   auto local = [&](const Vec2& p) { return Vec2(centroid_ + back * (p - centroid_ - displacement())); };
   return shape_.segment_clearance(local(a), local(b));
 }

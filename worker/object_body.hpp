@@ -27,6 +27,9 @@ class ObjectBody {
   /// The shape's features (ObjectShape::features) at the current pose, world frame, into `out`
   /// (reused from step to step: no allocation in the stepping loop).
   void world_features(std::vector<Vec2>& out) const;
+  /// A lower bound, cheap to compute, on how far the segment a–b (world frame) is outside the
+  /// object: its distance from the object's bounding circle (0 or less: it may touch).
+  double segment_clearance_bound(const Vec2& a, const Vec2& b) const;
   /// ObjectShape::segment_clearance at the current pose, world frame.
   double segment_clearance(const Vec2& a, const Vec2& b) const;
   const ObjectShape& shape() const { return shape_; }
@@ -72,11 +75,14 @@ class ObjectBody {
  private:
   /// World position of a point given in the rest frame.
   Vec2 to_world(const Vec2& rest) const;
+  /// The released body's rotation in the plane.
+  Eigen::Matrix2d turn() const;
 
   dWorldID world_;
   ObjectShape shape_;
   Vec2 centroid_;
   double polar_per_area_{0};
+  double bounding_radius_{0};  ///< about the centroid, which the body turns about
   std::vector<Vec2> outline_;  ///< rest frame: where the object can touch the table
   dBodyID body_{nullptr};
   dJointID motor_{nullptr};

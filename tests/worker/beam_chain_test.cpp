@@ -38,7 +38,9 @@ double simulated_tip_deflection(int n, double force_n) {
   for (int step = 0; step < 3000; ++step) {
     const Vec2 tip = chain.end(n - 1);
     dBodyAddForceAtPos(chain.body(n - 1), 0, -force_n, 0, tip.x(), tip.y(), 0);
+    chain.update_spring_angles();
     dWorldStep(world.id(), h);
+    chain.project_to_plane();
   }
   return -chain.end(n - 1).y();
 }

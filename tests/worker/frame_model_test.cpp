@@ -123,7 +123,9 @@ std::vector<Vec2> chain_displacements(const HalfLayout& layout, const MaterialSp
     const Vec2 tip = chain.end(last);
     dBodyAddForceAtPos(chain.body(last), load.tip_force.x(), load.tip_force.y(), 0, tip.x(),
                        tip.y(), 0);
+    chain.update_spring_angles();
     dWorldStep(world.id(), h);
+    chain.project_to_plane();
   }
   const std::vector<Vec2> rest = rest_points(layout);
   std::vector<Vec2> delta;
