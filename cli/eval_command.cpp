@@ -264,10 +264,8 @@ int run_eval(const EvalArgs& args) {
     case ChildEnd::kDied: {
       // Scored as a worker scores them: the thesis' timer penalty, or the crash penalty.
       const bool timed_out = end.kind == ChildEnd::kTimedOut;
-      EvalResult r = timed_out ? penalty_result(Reason::kTimeout, scenario.penalties.timeout,
-                                                scenario.lift_threshold)
-                               : penalty_result(Reason::kCrashed, scenario.penalties.crashed,
-                                                scenario.lift_threshold);
+      EvalResult r = timed_out ? penalty_result(Reason::kTimeout, scenario.penalties.timeout)
+                               : penalty_result(Reason::kCrashed, scenario.penalties.crashed);
       r.wall_time_s = end.wall_s;
       std::cerr << "gripfarm: "
                 << (timed_out ? "evaluation exceeded the timeout of " + format_seconds(timeout_s) +

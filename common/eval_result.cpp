@@ -90,19 +90,18 @@ double violation_grade(double violation, double scale) {
 }
 
 EvalResult graded_penalty_result(Reason reason, double penalty, double grade) {
-  EvalResult r = penalty_result(reason, penalty + grade, 0);
-  r.lift = false;
+  EvalResult r = penalty_result(reason, penalty + grade);
   r.grade = grade;
   return r;
 }
 
-EvalResult penalty_result(Reason reason, double fitness, double lift_threshold) {
+EvalResult penalty_result(Reason reason, double fitness) {
   EvalResult r;
   r.penalised = true;
   r.reason = reason;
   r.fitness = fitness;
   r.thesis_fitness = fitness;
-  r.lift = fitness <= lift_threshold;
+  r.lift = false;  // a design that cannot be built or cannot work lifts nothing, whatever kind
   return r;
 }
 

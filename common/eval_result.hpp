@@ -124,8 +124,8 @@ struct EvalResult {
   double wall_time_s{0};
 };
 
-/// A penalised result with no simulation data.
-EvalResult penalty_result(Reason reason, double fitness, double lift_threshold);
+/// A penalised result with no simulation data; it never lifts.
+EvalResult penalty_result(Reason reason, double fitness);
 /// A penalised result of a graded reason: fitness = penalty + grade, grade in [0, 1).
 EvalResult graded_penalty_result(Reason reason, double penalty, double grade);
 /// Maps a violation v >= 0 of a check onto [0, 1): v / (v + scale). Larger violations grade worse.

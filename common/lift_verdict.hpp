@@ -7,9 +7,9 @@
 
 namespace gripfarm {
 
-/// Holding kind: not penalised and F_hold >= lift_safety × F_weight (plain statics; the thesis'
-/// ×16 compensated its own 100× too stiff joints and does not carry over). Thesis kind and the
-/// analytic objectives: fitness <= lift_threshold.
+/// A penalised result never lifts. Otherwise, holding kind: F_hold >= lift_safety × F_weight
+/// (plain statics; the thesis' ×16 compensated its own 100× too stiff joints and does not carry
+/// over); thesis kind and the analytic objectives: fitness <= lift_threshold.
 bool lifts(const Scenario& scenario, const EvalResult& result);
 /// The same rule from a result's figures (a cached result: penalised, F_hold / F_weight, fitness).
 bool lifts(const Scenario& scenario, bool penalised, double safety_factor, double fitness);

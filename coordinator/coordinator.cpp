@@ -1054,7 +1054,7 @@ class Coordinator::Impl {
       }
       EvalResult result = r.result;
       if (crashed) {
-        result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed);
         result.wall_time_s = r.result.wall_time_s;
       }
       finals.emplace_back(job, std::move(result));
@@ -1090,7 +1090,7 @@ class Coordinator::Impl {
         enqueue(*job, /*front=*/true);
       } else {  // bad_job: the evaluation threw; counts like a crash
         log("job " + std::to_string(id) + " rejected by " + w.name + ": " + msg.detail);
-        EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed, scenario_.lift_threshold);
+        EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed);
         ResultsMsg as_result;
         as_result.results.push_back(JobResult{id, crashed});
         on_results(w, as_result);
@@ -1327,7 +1327,7 @@ class Coordinator::Impl {
       return;
     }
     EvalResult result =
-        penalty_result(Reason::kLost, scenario_.penalties.timeout, scenario_.lift_threshold);
+        penalty_result(Reason::kLost, scenario_.penalties.timeout);
     log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
         std::to_string(job.requeues) + " times; scored lost (penalties.timeout " +
         format(result.fitness) + ")");

@@ -92,13 +92,14 @@ std::string simulated_fields(const Scenario& s, std::span<const double> genes,
            num(r.f_hold_n) + " and f_weight_n " + num(r.f_weight_n);
   if (r.lift != lifts(s, r))
     return std::string("lift ") + (r.lift ? "true" : "false") + " contradicts the lift rule " +
-           "(holding kind: f_hold_n >= lift_safety * f_weight_n; thesis kind: fitness <= " +
-           "lift_threshold)";
+           "(never when penalised; holding kind: f_hold_n >= lift_safety * f_weight_n; thesis " +
+           "kind: fitness <= lift_threshold)";
   return "";
 }
 
 std::string gripper_rule(const Scenario& s, std::span<const double> genes, const EvalResult& r) {
   const bool holding = s.fitness_kind == FitnessKind::kHolding;
+  if (r.penalised && r.lift) return "a penalised result with lift true";
   if (r.penalised && r.reason == Reason::kNoGrip) {
     if (!holding)
       return "reason no_grip with fitness.kind thesis (only the holding fitness has it)";
@@ -127,7 +128,6 @@ std::string gripper_rule(const Scenario& s, std::span<const double> genes, const
       return "fitness " + num(r.fitness) + " of a " + reason_code(r.reason) +
              " result is not its penalty + grade = " + num(base) + " + " + num(r.grade) +
              " with grade in [0, 1)";
-    if (r.lift) return "a penalised result with lift true";
     return "";
   }
   if (r.penalised) {

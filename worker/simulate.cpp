@@ -98,9 +98,7 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
   if (const auto failed = precheck(s, genes)) {
     if (graded_reason(failed->reason))
       return graded_penalty_result(failed->reason, failed->penalty, failed->grade);
-    EvalResult r = penalty_result(failed->reason, failed->penalty, s.lift_threshold);
-    r.lift = lifts(s, r);
-    return r;
+    return penalty_result(failed->reason, failed->penalty);
   }
 
   const bool solid = s.contact.model == ContactModel::kSolid;
@@ -151,7 +149,7 @@ EvalResult simulate_gripper(const Scenario& s, const Genes& genes, const TraceSi
     return r;
   };
   auto unstable_result = [&] {
-    return ended(penalty_result(Reason::kUnstable, s.penalties.unstable, s.lift_threshold));
+    return ended(penalty_result(Reason::kUnstable, s.penalties.unstable));
   };
   // The drive's push (N, positive down) must stay within the robot's force limit; the grade
   // ranks designs by how much of the descent was still to go.

@@ -53,7 +53,7 @@ TEST(EvalResult, JsonRoundTripKeepsEveryField) {
 }
 
 TEST(EvalResult, PenaltyNeedsAKnownReasonAndFitnessMustBeFinite) {
-  EvalResult r = penalty_result(Reason::kTimeout, 40, 16);
+  EvalResult r = penalty_result(Reason::kTimeout, 40);
   nlohmann::json j = to_json(r);
   EXPECT_EQ(j["reason"], "timeout");
   EXPECT_EQ(eval_result_from_json(j).reason, Reason::kTimeout);

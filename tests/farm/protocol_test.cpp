@@ -73,7 +73,7 @@ TEST(Protocol, GenesRoundTripBitForBit) {
 }
 
 TEST(Protocol, ResultsRoundTripIncludingPenaltiesAndDiagnostics) {
-  EvalResult timeout = penalty_result(Reason::kTimeout, 40, 16);
+  EvalResult timeout = penalty_result(Reason::kTimeout, 40);
   timeout.wall_time_s = 1.5;
   EvalResult simulated = ok_result(3.25);
   simulated.simulated = true;

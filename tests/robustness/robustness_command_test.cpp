@@ -83,24 +83,35 @@ class Robustness : public ::testing::Test {
     const Scenario s = load_scenario(kCylinder, kQuick);
     const auto corners = corners_of(*s.example_genes, RobustnessSpec{}.deviations);
     corner_fitness_.resize(corners.size());
+    corner_penalised_.resize(corners.size());
     auto half = [&](std::size_t from, std::size_t to) {
-      for (std::size_t k = from; k < to; ++k)
-        corner_fitness_[k] = simulate_gripper(s, corners[k]).fitness;
+      for (std::size_t k = from; k < to; ++k) {
+        const EvalResult r = simulate_gripper(s, corners[k]);
+        corner_fitness_[k] = r.fitness;
+        corner_penalised_[k] = r.penalised;
+      }
     };
     auto other = std::async(std::launch::async, half, 0, 128);
     half(128, 256);
     other.get();
-    // A lift threshold between two neighbouring corner fitnesses near the median, with a gap,
-    // so some corners fail and some lift, none of them at the threshold.
-    std::vector<double> sorted = corner_fitness_;
+    // A lift threshold between two neighbouring fitnesses of the corners that are not
+    // penalised (a penalised design never lifts), near their median, with a gap, so some
+    // corners fail and some lift, none of them at the threshold.
+    std::vector<double> sorted;
+    for (std::size_t k = 0; k < corners.size(); ++k)
+      if (!corner_penalised_[k]) sorted.push_back(corner_fitness_[k]);
     std::sort(sorted.begin(), sorted.end());
-    std::size_t best = 0;
-    for (std::size_t m = 64; m < 192; ++m) {
-      if (sorted[m] - sorted[m - 1] > sorted[best] - (best > 0 ? sorted[best - 1] : sorted[best]))
-        best = m;
+    ASSERT_GE(sorted.size(), 8u) << "too few corners simulate without a penalty";
+    std::size_t best = sorted.size() / 4;
+    for (std::size_t m = best + 1; m < 3 * sorted.size() / 4; ++m) {
+      if (sorted[m] - sorted[m - 1] > sorted[best] - sorted[best - 1]) best = m;
     }
     threshold_ = (sorted[best - 1] + sorted[best]) / 2;
     expected_lifting_ = static_cast<int>(best);
+  }
+  /// The documented verdict of the thesis kind: not penalised and fitness <= lift_threshold.
+  static bool corner_lifts(std::size_t k) {
+    return !corner_penalised_[k] && corner_fitness_[k] <= threshold_;
   }
   static std::string threshold_text() {
     char buf[40];
@@ -121,7 +132,7 @@ class Robustness : public ::testing::Test {
       EXPECT_EQ(d["kind"], "corner");
       EXPECT_EQ(d["index"], k);
       EXPECT_EQ(d["fitness"].get<double>(), corner_fitness_[k]) << "corner " << k;
-      EXPECT_EQ(d["lift"].get<bool>(), corner_fitness_[k] <= threshold_) << "corner " << k;
+      EXPECT_EQ(d["lift"].get<bool>(), corner_lifts(k)) << "corner " << k;
     }
     const double worst = *std::max_element(corner_fitness_.begin(), corner_fitness_.end());
     EXPECT_EQ(r["worst"]["fitness"].get<double>(), worst);
@@ -137,6 +148,7 @@ class Robustness : public ::testing::Test {
   TempDir dir_;
   static inline double nominal_fitness_{0};
   static inline std::vector<double> corner_fitness_;
+  static inline std::vector<bool> corner_penalised_;
   static inline double threshold_{0};
   static inline int expected_lifting_{0};
 };

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "common/objectives.hpp"
+#include "common/lift_verdict.hpp"
 #include "coordinator/plausibility.hpp"
 #include "worker/evaluate.hpp"
 
@@ -76,7 +77,7 @@ TEST_F(GripperPlausibility, TheTestersForgeriesAreCaught) {
   EvalResult negative = *ok_;
   negative.fitness = -1e300;
   EXPECT_NE(check(negative), "");
-  EvalResult bare = penalty_result(Reason::kNone, 0.05, 16);  // an ok without diagnostics
+  EvalResult bare = penalty_result(Reason::kNone, 0.05);  // an ok without diagnostics
   bare.penalised = false;
   EXPECT_NE(check(bare).find("must carry its simulation diagnostics"), std::string::npos);
   EvalResult nan = *ok_;
@@ -126,16 +127,35 @@ TEST_F(GripperPlausibility, APenaltyCarriesExactlyTheScenarioPenaltyForItsReason
         {Reason::kUnstable, cylinder_->penalties.unstable},
         {Reason::kTimeout, cylinder_->penalties.timeout},
         {Reason::kCrashed, cylinder_->penalties.crashed}}) {
-    const EvalResult exact = penalty_result(reason, value, cylinder_->lift_threshold);
+    const EvalResult exact = penalty_result(reason, value);
     EXPECT_EQ(check(exact), "") << reason_code(reason);
-    EXPECT_NE(check(penalty_result(reason, std::nextafter(value, 0.0), 16)), "")
+    EXPECT_NE(check(penalty_result(reason, std::nextafter(value, 0.0))), "")
         << reason_code(reason);
-    EXPECT_NE(check(penalty_result(reason, std::nextafter(value, 1e9), 16)), "")
+    EXPECT_NE(check(penalty_result(reason, std::nextafter(value, 1e9))), "")
         << reason_code(reason);
   }
-  EXPECT_NE(check(penalty_result(Reason::kLost, cylinder_->penalties.timeout, 16)).find("lost"),
+  EXPECT_NE(check(penalty_result(Reason::kLost, cylinder_->penalties.timeout)).find("lost"),
             std::string::npos)
       << "lost is the coordinator's";
+}
+
+// A penalised design lifts nothing, whatever lift_threshold a user sets (docs/model.md, "The
+// lift verdict"): the simulator never says so, and the coordinator refuses a result that does.
+TEST_F(GripperPlausibility, APenalisedResultNeverLiftsEvenUnderAThresholdAboveItsFitness) {
+  Scenario thesis = *cylinder_;
+  thesis.fitness_kind = FitnessKind::kThesis;
+  const double penalty = thesis.penalties.upper_edge_hit;
+  thesis.lift_threshold = penalty;  // an unpenalised fitness this high would lift (f <= threshold)
+  EvalResult penalised = penalty_result(Reason::kUpperEdgeHit, penalty);
+  EXPECT_FALSE(penalised.lift);
+  EXPECT_FALSE(lifts(thesis, penalised));
+  EXPECT_FALSE(lifts(thesis, true, 0.0, penalty));
+  EXPECT_TRUE(lifts(thesis, false, 0.0, penalty)) << "the same fitness, not penalised, lifts";
+  EXPECT_FALSE(lifts(thesis, false, 0.0, std::nextafter(penalty, 1e9)));
+  EXPECT_EQ(implausibility(thesis, example_genes(thesis), penalised), "");
+  penalised.lift = true;
+  EXPECT_EQ(implausibility(thesis, example_genes(thesis), penalised),
+            "a penalised result with lift true");
 }
 
 TEST_F(GripperPlausibility, NoGripIsThePenaltyPlusItsGrade) {
@@ -196,10 +216,10 @@ TEST(AnalyticPlausibility, OnlyTimeoutsAndCrashesArePenalties) {
   Scenario s = parse_scenario(
       {{"objective", "synthetic"}, {"dimension", 2}, {"synthetic", {{"function", "rastrigin"}}}});
   const std::vector<double> genes{0.1, 0.2};
-  EXPECT_EQ(implausibility(s, genes, penalty_result(Reason::kTimeout, 40, 16)), "");
-  EXPECT_EQ(implausibility(s, genes, penalty_result(Reason::kCrashed, 40, 16)), "");
-  EXPECT_NE(implausibility(s, genes, penalty_result(Reason::kTimeout, 39.999, 16)), "");
-  EXPECT_NE(implausibility(s, genes, penalty_result(Reason::kNoGrip, 60, 16)), "");
+  EXPECT_EQ(implausibility(s, genes, penalty_result(Reason::kTimeout, 40)), "");
+  EXPECT_EQ(implausibility(s, genes, penalty_result(Reason::kCrashed, 40)), "");
+  EXPECT_NE(implausibility(s, genes, penalty_result(Reason::kTimeout, 39.999)), "");
+  EXPECT_NE(implausibility(s, genes, penalty_result(Reason::kNoGrip, 60)), "");
   EvalResult ok;
   ok.penalised = false;
   ok.reason = Reason::kNone;

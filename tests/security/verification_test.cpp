@@ -49,10 +49,10 @@ TEST(Verification, AnswersAreComparedBitForBit) {
   EvalResult hold = ok(0.25);
   hold.f_hold_n = 1.0;
   EXPECT_FALSE(same_answer(ok(0.25), hold));
-  EXPECT_FALSE(same_answer(ok(40), penalty_result(Reason::kTipCrossing, 40, 16)));
-  EXPECT_FALSE(comparable(penalty_result(Reason::kTimeout, 40, 16)));
-  EXPECT_FALSE(comparable(penalty_result(Reason::kCrashed, 40, 16)));
-  EXPECT_TRUE(comparable(penalty_result(Reason::kNoContact, 350, 16)));
+  EXPECT_FALSE(same_answer(ok(40), penalty_result(Reason::kTipCrossing, 40)));
+  EXPECT_FALSE(comparable(penalty_result(Reason::kTimeout, 40)));
+  EXPECT_FALSE(comparable(penalty_result(Reason::kCrashed, 40)));
+  EXPECT_TRUE(comparable(penalty_result(Reason::kNoContact, 350)));
 }
 
 TEST(Verification, TwoAgreeingAnswersSettleADesignAndADisagreementNeedsAThird) {
@@ -61,7 +61,7 @@ TEST(Verification, TwoAgreeingAnswersSettleADesignAndADisagreementNeedsAThird) {
   EXPECT_EQ(decide(agree).accepted, 0u);
   const std::vector<EvalResult> differ{ok(1.5), ok(1.25)};
   EXPECT_EQ(decide(differ).verdict, Verdict::kNeedAnother);
-  const std::vector<EvalResult> inconclusive{ok(1.5), penalty_result(Reason::kTimeout, 40, 16)};
+  const std::vector<EvalResult> inconclusive{ok(1.5), penalty_result(Reason::kTimeout, 40)};
   EXPECT_EQ(decide(inconclusive).verdict, Verdict::kAccept) << "a timeout proves nothing";
   EXPECT_EQ(decide(std::vector<EvalResult>{ok(1.5)}).verdict, Verdict::kNeedAnother);
 }
@@ -78,7 +78,7 @@ TEST(Verification, TheThirdAnswerDecidesWhoLied) {
   EXPECT_EQ(all_differ.accepted, 2u);
   EXPECT_EQ(all_differ.liars, (std::vector<std::size_t>{0, 1}));
   const auto timed_out =
-      decide(std::vector<EvalResult>{ok(1.0), ok(2.0), penalty_result(Reason::kTimeout, 40, 16)});
+      decide(std::vector<EvalResult>{ok(1.0), ok(2.0), penalty_result(Reason::kTimeout, 40)});
   EXPECT_EQ(timed_out.verdict, Verdict::kNeedAnother);
 }
 

@@ -369,7 +369,7 @@ class Worker {
     const double fitness = k == nullptr                 ? 40.0
                            : reason == Reason::kTimeout ? k->scenario.penalties.timeout
                                                         : k->scenario.penalties.crashed;
-    EvalResult r = penalty_result(reason, fitness, k == nullptr ? 0.0 : k->scenario.lift_threshold);
+    EvalResult r = penalty_result(reason, fitness);
     r.wall_time_s = wall_s;
     outgoing_.push_back(JobResult{t.job_id, r});
   }
