@@ -273,7 +273,7 @@ TEST(ProtocolVersion, MessagesCarryVersion3AndReportIt) {
                                  WelcomeMsg{"r", 100, 3, 4096},
                                  HeartbeatMsg{},
                                  JobsMsg{"r", "h", std::nullopt, {{1, {0.5}}}},
-                                 ResultsMsg{{{1, ok_result(1.5)}}},
+                                 ResultsMsg{{{1, ok_result(1.5)}}, ""},
                                  RejectMsg{{1}, "bad_job", "d"},
                                  ByeMsg{},
                                  ReconnectMsg{},
@@ -297,7 +297,7 @@ TEST(ProtocolVersion, Version1MessagesAreReadAndWrittenForVersion1Peers) {
                                  HeartbeatMsg{},
                                  JobsMsg{"r", "h", nlohmann::json{{"a", 1}}, {{1, {0.5}}}},
                                  JobsMsg{"r", "h", std::nullopt, {{2, {0.25, -1.0}}}},  // fast path
-                                 ResultsMsg{{{1, ok_result(1.5)}}},                     // fast path
+                                 ResultsMsg{{{1, ok_result(1.5)}}, ""},                 // fast path
                                  RejectMsg{{1}, "bad_job", "d"},
                                  ByeMsg{},
                                  ReconnectMsg{}};

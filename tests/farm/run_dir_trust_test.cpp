@@ -233,8 +233,11 @@ TEST(FarmForeignResults, ResultsNamingAnotherRunAreRefusedAndTheWorkerAskedToSay
        !journal_has_result() && std::chrono::steady_clock::now() < until;)
     (void)fake.receive(50ms);
   EXPECT_TRUE(journal_has_result()) << coordinator.all_output();
-  for (const auto& j : read_journal_lines(dir.path("run/journal.jsonl")))
-    if (j.at("type") == "result") EXPECT_EQ(j.at("worker"), "foreign-host:4242");
+  for (const auto& j : read_journal_lines(dir.path("run/journal.jsonl"))) {
+    if (j.at("type") == "result") {
+      EXPECT_EQ(j.at("worker"), "foreign-host:4242");
+    }
+  }
 }
 
 }  // namespace
