@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 18> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 19> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -27,6 +27,7 @@ constexpr std::array<std::pair<Reason, const char*>, 18> kReasonCodes{{
     {Reason::kPushLimit, "push_limit"},
     {Reason::kOverstrained, "overstrained"},
     {Reason::kObjectPushed, "object_pushed"},
+    {Reason::kNotRobust, "not_robust"},
 }};
 
 nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }
@@ -76,6 +77,7 @@ bool graded_reason(Reason reason) {
     case Reason::kOverstrained:
     case Reason::kObjectPushed:
     case Reason::kNoGrip:
+    case Reason::kNotRobust:
       return true;
     default:
       return false;

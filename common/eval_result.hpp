@@ -32,9 +32,10 @@ enum class Reason {
   kPushLimit,     ///< the robot would have to push harder than environment.max_push_n
   kOverstrained,  ///< a joint bent beyond material.max_strain while placing or lifting
   kObjectPushed,  ///< the gripper pushed the object away or tipped it over
+  kNotRobust,     ///< robust objective: too few of a design's variants hold (coordinator only)
 };
 /// The last Reason (for range checks of stored codes).
-inline constexpr Reason kLastReason = Reason::kObjectPushed;
+inline constexpr Reason kLastReason = Reason::kNotRobust;
 
 /// True for the reasons whose fitness is the penalty plus a grade in [0, 1) (`EvalResult::grade`).
 bool graded_reason(Reason reason);

@@ -133,7 +133,20 @@ ObjectShape ObjectShape::from_spec(const ObjectSpec& spec, double scale) {
       break;
     }
   }
+  if (spec.offset_mm != 0) s.shift_x(spec.offset_mm * scale);
   return s;
+}
+
+void ObjectShape::shift_x(double dx) {
+  const Vec2 d(dx, 0);
+  if (auto* c = std::get_if<Circle>(&shape_)) c->centre += d;
+  if (auto* b = std::get_if<RoundedBox>(&shape_)) b->centre += d;
+  if (auto* p = std::get_if<Polygon>(&shape_)) {
+    for (Vec2& q : p->points) q += d;
+  }
+  for (Vec2& f : features_) f += d;
+  half_width_ += std::abs(dx);  // its extent either side of the gripper's axis
+  symmetric_ = false;
 }
 
 SurfacePoint ObjectShape::query(const Vec2& p) const {

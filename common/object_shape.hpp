@@ -68,6 +68,9 @@ class ObjectShape {
   double vertical_clearance(const Vec2& p, double radius, double limit) const;
 
  private:
+  /// Moves the whole contour by dx along x (object.offset_mm).
+  void shift_x(double dx);
+
   struct Circle {
     Vec2 centre;
     double radius;

@@ -48,6 +48,16 @@ constexpr KeyRange kKeyRanges[] = {
     {"object.width_mm", {1, 1000, "mm"}},
     {"object.edge_radius_mm", {0, 250, "mm"}},
     {"object.points_mm", {-500, 500, "mm"}},
+    {"object.offset_mm", {-100, 100, "mm"}},
+    {"penalties.not_robust", {0, 1e6, ""}},
+    {"robust.variants", {0, 4096, ""}},
+    {"robust.quantile", {0, 0.5, ""}},
+    {"robust.build_scale", {0, 2, ""}},
+    {"robust.offset_mm", {0, 50, "mm"}},
+    {"robust.size_pct", {0, 50, "%"}},
+    {"robust.mass_pct", {0, 90, "%"}},
+    {"robust.mu_pct", {0, 90, "%"}},
+    {"robust.youngs_pct", {0, 90, "%"}},
     {"environment.pos_ground_mm", {1, 2000, "mm"}},
     {"environment.descent_mm", {0.1, 1990, "mm"}},
     {"environment.speed_mm_s", {0.01, 1000, "mm/s"}},
@@ -248,6 +258,7 @@ ObjectSpec read_object(ConfigReader& r) {
       o.points_mm = read_polygon(r);
       break;
   }
+  o.offset_mm = ranged(r, "offset_mm", 0.0);
   r.reject_unknown();
   return o;
 }
@@ -284,6 +295,7 @@ PenaltySpec default_penalties(ObjectType type) {
     p.no_contact = 50;
     p.hits_ground = 70;
     p.no_grip = 45;
+    p.not_robust = 45;
     p.low_enough_depth_mm = 6;
   }
   return p;
@@ -308,6 +320,7 @@ PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
   p.push_limit = ranged(r, "push_limit", p.push_limit);
   p.overstrained = ranged(r, "overstrained", p.overstrained);
   p.object_pushed = ranged(r, "object_pushed", p.object_pushed);
+  p.not_robust = ranged(r, "not_robust", p.not_robust);
   p.object_shift_mm = ranged(r, "object_shift_mm", p.object_shift_mm);
   p.object_tilt_deg = ranged(r, "object_tilt_deg", p.object_tilt_deg);
   r.reject_unknown();
@@ -549,6 +562,23 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
       s.robustness.seed = static_cast<std::uint64_t>(
           rob.integer("seed", 1, 0, std::numeric_limits<long long>::max()));
       rob.reject_unknown();
+    }
+    {
+      auto rb = r.child("robust");
+      RobustSpec& spec = s.robust;
+      spec.variants = ranged_int(rb, "variants", spec.variants);
+      spec.quantile = ranged(rb, "quantile", spec.quantile);
+      spec.build_scale = ranged(rb, "build_scale", spec.build_scale);
+      spec.offset_mm = ranged(rb, "offset_mm", spec.offset_mm);
+      spec.size_pct = ranged(rb, "size_pct", spec.size_pct);
+      spec.mass_pct = ranged(rb, "mass_pct", spec.mass_pct);
+      spec.mu_pct = ranged(rb, "mu_pct", spec.mu_pct);
+      spec.youngs_pct = ranged(rb, "youngs_pct", spec.youngs_pct);
+      spec.seed = static_cast<std::uint64_t>(
+          rb.integer("seed", 0, 0, std::numeric_limits<long long>::max()));
+      if (spec.enabled() && s.fitness_kind != FitnessKind::kHolding)
+        rb.fail("variants", "the robust objective scores F_hold: it needs fitness.kind holding");
+      rb.reject_unknown();
     }
     if (r.has("example_genes")) {
       try {

@@ -36,6 +36,9 @@ struct ObjectSpec {
   double width_mm{28};                           ///< box
   double edge_radius_mm{3};                      ///< box
   std::vector<std::array<double, 2>> points_mm;  ///< polygon: closed contour, any orientation
+  /// Where the object stands: its contour shifted by this along x, away from the gripper's axis
+  /// (a placement error; the robust objective draws it). Not mirror-symmetric unless 0.
+  double offset_mm{0};
 };
 
 struct EnvironmentSpec {
@@ -151,6 +154,7 @@ struct PenaltySpec {
   double push_limit{65};      ///< the robot would need more than environment.max_push_n
   double overstrained{66};    ///< a joint bent beyond material.max_strain before the pull
   double object_pushed{75};   ///< the gripper pushed the object away or tipped it over
+  double not_robust{60};      ///< robust objective: too few variants hold (docs/robust.md)
   double object_shift_mm{5};  ///< object_pushed: largest sideways shift of the object
   double object_tilt_deg{10};  ///< object_pushed: largest rotation of the object
 };
@@ -203,6 +207,25 @@ struct RobustnessSpec {
   std::uint64_t seed{1};  ///< of the samples inside the box
 };
 
+/// The first-try objective (docs/robust.md): every design is simulated on `variants` variants
+/// of the build, the placement, the object and the glue, drawn once per run from `seed` (common
+/// random numbers: the same variants for every design), and scored by a low quantile of their
+/// safety factors. Each variant is a job of its own. Off (nominal objective) with variants 0.
+struct RobustSpec {
+  int variants{0};
+  /// The score is the safety factor that all but this share of the variants reach.
+  double quantile{0.1};
+  /// Build error of gene i: uniform within ± build_scale × robustness.relative_pct[i] % of it.
+  double build_scale{1};
+  double offset_mm{1};     ///< placement: the object stands uniform within ± this off the axis
+  double size_pct{5};      ///< object size (radius, width, height, polygon) ± this %
+  double mass_pct{10};     ///< object mass ± this %
+  double mu_pct{20};       ///< glue–object friction ± this %
+  double youngs_pct{20};   ///< the glue's Young's modulus ± this % (it depends on temperature)
+  std::uint64_t seed{0};   ///< of the variants; 0: the scenario's seed
+  bool enabled() const { return variants > 0; }
+};
+
 struct Scenario {
   std::string name{"unnamed"};
   std::string objective{"gripper"};  ///< gripper | sphere | rastrigin | rosenbrock | synthetic
@@ -226,6 +249,7 @@ struct Scenario {
   std::uint64_t seed{1};
   std::optional<Genes> example_genes;
   RobustnessSpec robustness;  ///< gripper only
+  RobustSpec robust;          ///< gripper only
   FaultSpec fault;
   SyntheticSpec synthetic;
 

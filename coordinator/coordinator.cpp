@@ -1,7 +1,5 @@
 #include "coordinator/coordinator.hpp"
 
-#include "common/lift_verdict.hpp"
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <unordered_map>
@@ -20,6 +19,8 @@
 
 #include <zmq.hpp>
 
+#include "common/lift_verdict.hpp"
+#include "common/robust_objective.hpp"
 #include "coordinator/checkpoint.hpp"
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
@@ -533,37 +534,157 @@ class Coordinator::Impl {
   }
 
   void submit(Individual ind) {
-    GeneKey key = gene_key(ind.genes);
+    if (robust()) {
+      submit_robust_design(std::move(ind));
+    } else {
+      submit_job(std::move(ind.genes), ind.id);
+    }
+  }
+
+  /// A job for `genes` (a design, or one variant of it), answered to `waiter` (an optimiser
+  /// individual or a robust design's variant slot): at once from the cache, by a job already
+  /// under way for the same genes, or by a new job.
+  void submit_job(GeneVector genes, std::uint64_t waiter) {
+    GeneKey key = gene_key(genes);
     if (const CachedResult* hit = cache_.find(key)) {
-      tell(ind.id, *hit);
+      tell(waiter, *hit);
       return;
     }
     if (const auto active = active_by_key_.find(key); active != active_by_key_.end()) {
-      waiting_[active->second].push_back(ind.id);
+      waiting_[active->second].push_back(waiter);
       return;
     }
     JobState job;
     job.id = next_job_id_++;
-    job.genes_json = genes_to_json_text(ind.genes);
-    job.genes = std::move(ind.genes);
+    job.genes_json = genes_to_json_text(genes);
+    job.genes = std::move(genes);
     if (const auto c = replay_crashes_.find(key); c != replay_crashes_.end()) {
       job.crash_attempts = c->second;  // the crash limit survives a resume
       job.dispatches = c->second;
     }
     job.key = key;
     active_by_key_.emplace(std::move(key), job.id);
-    waiting_[job.id].push_back(ind.id);
+    waiting_[job.id].push_back(waiter);
     const std::uint64_t id = job.id;
     jobs_.emplace(id, std::move(job));
     enqueue(jobs_.at(id), /*front=*/false);
   }
 
-  void tell(std::uint64_t individual, const CachedResult& result) {
-    optimizer_->tell(individual, result.fitness);
-    ++told_;
+  void tell(std::uint64_t waiter, const CachedResult& result) {
     if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
     if (result.penalised && result.reason == Reason::kCrashed) ++crashes_;
     if (result.penalised && result.reason == Reason::kLost) ++lost_;
+    if (waiter & kVariantWaiter) {
+      on_variant_result(waiter, result);
+      return;
+    }
+    optimizer_->tell(waiter, result.fitness);
+    ++told_;
+  }
+
+  // ---- the robust objective: a design is `robust.variants` jobs (docs/robust.md) ----------
+
+  bool robust() const { return scenario_.is_gripper() && scenario_.robust.enabled(); }
+
+  /// A waiter id for variant k of robust design d: the top bit marks it (individual ids are
+  /// counted from 0 and never reach it), then d, then k (variants <= 4096 fit 12 bits).
+  static constexpr std::uint64_t kVariantWaiter = std::uint64_t{1} << 63;
+  static constexpr int kVariantBits = 12;
+
+  struct RobustDesign {
+    GeneKey key;
+    std::vector<std::uint64_t> individuals;  ///< optimiser individuals told its score
+    std::vector<VariantOutcome> outcomes;
+    std::vector<bool> answered;
+    int missing{0};
+  };
+
+  void submit_robust_design(Individual ind) {
+    GeneKey key = gene_key(ind.genes);
+    if (const CachedResult* hit = cache_.find(key)) {  // its score, once every variant was in
+      tell(ind.id, *hit);
+      return;
+    }
+    if (const auto pending = robust_by_key_.find(key); pending != robust_by_key_.end()) {
+      robust_designs_.at(pending->second).individuals.push_back(ind.id);
+      return;
+    }
+    const int variants = scenario_.robust.variants;
+    const std::uint64_t d = next_robust_design_++;
+    RobustDesign design;
+    design.key = key;
+    design.individuals.push_back(ind.id);
+    design.outcomes.resize(static_cast<std::size_t>(variants));
+    design.answered.assign(static_cast<std::size_t>(variants), false);
+    design.missing = variants;
+    robust_by_key_.emplace(std::move(key), d);
+    robust_designs_.emplace(d, std::move(design));
+    // Variant jobs answered from the cache (a resume) can complete the design inside this loop.
+    for (int k = 0; k < variants; ++k) {
+      submit_job(variant_job_inputs(ind.genes, k),
+                 kVariantWaiter | (d << kVariantBits) | static_cast<std::uint64_t>(k));
+    }
+  }
+
+  void on_variant_result(std::uint64_t waiter, const CachedResult& result) {
+    const std::uint64_t d = (waiter & ~kVariantWaiter) >> kVariantBits;
+    const auto k = static_cast<std::size_t>(waiter & ((std::uint64_t{1} << kVariantBits) - 1));
+    const auto it = robust_designs_.find(d);
+    if (it == robust_designs_.end() || it->second.answered[k]) return;  // answered once only
+    RobustDesign& design = it->second;
+    design.answered[k] = true;
+    // The variant's own scenario has the nominal lift_safety: the holding kind's rule applies.
+    design.outcomes[k] = VariantOutcome{
+        result.penalised ? 0.0 : result.safety_factor,
+        lifts(scenario_, result.penalised, result.safety_factor, result.fitness), result.fitness};
+    if (--design.missing > 0) return;
+    const RobustScore score = robust_score(scenario_, design.outcomes);
+    const CachedResult cached = CachedResult::of(score.result);
+    cache_.insert(design.key, cached);
+    const std::vector<std::uint64_t> individuals = std::move(design.individuals);
+    robust_by_key_.erase(design.key);
+    robust_designs_.erase(it);
+    for (std::uint64_t individual : individuals) tell(individual, cached);
+  }
+
+  /// What each variant of `design` gave, from the cache (nullopt if one is missing).
+  std::optional<std::vector<VariantOutcome>> cached_variant_outcomes(const GeneVector& design) const {
+    std::vector<VariantOutcome> outcomes;
+    for (int k = 0; k < scenario_.robust.variants; ++k) {
+      const CachedResult* hit = cache_.find(gene_key(variant_job_inputs(design, k)));
+      if (hit == nullptr) return std::nullopt;
+      outcomes.push_back(VariantOutcome{
+          hit->penalised ? 0.0 : hit->safety_factor,
+          lifts(scenario_, hit->penalised, hit->safety_factor, hit->fitness), hit->fitness});
+    }
+    return outcomes;
+  }
+
+  /// result.json's account of the best design's variants (docs/robust.md).
+  nlohmann::json robust_document(const GeneVector& best) const {
+    const RobustSpec& spec = scenario_.robust;
+    nlohmann::json doc{{"variants", spec.variants},
+                       {"quantile", spec.quantile},
+                       {"seed", spec.seed != 0 ? spec.seed : scenario_.seed}};
+    const auto outcomes = cached_variant_outcomes(best);
+    if (!outcomes) return doc;
+    const RobustScore score = robust_score(scenario_, *outcomes);
+    nlohmann::json factors = nlohmann::json::array();
+    for (const VariantOutcome& o : *outcomes) factors.push_back(o.safety_factor);
+    doc["safety_factor_quantile"] = score.quantile_safety_factor;
+    doc["lifting"] = score.lift.lifting;
+    doc["p_lift"] = score.lift.share;
+    doc["p_lift_95"] = {score.lift.low, score.lift.high};
+    doc["safety_factors"] = std::move(factors);
+    return doc;
+  }
+
+  /// The plausibility rule of a job's answer; a variant job's against its variant's scenario.
+  std::string implausibility_of(const JobState& job, const EvalResult& r) const {
+    if (!robust()) return implausibility(scenario_, job.genes, r);
+    const VariantCase c = variant_case(scenario_, job.genes);
+    const auto genes = c.genes.to_array();
+    return implausibility(c.scenario, genes, r);
   }
 
   void write_new_generations() {
@@ -627,6 +748,7 @@ class Coordinator::Impl {
         doc["holds_2d"] = r.holds_2d;
         doc["thesis_fitness"] = r.thesis_fitness;
       }
+      if (robust()) doc["robust"] = robust_document(best);
     }
     return doc;
   }
@@ -1036,7 +1158,7 @@ class Coordinator::Impl {
         continue;
       }
       job->answered_in_message = message_serial_;
-      if (std::string problem = implausibility(scenario_, job->genes, r.result); !problem.empty()) {
+      if (std::string problem = implausibility_of(*job, r.result); !problem.empty()) {
         // Nothing of this message counts; the worker goes, its jobs go to others.
         drop_forger(w.identity, w.name, w.key, job->id, r.result.fitness, problem);
         return;
@@ -1475,7 +1597,10 @@ class Coordinator::Impl {
   std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
   std::unordered_map<std::uint64_t, JobState> jobs_;
   std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;
-  std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> individuals
+  std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> waiters
+  std::unordered_map<std::uint64_t, RobustDesign> robust_designs_;  ///< designs awaiting variants
+  std::map<GeneKey, std::uint64_t> robust_by_key_;
+  std::uint64_t next_robust_design_{0};
   std::deque<std::uint64_t> queue_;
   std::vector<std::uint64_t> finished_jobs_;  ///< finished since the loop's last turn
   std::deque<std::uint64_t> recently_finished_;

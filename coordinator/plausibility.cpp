@@ -216,6 +216,9 @@ std::string implausibility(const Scenario& s, std::span<const double> genes, con
            reason_code(r.reason) + "\"";
   if (r.penalised && r.reason == Reason::kLost)
     return "reason lost is the coordinator's, never a worker's";
+  if (r.penalised && r.reason == Reason::kNotRobust)
+    return "reason not_robust is the coordinator's (a design's score over its variants), never a "
+           "worker's";
   return s.is_gripper() ? gripper_rule(s, genes, r) : analytic_rule(s, genes, r);
 }
 

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "common/objectives.hpp"
+#include "common/robust_objective.hpp"
 #include "worker/simulate.hpp"
 
 namespace gripfarm {
@@ -59,6 +60,19 @@ EvalResult analytic_result(double fitness, double lift_threshold) {
 }  // namespace
 
 EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes) {
+  const bool robust = scenario.is_gripper() && scenario.robust.enabled();
+  if (robust) {
+    // A variant job: the design's genes, then the variant's index (common/robust_objective.hpp).
+    const VariantJob job = split_variant_job(scenario, genes);  // names a wrong count or index
+    check_gene_ranges(job.design, "genes");
+    const VariantCase c = apply_variant(scenario, job.design, draw_variant(scenario, job.index));
+    inject_faults(scenario.fault, genes);
+    const auto start = std::chrono::steady_clock::now();
+    EvalResult result = simulate_gripper(c.scenario, c.genes);
+    result.wall_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+  }
   if (genes.size() != static_cast<std::size_t>(scenario.dimension)) {
     throw std::invalid_argument("genes: expected " + std::to_string(scenario.dimension) +
                                 " values, got " + std::to_string(genes.size()));

@@ -15,7 +15,8 @@ namespace gripfarm {
 namespace {
 
 bool is_integer_key(std::string_view key) {
-  return key.starts_with("elements.") || key == "contact.points_per_tip" || key == "build.layers";
+  return key.starts_with("elements.") || key == "contact.points_per_tip" || key == "build.layers" ||
+         key == "robust.variants";
 }
 
 std::string number_text(double v) {
