@@ -13,6 +13,7 @@
 
 #include "cli/farm_support.hpp"
 #include "common/config_reader.hpp"
+#include "common/robust_objective.hpp"
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
 #include "coordinator/optimizers/fixed_designs.hpp"
@@ -34,6 +35,8 @@ struct RobustnessArgs {
   std::vector<std::string> overrides;
   std::optional<int> samples;
   std::optional<long long> seed;
+  std::optional<int> variants;             ///< held-out check on the robust variants
+  std::optional<long long> variant_seed;
   bool fresh{false};
   int workers{static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))};
   int slots{1};
@@ -85,7 +88,80 @@ Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs&
   nlohmann::json genes = nlohmann::json::object();
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = nominal[i];
   overrides.push_back("example_genes=" + genes.dump());
+  overrides.push_back("robust.variants=0");  // the corners are nominal designs, each one job
   return parse_scenario(run_scenario.source, overrides);
+}
+
+/// Runs `designs` through a farm in `dir` (resumable: a started check is continued), unless
+/// it finished before. Returns a process exit code; 0 when every design has its result.
+int check_designs(RobustnessArgs& args, const Scenario& scenario, const RunPaths& dir,
+                  std::vector<GeneVector> designs, const std::string& what) {
+  const bool started =
+      std::filesystem::exists(dir.journal()) && std::filesystem::file_size(dir.journal()) > 0;
+  if (started && scenario_hash(load_scenario_snapshot(dir)) != scenario_hash(scenario)) {
+    throw std::invalid_argument(dir.dir + " holds a " + what +
+                                " with other settings (--samples, --seed, --variants, "
+                                "--variant-seed, --set or the run's best design differ); --fresh "
+                                "discards it");
+  }
+  if (std::filesystem::exists(dir.result())) return 0;
+  args.options.run_dir = dir.dir;
+  args.options.resume = started;
+  args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
+  const std::size_t batch = std::min(kRobustnessBatch, designs.size());
+  args.options.progress_budget =
+      ProgressBudget{static_cast<int>((designs.size() + batch - 1) / batch),
+                     static_cast<long long>(designs.size())};
+  auto optimizer = std::make_unique<FixedDesigns>(std::move(designs), batch);
+  const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
+                       "gripfarm robustness " + args.run_dir, {}, {}, {}};  // no endpoint file, key, tick
+  const LocalRun local = run_with_local_workers(scenario, args.options, std::move(optimizer), farm);
+  return local.outcome.finished ? 0 : local.exit_code;
+}
+
+/// `--variants N`: the best design on N robust variants drawn with a seed the run did not use
+/// (docs/robust.md), in RUN_DIR/held-out, reported in RUN_DIR/held-out.json.
+int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneVector& best,
+                 const std::string& origin) {
+  const std::uint64_t trained = run_scenario.robust.seed != 0 ? run_scenario.robust.seed
+                                                              : run_scenario.seed;
+  const long long seed = args.variant_seed ? *args.variant_seed
+                                           : static_cast<long long>(trained + 1);
+  std::vector<std::string> overrides = args.overrides;
+  overrides.push_back("robust.variants=" + std::to_string(*args.variants));
+  overrides.push_back("robust.seed=" + std::to_string(seed));
+  overrides.push_back("fitness.kind=holding");
+  nlohmann::json genes = nlohmann::json::object();
+  for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = best[i];
+  overrides.push_back("example_genes=" + genes.dump());
+  const Scenario scenario = parse_scenario(run_scenario.source, overrides);
+  const RunPaths dir{args.run_dir + "/held-out"};
+  if (args.fresh) std::filesystem::remove_all(dir.dir);
+  args.progress.json_progress = false;
+  args.options.progress = configure_console(args.progress);
+  console().info("gripfarm robustness: the best of " + origin + " on " +
+                 std::to_string(*args.variants) + " held-out variants (seed " +
+                 std::to_string(seed) + ") in " + dir.dir);
+  if (const int code = check_designs(args, scenario, dir, {best}, "held-out check")) return code;
+  ResultCache cache(static_cast<std::size_t>(*args.variants) + 2);
+  JournalReplay replay;
+  read_journal(dir.journal(), JournalReadOptions{}, cache, replay);
+  std::vector<CachedResult> results;
+  for (int k = 0; k < *args.variants; ++k) {
+    const CachedResult* r = cache.find(gene_key(variant_job_inputs(best, k)));
+    if (r == nullptr) {
+      throw std::runtime_error(dir.journal() + ": no result for variant " + std::to_string(k) +
+                               "; --fresh runs the check again");
+    }
+    results.push_back(*r);
+  }
+  nlohmann::json report = held_out_report(scenario, best, results);
+  report["run_dir"] = args.run_dir;
+  report["design_from"] = origin;
+  const std::string path = args.run_dir + "/held-out.json";
+  write_file_atomically(path, report.dump(2) + "\n");
+  std::cout << held_out_summary(report) << path << std::endl;
+  return 0;
 }
 
 int run_robustness(RobustnessArgs& args) {
@@ -99,39 +175,20 @@ int run_robustness(RobustnessArgs& args) {
   }
   std::string origin;
   const GeneVector nominal = best_design(run, origin);
+  if (args.variants) return run_held_out(args, run_scenario, nominal, origin);
   Scenario scenario = robustness_scenario(run_scenario, args, nominal);
   const std::vector<RobustnessDesign> designs = robustness_designs(nominal, scenario.robustness);
 
   const RunPaths rob{args.run_dir + "/robustness"};
   if (args.fresh) std::filesystem::remove_all(rob.dir);
-  const bool started =
-      std::filesystem::exists(rob.journal()) && std::filesystem::file_size(rob.journal()) > 0;
-  if (started && scenario_hash(load_scenario_snapshot(rob)) != scenario_hash(scenario)) {
-    throw std::invalid_argument(
-        rob.dir +
-        " holds a robustness check with other settings (deviations, --samples, --seed, --set or "
-        "the run's best design differ); --fresh discards it");
-  }
   args.progress.json_progress = false;
   args.options.progress = configure_console(args.progress);
   console().info("gripfarm robustness: " + std::to_string(designs.size()) +
                  " designs around the best of " + origin + " in " + rob.dir);
-  if (!std::filesystem::exists(rob.result())) {
-    args.options.run_dir = rob.dir;
-    args.options.resume = started;
-    args.options.heartbeat = std::chrono::milliseconds(args.heartbeat_ms);
-    args.options.progress_budget =
-        ProgressBudget{static_cast<int>((designs.size() + kRobustnessBatch - 1) / kRobustnessBatch),
-                       static_cast<long long>(designs.size())};
-    std::vector<GeneVector> list;
-    for (const RobustnessDesign& d : designs) list.push_back(d.genes);
-    auto optimizer = std::make_unique<FixedDesigns>(std::move(list), kRobustnessBatch);
-    const LocalFarm farm{args.workers, args.slots, args.heartbeat_ms, args.max_worker_restarts,
-                         "gripfarm robustness " + args.run_dir, {}, {}, {}};  // no endpoint file, key, tick
-    const LocalRun local =
-        run_with_local_workers(scenario, args.options, std::move(optimizer), farm);
-    if (!local.outcome.finished) return local.exit_code;
-  }
+  std::vector<GeneVector> list;
+  for (const RobustnessDesign& d : designs) list.push_back(d.genes);
+  if (const int code = check_designs(args, scenario, rob, std::move(list), "robustness check"))
+    return code;
   // Every design's result, from the robustness run's journal (the record a resume also reads).
   ResultCache cache(designs.size() + 1);
   JournalReplay replay;
@@ -174,7 +231,16 @@ void register_robustness_command(CLI::App& app, int& exit_code) {
   cmd->add_option("--set", args->overrides,
                   "Override a key of the run's scenario, e.g. robustness.deviations.l1=1 "
                   "(repeatable)");
-  cmd->add_flag("--fresh", args->fresh, "Discard RUN_DIR/robustness and check again");
+  cmd->add_option("--variants", args->variants,
+                  "Instead: the best design on N of the scenario's robust variants (docs/robust.md), "
+                  "drawn with --variant-seed; writes RUN_DIR/held-out.json")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--variant-seed", args->variant_seed,
+                  "Seed of the held-out variants (default: the seed the run drew its variants "
+                  "with, plus 1)")
+      ->check(CLI::Range(1LL, std::numeric_limits<long long>::max()));
+  cmd->add_flag("--fresh", args->fresh,
+                "Discard RUN_DIR/robustness (or RUN_DIR/held-out) and check again");
   add_local_worker_options(cmd, args->workers, args->slots);
   cmd->add_option("--bind", args->options.bind_endpoint,
                   "Endpoint for the workers (remote ones may join, e.g. tcp://*:5555)")

@@ -1,6 +1,7 @@
 #include "coordinator/robustness.hpp"
 
 #include "common/lift_verdict.hpp"
+#include "common/robust_objective.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -189,6 +190,126 @@ std::string robustness_summary(const nlohmann::json& report) {
             ", fitness " + fixed(w["fitness"].get<double>()) +
             (w["reason"].is_null() ? std::string() : " (" + w["reason"].get<std::string>() + ")") +
             (w["lift"].get<bool>() ? ", lifts" : ", does not lift") + ", genes " + genes + "\n";
+  }
+  return text;
+}
+
+namespace {
+
+/// Ranks 1..n, ties sharing their mean rank.
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<std::size_t> order(v.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+  std::vector<double> r(v.size());
+  for (std::size_t i = 0; i < order.size();) {
+    std::size_t j = i;
+    while (j + 1 < order.size() && v[order[j + 1]] == v[order[i]]) ++j;
+    for (std::size_t k = i; k <= j; ++k) r[order[k]] = (i + j) / 2.0 + 1;
+    i = j + 1;
+  }
+  return r;
+}
+
+/// Spearman's rho: Pearson's correlation of the ranks; 0 when either side is constant.
+double spearman(const std::vector<double>& x, const std::vector<double>& y) {
+  const std::vector<double> rx = ranks(x), ry = ranks(y);
+  const double n = static_cast<double>(x.size());
+  double mx = 0, my = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    mx += rx[i] / n;
+    my += ry[i] / n;
+  }
+  double sxy = 0, sxx = 0, syy = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    sxy += (rx[i] - mx) * (ry[i] - my);
+    sxx += (rx[i] - mx) * (rx[i] - mx);
+    syy += (ry[i] - my) * (ry[i] - my);
+  }
+  return sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : 0.0;
+}
+
+/// The q-quantile of sorted values (lower: the floor(q·n)-th, as the robust score counts).
+double lower_quantile(const std::vector<double>& sorted, double q) {
+  return sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(q * sorted.size()))];
+}
+
+}  // namespace
+
+nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& design,
+                               const std::vector<CachedResult>& variant_results) {
+  const int n = static_cast<int>(variant_results.size());
+  if (n == 0 || n != scenario.robust.variants)
+    throw std::invalid_argument("held-out report: one result per variant needed");
+  std::vector<double> factors;
+  int lifting = 0;
+  for (const CachedResult& r : variant_results) {
+    factors.push_back(r.penalised ? 0.0 : r.safety_factor);
+    lifting += lifts(scenario, r.penalised, r.safety_factor, r.fitness);
+  }
+  // Each source's draws, in variant order, signed so that + is "more than nominal".
+  std::vector<std::pair<std::string, std::vector<double>>> sources;
+  for (std::size_t i = 0; i < kGeneCount; ++i) sources.push_back({"build." + std::string(kGeneNames[i]), {}});
+  for (const char* name : {"offset_mm", "size", "mass", "mu", "youngs_modulus"}) sources.push_back({name, {}});
+  for (int k = 0; k < n; ++k) {
+    const Variant v = draw_variant(scenario, k);
+    for (std::size_t i = 0; i < kGeneCount; ++i) sources[i].second.push_back(v.build_factor[i]);
+    sources[kGeneCount].second.push_back(std::abs(v.offset_mm));
+    sources[kGeneCount + 1].second.push_back(v.size_factor);
+    sources[kGeneCount + 2].second.push_back(v.mass_factor);
+    sources[kGeneCount + 3].second.push_back(v.mu_factor);
+    sources[kGeneCount + 4].second.push_back(v.youngs_factor);
+  }
+  nlohmann::json sensitivity = nlohmann::json::object();
+  std::string worst_source;
+  double worst_rho = 0;
+  for (const auto& [name, draws] : sources) {
+    const double rho = spearman(draws, factors);
+    sensitivity[name] = rho;
+    if (std::abs(rho) > std::abs(worst_rho)) {
+      worst_rho = rho;
+      worst_source = name;
+    }
+  }
+  std::vector<double> sorted = factors;
+  std::sort(sorted.begin(), sorted.end());
+  const LiftShare share = lift_share(lifting, n);
+  return nlohmann::json{
+      {"design", genes_by_name(design)},
+      {"variants", n},
+      {"seed", scenario.robust.seed != 0 ? scenario.robust.seed : scenario.seed},
+      {"lifting", lifting},
+      {"p_lift", share.share},
+      {"p_lift_95", {share.low, share.high}},
+      {"safety_factor",
+       {{"min", sorted.front()},
+        {"q10", lower_quantile(sorted, 0.1)},
+        {"median", lower_quantile(sorted, 0.5)},
+        {"q90", lower_quantile(sorted, 0.9)},
+        {"max", sorted.back()}}},
+      {"sensitivity_spearman", sensitivity},
+      {"hurts_most", worst_source.empty() ? nlohmann::json(nullptr) : nlohmann::json(worst_source)},
+      {"safety_factors", factors},
+  };
+}
+
+std::string held_out_summary(const nlohmann::json& report) {
+  const auto& sf = report["safety_factor"];
+  std::string text = std::to_string(report["lifting"].get<int>()) + " of " +
+                     std::to_string(report["variants"].get<int>()) +
+                     " held-out variants lift: P(lift) " +
+                     fixed(report["p_lift"].get<double>(), "%.3f") + " (95 % interval " +
+                     fixed(report["p_lift_95"][0].get<double>(), "%.3f") + " to " +
+                     fixed(report["p_lift_95"][1].get<double>(), "%.3f") + ")\n";
+  text += "safety factor: min " + fixed(sf["min"].get<double>()) + ", 10 % " +
+          fixed(sf["q10"].get<double>()) + ", median " + fixed(sf["median"].get<double>()) +
+          ", 90 % " + fixed(sf["q90"].get<double>()) + ", max " + fixed(sf["max"].get<double>()) +
+          "\n";
+  if (!report["hurts_most"].is_null()) {
+    const std::string source = report["hurts_most"].get<std::string>();
+    text += "hurts most: " + source + " (Spearman rho " +
+            fixed(report["sensitivity_spearman"][source].get<double>(), "%.2f") +
+            " with the safety factor)\n";
   }
   return text;
 }

@@ -48,4 +48,13 @@ nlohmann::json robustness_report(const Scenario& scenario,
 /// A few lines for a person: nominal verdict, share that lifts, the worst design.
 std::string robustness_summary(const nlohmann::json& report);
 
+/// The held-out check of a design on `scenario`'s robust variants (`gripfarm robustness
+/// --variants N`, docs/robust.md) from each variant's cached result, in variant order:
+/// P(lift) with its 95 % Wilson interval, quantiles of the safety factor, and for each source of
+/// deviation the Spearman rank correlation of its draw with the safety factor (the source with
+/// the largest |rho| hurts most).
+nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& design,
+                               const std::vector<CachedResult>& variant_results);
+std::string held_out_summary(const nlohmann::json& report);
+
 }  // namespace gripfarm
