@@ -272,6 +272,61 @@ TEST(Cmaes, NeverLeavesTheBoundsAndFindsAnOptimumOnThem) {
   check_bounds_and_corner(true, 2e-4);  // measured 6e-5: the clipped half learns nothing
 }
 
+// The repair of a sample that stays outside the bounds after its redraws clips it onto both
+// faces, and the mean is recombined from the repaired samples, the designs actually evaluated
+// (tutorial eq. 9 with c_m = 1: m' = sum w_i x_(i:lambda)). Started on the upper corner with
+// sigma 0.05 (0.51 per gene), about half of each gene's draws land above the bound and almost
+// every 8-gene sample is still outside after its redraws. The samples are ranked towards (10,
+// ..., 10), beyond the bound, so clipped ones are among the selected. The genes are clipped once
+// more when handed out (rounding), so only the mean shows a repair that skipped a face.
+TEST(Cmaes, RepairClipsSamplesOntoTheUpperBoundAndTheMeanIsRecombinedFromThem) {
+  GaOptions o = cmaes_options(1000);
+  o.lambda = 10;
+  o.init_lower = GeneVector(8, 5.12);  // the mean starts on the upper corner
+  o.init_upper = GeneVector(8, 5.12);
+  o.sigma0 = 0.05;
+  Cmaes cmaes(o, kCube, 7);
+  const std::vector<Individual> asked = cmaes.ask(std::numeric_limits<std::size_t>::max());
+  ASSERT_EQ(asked.size(), 10u);
+  int on_upper = 0, inside = 0;
+  std::vector<double> f;
+  for (const Individual& ind : asked) {
+    double s = 0;
+    for (int i = 0; i < 8; ++i) {
+      ASSERT_GE(ind.genes[i], -5.12);
+      ASSERT_LE(ind.genes[i], 5.12);
+      (ind.genes[i] == 5.12 ? on_upper : inside) += 1;
+      s += (ind.genes[i] - 10) * (ind.genes[i] - 10);
+    }
+    f.push_back(s);
+  }
+  ASSERT_GT(on_upper, 0) << "no sample was repaired: the test would show nothing";
+  ASSERT_GT(inside, 0);
+  for (std::size_t k = 0; k < asked.size(); ++k) cmaes.tell(asked[k].id, f[k]);
+
+  std::vector<int> order(asked.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
+  const CmaesParameters p = CmaesParameters::make(8, 10);
+  const GeneVector mean = cmaes.mean();
+  int strictly_inside = 0;
+  for (int i = 0; i < 8; ++i) {
+    double expected = 0;
+    for (int r = 0; r < p.mu; ++r) expected += p.weights[r] * asked[order[r]].genes[i];
+    EXPECT_NEAR(mean[i], expected, 1e-12) << "gene " << i;
+    strictly_inside += expected < 5.12 - 1e-9 ? 1 : 0;
+  }
+  EXPECT_GT(strictly_inside, 0) << "every recombined gene on the face: a mean beyond it would "
+                                   "be clipped back and look the same";
+  // The next generation is drawn around that mean: inside the cube again.
+  for (const Individual& ind : cmaes.ask(std::numeric_limits<std::size_t>::max())) {
+    for (int i = 0; i < 8; ++i) {
+      EXPECT_GE(ind.genes[i], -5.12);
+      EXPECT_LE(ind.genes[i], 5.12);
+    }
+  }
+}
+
 // Active CMA-ES learns an ill-conditioned covariance faster: evaluations until the rotated
 // ellipsoid (condition 1e6) reaches 1e-10, summed over seeds 1-5.
 TEST(Cmaes, ActiveUpdateSolvesTheRotatedEllipsoidInFewerEvaluations) {
