@@ -107,6 +107,56 @@ TEST(FitnessPlot, LogScaleOnlyWhenTheValuesSpanMoreThanTwoDecades) {
   EXPECT_NE(with.find("data-log=\"0\""), std::string::npos);  // 1..16: linear
 }
 
+/// The y pixels of a polyline of class `cls` in the fitness plot.
+std::vector<double> plotted_y(const std::string& svg, const std::string& cls) {
+  for (const Tag& t : tags(svg)) {
+    if (t.name != "polyline" || !t.has_class(cls)) continue;
+    std::vector<double> ys;
+    for (const auto& [x, y] : points_of(t.attr.at("points"))) ys.push_back(y);
+    return ys;
+  }
+  return {};
+}
+
+// The plot's range covers every value, however small: the frame spans y = 270 (bottom) to 20
+// (top) px; linear, the range is [lo, hi] widened by 5 % of its span at each end; log, whole
+// decades around lo and hi.
+TEST(FitnessPlot, TheRangeCoversValuesBelowATenth) {
+  std::vector<report::HistoryRow> rows(3);
+  const double best[3] = {0.05, 0.02, 0.01}, mean[3] = {0.09, 0.08, 0.07};
+  for (int i = 0; i < 3; ++i) {
+    rows[i].generation = i;
+    rows[i].best = rows[i].best_so_far = best[i];
+    rows[i].mean = mean[i];
+  }
+  const std::string linear = report::fitness_history_svg(rows, 0);
+  ASSERT_NE(linear.find("data-log=\"0\""), std::string::npos);  // 0.01 .. 0.09: linear
+  const double span = 0.09 - 0.01, lo = 0.01 - 0.05 * span, hi = 0.09 + 0.05 * span;
+  const auto y_of = [&](double v) { return 270 - 250 * (v - lo) / (hi - lo); };
+  const std::vector<double> ys = plotted_y(linear, "gf-best"), ms = plotted_y(linear, "gf-mean");
+  ASSERT_EQ(ys.size(), 3u);
+  ASSERT_EQ(ms.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(ys[i], y_of(best[i]), 0.006) << i;  // points are written to 2 decimals
+    EXPECT_NEAR(ms[i], y_of(mean[i]), 0.006) << i;
+    EXPECT_GE(ys[i], 20);
+    EXPECT_LE(ys[i], 270);
+  }
+  // Spanning more than two decades below 0.1: log scale from 1e-3 to 1e-1.
+  rows[2].best = rows[2].best_so_far = 0.0005;
+  const std::string log = report::fitness_history_svg(rows, 0);
+  ASSERT_NE(log.find("data-log=\"1\""), std::string::npos);  // 0.0005 .. 0.09
+  const auto log_y = [](double v) { return 270 - 250 * (std::log10(v) + 4) / 3; };  // 1e-4 .. 1e-1
+  const std::vector<double> lys = plotted_y(log, "gf-best");
+  ASSERT_EQ(lys.size(), 3u);
+  EXPECT_NEAR(lys[2], log_y(0.0005), 0.006);
+  EXPECT_NEAR(lys[0], log_y(0.05), 0.006);
+  for (double y : lys) {
+    EXPECT_GE(y, 20);
+    EXPECT_LE(y, 270);
+  }
+}
+
 /// An element drawn as a line, read back in mm.
 struct DrawnElement {
   double cx, cy, length, angle_deg;
@@ -158,7 +208,8 @@ void expect_panel_draws(const std::string& panel, const nlohmann::json& frame) {
 }
 
 TEST(EvalSvg, DrawsTheTracedStatesAndTheContactForces) {
-  const std::string dir = temp_dir("eval-svg");
+  const ScratchDir scratch("eval-svg");
+  const std::string& dir = scratch.path();
   const Outcome o = gripfarm("eval --scenario " + scenario_path("cylinder") + " --svg " + dir +
                                  "/d.svg --trace " + dir + "/t.jsonl --trace-every 7",
                              dir);
