@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <memory>
 #include <regex>
 
 #include "report_test_support.hpp"
@@ -47,7 +48,8 @@ class ReportInChromium : public ::testing::Test {
   void SetUp() override {
     if (chromium_binary().empty())
       GTEST_SKIP() << "chromium is not installed (deploy/setup.sh installs Debian's chromium)";
-    dir_ = temp_dir("chromium");
+    scratch_ = std::make_unique<ScratchDir>("chromium");
+    dir_ = scratch_->path();
     run_ = dir_ + "/run";
     Outcome o = gripfarm("run --scenario " + scenario_path("box") +
                              " --set ga.population_size=10 --set ga.generations=5 --workers 2 "
@@ -58,6 +60,7 @@ class ReportInChromium : public ::testing::Test {
     o = gripfarm("report " + run_, dir_);
     ASSERT_EQ(o.code, 0) << o.err;
   }
+  std::unique_ptr<ScratchDir> scratch_;  ///< removed with the fixture, passed or not
   std::string dir_, run_;
 };
 

@@ -66,7 +66,8 @@ long long reason_total(const std::string& html) {
 }
 
 TEST(ReportCommand, FinishedRunDrawsTheBuildSheetsCentreLine) {
-  const std::string dir = temp_dir("finished");
+  const ScratchDir scratch("finished");
+  const std::string& dir = scratch.path();
   const std::string run = dir + "/run";
   Outcome o = gripfarm("run --scenario " + scenario_path("cylinder") +
                            " --set ga.population_size=10 --set ga.generations=6 --workers 2 "
@@ -136,14 +137,17 @@ pid_t start_run(const std::string& args, const std::string& log) {
 }
 
 TEST(ReportCommand, RunInProgressAndKilledRunStillReport) {
-  const std::string dir = temp_dir("killed");
+  const ScratchDir scratch("killed");
+  const std::string& dir = scratch.path();
   const std::string run = dir + "/run";
-  const pid_t pid = start_run("run --scenario " + scenario_path("cylinder") +
-                                  " --set ga.algorithm='\"ga\"' --set ga.population_size=10"
-                                  " --set ga.generations=100000 "
-                                  "--workers 2 --quiet --report-every 2 --run-dir " +
-                                  run,
-                              dir + "/run.log");
+  // Killed with its workers however the checks below end (an ASSERT returns early).
+  ProcessGroupGuard coordinator_and_workers(
+      start_run("run --scenario " + scenario_path("cylinder") +
+                    " --set ga.algorithm='\"ga\"' --set ga.population_size=10"
+                    " --set ga.generations=100000 "
+                    "--workers 2 --quiet --report-every 2 --run-dir " +
+                    run,
+                dir + "/run.log"));
   // The run refreshes its own report every 2 generations: wait for the first one.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
   while (!fs::exists(run + "/report.html") && std::chrono::steady_clock::now() < deadline)
@@ -154,9 +158,7 @@ TEST(ReportCommand, RunInProgressAndKilledRunStillReport) {
   Outcome o = gripfarm("report " + run, dir);
   EXPECT_EQ(o.code, 0) << o.err;
   EXPECT_NE(read_file(run + "/report.html").find("in progress"), std::string::npos);
-  ASSERT_EQ(::kill(-pid, SIGKILL), 0);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
+  ASSERT_EQ(coordinator_and_workers.kill_and_reap(), 0);
   // As if it died mid-write: torn last lines in the journal and the history.
   {
     std::ofstream(run + "/journal.jsonl", std::ios::app) << R"({"type":"result","worker":"vm:1)";
@@ -182,7 +184,8 @@ TEST(ReportCommand, RunInProgressAndKilledRunStillReport) {
 }
 
 TEST(ReportCommand, RefusesWhatIsNoRunDirectory) {
-  const std::string dir = temp_dir("bad");
+  const ScratchDir scratch("bad");
+  const std::string& dir = scratch.path();
   Outcome o = gripfarm("report " + dir + "/missing", dir);
   EXPECT_EQ(o.code, 2);
   EXPECT_NE(o.err.find("missing"), std::string::npos) << o.err;

@@ -2,6 +2,7 @@
 // Helpers for the report tests: running gripfarm, reading files, and reading SVG back
 // (elements by class inside a panel, their attributes, the panel's transform).
 
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -21,13 +22,51 @@ struct Outcome {
   std::string out, err;
 };
 
-inline std::string temp_dir(const std::string& tag) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("gripfarm-report-" + tag + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir.string();
-}
+/// A fresh directory under the temporary directory, removed with everything in it when the guard
+/// goes, whether the test passed, failed an ASSERT or threw.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& tag)
+      : path_((std::filesystem::temp_directory_path() /
+               ("gripfarm-report-" + tag + "-" + std::to_string(::getpid())))
+                  .string()) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+/// A child started in a process group of its own (a shell and the gripfarm processes it
+/// starts): SIGKILLed as a group and reaped when the guard goes, unless reaped before.
+class ProcessGroupGuard {
+ public:
+  explicit ProcessGroupGuard(pid_t leader) : leader_(leader) {}
+  ~ProcessGroupGuard() {
+    if (leader_ > 0) kill_and_reap();
+  }
+  ProcessGroupGuard(const ProcessGroupGuard&) = delete;
+  ProcessGroupGuard& operator=(const ProcessGroupGuard&) = delete;
+  /// SIGKILLs the whole group and reaps its leader; returns kill(2)'s result.
+  int kill_and_reap() {
+    const int killed = ::kill(-leader_, SIGKILL);
+    int status = 0;
+    ::waitpid(leader_, &status, 0);
+    leader_ = -1;
+    return killed;
+  }
+
+ private:
+  pid_t leader_;
+};
 
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <nlohmann/json.hpp>
 
 #include "cli/report/report.hpp"
@@ -40,8 +42,9 @@ std::vector<Segment> segments(const std::string& html, bool& stamped) {
 
 /// A run directory with two workers' results: w1 job 1 (ok, 0.2 s), w2 job 2 (tip_crossing,
 /// 0.1 s) and w2 job 3 (ok, 0.3 s); `stamps` adds "t" to the result lines.
-std::string write_run(const std::string& tag, bool stamps) {
-  const std::string dir = temp_dir(tag);
+std::unique_ptr<ScratchDir> write_run(const std::string& tag, bool stamps) {
+  auto scratch = std::make_unique<ScratchDir>(tag);
+  const std::string& dir = scratch->path();
   const RunPaths paths{dir};
   const Scenario s = load_scenario(scenario_path("cylinder"));
   const std::string crc = write_scenario_snapshot(paths, s);
@@ -64,11 +67,12 @@ std::string write_run(const std::string& tag, bool stamps) {
   text += result("w2", R"([2,370,0.1,"tip_crossing"])", 1000.5);
   text += result("w2", "[3,0.7,0.3]", 1001.0);
   std::ofstream(paths.journal(), std::ios::binary) << text;
-  return dir;
+  return scratch;
 }
 
 TEST(Timeline, WithoutTimeStampsEachWorkersEvaluationsLieEndToEnd) {
-  const std::string dir = write_run("unstamped", false);
+  const auto scratch = write_run("unstamped", false);
+  const std::string& dir = scratch->path();
   report::write_report(dir);
   const std::string html = read_file(dir + "/report.html");
   bool stamped = true;
@@ -96,7 +100,8 @@ TEST(Timeline, WithoutTimeStampsEachWorkersEvaluationsLieEndToEnd) {
 }
 
 TEST(Timeline, TimeStampsPlaceEachEvaluationWhereItRan) {
-  const std::string dir = write_run("stamped", true);
+  const auto scratch = write_run("stamped", true);
+  const std::string& dir = scratch->path();
   report::write_report(dir);
   bool stamped = false;
   const auto seg = segments(read_file(dir + "/report.html"), stamped);
