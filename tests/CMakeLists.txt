@@ -12,6 +12,19 @@ if(GRIPFARM_PCH)
   target_precompile_headers(gripfarm_test_pch PRIVATE ${GRIPFARM_PCH_HEADERS} <filesystem> <gtest/gtest.h>)
 endif()
 
+# Every suite's temporary folders (TempDir, ScratchDir, ...) go under one folder of the build
+# directory (TMPDIR), which a ctest fixture empties before the run and removes after it: a test
+# killed by its timeout cannot run its own clean-up, the fixture's still runs.
+set(GRIPFARM_TEST_TMPDIR ${CMAKE_BINARY_DIR}/test-tmp)
+add_test(NAME test_tmpdir.setup
+         COMMAND ${CMAKE_COMMAND} -DDIR=${GRIPFARM_TEST_TMPDIR} -DMODE=setup
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/scratch_tmpdir.cmake)
+add_test(NAME test_tmpdir.cleanup
+         COMMAND ${CMAKE_COMMAND} -DDIR=${GRIPFARM_TEST_TMPDIR} -DMODE=cleanup
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/scratch_tmpdir.cmake)
+set_tests_properties(test_tmpdir.setup PROPERTIES FIXTURES_SETUP gripfarm_tmpdir LABELS "unit;integration")
+set_tests_properties(test_tmpdir.cleanup PROPERTIES FIXTURES_CLEANUP gripfarm_tmpdir LABELS "unit;integration")
+
 function(gripfarm_test_suite name dir label)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
   if(NOT sources)
@@ -29,7 +42,9 @@ function(gripfarm_test_suite name dir label)
     target_compile_definitions(${name} PRIVATE GRIPFARM_BINARY="$<TARGET_FILE:gripfarm>")
     add_dependencies(${name} gripfarm)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS ${label} ENVIRONMENT TMPDIR=${GRIPFARM_TEST_TMPDIR}
+                                  FIXTURES_REQUIRED gripfarm_tmpdir)
 endfunction()
 
 gripfarm_test_suite(common_tests common unit gripfarm_common)
