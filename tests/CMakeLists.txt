@@ -12,8 +12,8 @@ if(GRIPFARM_PCH)
   target_precompile_headers(gripfarm_test_pch PRIVATE ${GRIPFARM_PCH_HEADERS} <filesystem> <gtest/gtest.h>)
 endif()
 
-# Every suite's temporary folders (TempDir, ScratchDir, ...) go under one folder of the build
-# directory (TMPDIR), which a ctest fixture empties before the run and removes after it: a test
+# Every suite's temporary folders (TempDir, ScratchDir, testing::TempDir(), ...) go under one
+# folder of the build directory (TMPDIR for the standard library, TEST_TMPDIR for gtest), which a ctest fixture empties before the run and removes after it: a test
 # killed by its timeout cannot run its own clean-up, the fixture's still runs.
 set(GRIPFARM_TEST_TMPDIR ${CMAKE_BINARY_DIR}/test-tmp)
 add_test(NAME test_tmpdir.setup
@@ -43,7 +43,9 @@ function(gripfarm_test_suite name dir label)
     add_dependencies(${name} gripfarm)
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS ${label} ENVIRONMENT TMPDIR=${GRIPFARM_TEST_TMPDIR}
+                       PROPERTIES LABELS ${label}
+                                  ENVIRONMENT TMPDIR=${GRIPFARM_TEST_TMPDIR}
+                                  ENVIRONMENT_MODIFICATION TEST_TMPDIR=set:${GRIPFARM_TEST_TMPDIR}
                                   FIXTURES_REQUIRED gripfarm_tmpdir)
 endfunction()
 
