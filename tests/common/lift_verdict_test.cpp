@@ -59,6 +59,8 @@ TEST(LiftVerdict, ThesisKindAndAnalyticObjectivesLiftAtOrBelowTheThreshold) {
   for (Scenario* s : {&thesis, &analytic}) {
     s->lift_threshold = 16;
     EvalResult r;
+    r.penalised = false;  // a penalised result never lifts (APenalisedResultNeverLifts...)
+    r.reason = Reason::kNone;
     r.f_hold_n = 0;  // the fitness decides, not the force
     r.fitness = 16;
     EXPECT_TRUE(lifts(*s, r)) << s->objective;

@@ -59,12 +59,10 @@ void serve(FarmProcess& coordinator, const Scenario& scenario, const std::functi
       switch (fate_of(genes)) {
         case Fate::kSilent: continue;  // never answered: lost at its deadline
         case Fate::kTimeout:
-          answer.results.push_back({r.job_id, penalty_result(Reason::kTimeout, scenario.penalties.timeout,
-                                                             scenario.lift_threshold)});
+          answer.results.push_back({r.job_id, penalty_result(Reason::kTimeout, scenario.penalties.timeout)});
           break;
         case Fate::kCrash:
-          answer.results.push_back({r.job_id, penalty_result(Reason::kCrashed, scenario.penalties.crashed,
-                                                             scenario.lift_threshold)});
+          answer.results.push_back({r.job_id, penalty_result(Reason::kCrashed, scenario.penalties.crashed)});
           break;
         case Fate::kOk: answer.results.push_back(r); break;
       }
