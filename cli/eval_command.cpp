@@ -12,11 +12,13 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <system_error>
 
 #include "cli/commands.hpp"
 #include "cli/report/gripper_drawing.hpp"
+#include "common/robust_objective.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/run_record.hpp"
 #include "worker/evaluate.hpp"
@@ -34,6 +36,7 @@ struct EvalArgs {
   std::string svg_path;  ///< --svg: the design drawn at its final state (docs/report.md)
   int trace_every{10};
   double timeout_s{0};  ///< --timeout; 0: the scenario's timeout_s
+  std::optional<int> variant;  ///< --variant: one robust variant of the design (docs/robust.md)
 };
 
 /// Exit statuses besides 0 (an evaluation completed, penalised or not) and 2 (bad input).
@@ -219,11 +222,21 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
 }
 
 int run_eval(const EvalArgs& args) {
-  const Scenario scenario = load_scenario(args.scenario_path, args.overrides);
+  Scenario scenario = load_scenario(args.scenario_path, args.overrides);
   const double timeout_s = args.timeout_s > 0 ? args.timeout_s : scenario.timeout_s;
   ChildEnd end;
   if (scenario.is_gripper()) {
-    const Genes genes = gripper_genes(args, scenario);
+    Genes genes = gripper_genes(args, scenario);
+    if (args.variant) {
+      // The design as variant k of the robust objective builds and meets it; without --variant
+      // a robust scenario's design is evaluated as planned (nominal).
+      if (!scenario.robust.enabled())
+        throw std::invalid_argument("--variant needs a scenario with robust.variants > 0");
+      const auto g = genes.to_array();
+      VariantCase c = variant_case(scenario, variant_job_inputs(g, *args.variant));
+      scenario = std::move(c.scenario);
+      genes = c.genes;
+    }
     end = run_in_child(timeout_s, [&] {
       std::unique_ptr<JsonlTraceWriter> trace;
       report::SimulatedDesign drawn;
@@ -289,6 +302,10 @@ void register_eval_command(CLI::App& app, int& exit_code) {
                   "l1,w1,l2,w2,l3,w3,alpha,beta (mm, deg); default: example_genes");
   cmd->add_option("--set", args->overrides,
                   "Override a scenario key: dotted.key=value (repeatable)");
+  cmd->add_option("--variant", args->variant,
+                  "Robust scenarios: evaluate variant K of the design (as built, placed and met; "
+                  "docs/robust.md); default: the design as planned")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--trace", args->trace_path,
                   "Write element poses over time to this file (JSON Lines)");
   cmd->add_option("--svg", args->svg_path,
