@@ -145,7 +145,17 @@ RobustScore robust_score(const Scenario& s, std::span<const VariantOutcome> outc
   r.f_weight_n = s.object.mass_g * 1e-3 * s.environment.gravity_m_s2;
   r.f_hold_n = score.quantile_safety_factor * r.f_weight_n;
   r.holds_2d = r.f_hold_n >= r.f_weight_n;
-  if (score.quantile_safety_factor * s.penalties.no_grip > 1) {
+  const double m = std::max(0.0, mean_fitness);
+  const double by_mean_fitness = std::min(m / (m + s.penalties.no_grip), std::nextafter(1.0, 0.0));
+  if (s.robust.score_share) {
+    // How many variants do not lift, graded by their mean fitness; never penalised.
+    r.penalised = false;
+    r.reason = Reason::kNone;
+    r.grade = by_mean_fitness;
+    r.fitness = r.thesis_fitness =
+        static_cast<double>(static_cast<int>(outcomes.size()) - lifting) + by_mean_fitness;
+    r.lift = score.quantile_safety_factor >= s.lift_safety;
+  } else if (score.quantile_safety_factor * s.penalties.no_grip > 1) {
     r.penalised = false;  // an EvalResult starts as a crash
     r.reason = Reason::kNone;
     r.fitness = r.thesis_fitness = 1 / score.quantile_safety_factor;
@@ -153,8 +163,7 @@ RobustScore robust_score(const Scenario& s, std::span<const VariantOutcome> outc
   } else {
     r.penalised = true;
     r.reason = Reason::kNotRobust;
-    const double m = std::max(0.0, mean_fitness);
-    r.grade = std::min(m / (m + s.penalties.no_grip), std::nextafter(1.0, 0.0));
+    r.grade = by_mean_fitness;
     r.fitness = r.thesis_fitness = s.penalties.not_robust + r.grade;
   }
   return score;

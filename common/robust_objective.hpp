@@ -73,6 +73,9 @@ LiftShare lift_share(int lifting, int total);
 /// fitness' scale). Otherwise: penalised `not_robust`, fitness penalties.not_robust + grade with
 /// grade = m / (m + penalties.no_grip), m the mean of the variants' own fitnesses: fewer
 /// penalised variants, and variants closer to holding, score lower.
+/// robust.score "share": fitness = the number of variants that do not lift + that grade, never
+/// penalised (for objects where no design meets the quantile: fewer failures first).
+/// Either way the design lifts when SF_q >= lift_safety.
 struct RobustScore {
   double quantile_safety_factor{0};
   LiftShare lift;

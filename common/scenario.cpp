@@ -567,6 +567,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
       auto rb = r.child("robust");
       RobustSpec& spec = s.robust;
       spec.variants = ranged_int(rb, "variants", spec.variants);
+      spec.score_share = rb.choice("score", "quantile", {"quantile", "share"}) == "share";
       spec.quantile = ranged(rb, "quantile", spec.quantile);
       spec.build_scale = ranged(rb, "build_scale", spec.build_scale);
       spec.offset_mm = ranged(rb, "offset_mm", spec.offset_mm);

@@ -213,7 +213,11 @@ struct RobustnessSpec {
 /// safety factors. Each variant is a job of its own. Off (nominal objective) with variants 0.
 struct RobustSpec {
   int variants{0};
-  /// The score is the safety factor that all but this share of the variants reach.
+  /// `quantile`: the safety factor that all but `quantile` of the variants reach; `share`: how
+  /// many variants do not lift (docs/robust.md).
+  bool score_share{false};
+  /// The score is the safety factor that all but this share of the variants reach; a design
+  /// lifts when at most this share of its variants do not.
   double quantile{0.1};
   /// Build error of gene i: uniform within ± build_scale × robustness.relative_pct[i] % of it.
   double build_scale{1};

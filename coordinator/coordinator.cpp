@@ -664,6 +664,7 @@ class Coordinator::Impl {
   nlohmann::json robust_document(const GeneVector& best) const {
     const RobustSpec& spec = scenario_.robust;
     nlohmann::json doc{{"variants", spec.variants},
+                       {"score", spec.score_share ? "share" : "quantile"},
                        {"quantile", spec.quantile},
                        {"seed", spec.seed != 0 ? spec.seed : scenario_.seed}};
     const auto outcomes = cached_variant_outcomes(best);

@@ -71,6 +71,24 @@ TEST(RobustScore, AQuantileSafetyFactorAtTheNoGripLineIsNotRobustAndJustAboveItC
   EXPECT_FALSE(score.result.lift) << "holds a 60th of its weight at the quantile";
 }
 
+TEST(RobustScore, TheShareScoreCountsTheVariantsThatDoNotLiftGradedByTheMeanFitness) {
+  const Scenario s = robust_cylinder(10, {"robust.score=share"});
+  std::vector<VariantOutcome> v(8, holding(2.0));
+  v.push_back(holding(0.5));  // holds, but less than its weight
+  v.push_back(failed(390.5));
+  const RobustScore score = robust_score(s, v);
+  const double mean = (8 * 0.5 + 2.0 + 390.5) / 10;  // 39.65
+  EXPECT_FALSE(score.result.penalised);
+  EXPECT_DOUBLE_EQ(score.result.fitness, 2 + mean / (mean + s.penalties.no_grip));
+  EXPECT_FALSE(score.result.lift) << "the 2nd smallest of 10 safety factors is 0.5";
+  // One failure fewer scores better whatever the grades.
+  std::vector<VariantOutcome> better(9, holding(1.0));
+  better.push_back(failed(390.5));
+  EXPECT_LT(robust_score(s, better).result.fitness, 2.0);
+  EXPECT_GE(robust_score(s, better).result.fitness, 1.0);
+  EXPECT_TRUE(robust_score(s, better).result.lift);
+}
+
 TEST(LiftShare, AllLiftingAndNoneLiftingHaveTheWilsonBoundsNOverNPlusZSquared) {
   const LiftShare all = lift_share(16, 16);
   EXPECT_EQ(all.share, 1.0);
