@@ -1,6 +1,7 @@
 #pragma once
 // A planar chain of rigid beam elements in an ODE world, joined by revolute joints about z with
-// implicit torsional spring-dampers (a hinge stop at lo = hi = 0 whose ERP/CFM encode k and b).
+// implicit torsional spring-dampers (a ball joint, and an angular motor's stop at lo = hi = 0
+// whose ERP/CFM encode k and b).
 // The first joint ties element 0 to a root body (or to the static world when the root is 0).
 
 #include <vector>
