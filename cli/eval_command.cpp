@@ -230,8 +230,9 @@ int run_eval(const EvalArgs& args) {
     if (args.variant) {
       // The design as variant k of the robust objective builds and meets it; without --variant
       // a robust scenario's design is evaluated as planned (nominal).
-      if (!scenario.robust.enabled())
-        throw std::invalid_argument("--variant needs a scenario with robust.variants > 0");
+      if (!has_cases(scenario))
+        throw std::invalid_argument(
+            "--variant needs a scenario with robust.variants > 0 or several objects");
       const auto g = genes.to_array();
       VariantCase c = variant_case(scenario, variant_job_inputs(g, *args.variant));
       scenario = std::move(c.scenario);

@@ -77,6 +77,16 @@ GeneVector best_design(const RunPaths& run, std::string& origin) {
   return GeneVector(a.begin(), a.end());
 }
 
+/// The run's scenario document with only its first object: the checks below are of one object
+/// (a run on several objects is checked on the first, its `object`).
+nlohmann::json first_object_only(nlohmann::json source) {
+  if (source.contains("objects") && source["objects"].is_array() && !source["objects"].empty()) {
+    source["object"] = source["objects"][0];
+    source.erase("objects");
+  }
+  return source;
+}
+
 /// The robustness run's scenario: the run's snapshot with the --set overrides, --samples,
 /// --seed, and the design under test as example_genes (so the robustness run dir's snapshot
 /// changes, and a stale one is refused, whenever any of them does).
@@ -89,7 +99,7 @@ Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs&
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = nominal[i];
   overrides.push_back("example_genes=" + genes.dump());
   overrides.push_back("robust.variants=0");  // the corners are nominal designs, each one job
-  return parse_scenario(run_scenario.source, overrides);
+  return parse_scenario(first_object_only(run_scenario.source), overrides);
 }
 
 /// Runs `designs` through a farm in `dir` (resumable: a started check is continued), unless
@@ -134,7 +144,7 @@ int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneV
   nlohmann::json genes = nlohmann::json::object();
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = best[i];
   overrides.push_back("example_genes=" + genes.dump());
-  const Scenario scenario = parse_scenario(run_scenario.source, overrides);
+  const Scenario scenario = parse_scenario(first_object_only(run_scenario.source), overrides);
   const RunPaths dir{args.run_dir + "/held-out"};
   if (args.fresh) std::filesystem::remove_all(dir.dir);
   args.progress.json_progress = false;

@@ -78,6 +78,12 @@ std::vector<double> variant_job_inputs(std::span<const double> design, int k) {
   return out;
 }
 
+int variants_per_object(const Scenario& s) { return std::max(s.robust.variants, 1); }
+
+int cases_per_design(const Scenario& s) {
+  return static_cast<int>(1 + s.more_objects.size()) * variants_per_object(s);
+}
+
 VariantJob split_variant_job(const Scenario& s, std::span<const double> inputs) {
   if (inputs.size() != kGeneCount + 1) {
     throw std::invalid_argument("genes: a robust scenario's job has " +
@@ -86,19 +92,29 @@ VariantJob split_variant_job(const Scenario& s, std::span<const double> inputs) 
                                 std::to_string(inputs.size()));
   }
   const double k = inputs[kGeneCount];
-  if (!(k >= 0 && k < s.robust.variants && k == std::floor(k))) {
+  const int cases = cases_per_design(s);
+  if (!(k >= 0 && k < cases && k == std::floor(k))) {
     throw std::invalid_argument("genes[8]: the variant index must be an integer in [0, " +
-                                std::to_string(s.robust.variants) + "), got " +
-                                std::to_string(k));
+                                std::to_string(cases) + "), got " + std::to_string(k));
   }
   std::array<double, kGeneCount> g{};
   std::copy(inputs.begin(), inputs.begin() + kGeneCount, g.begin());
   return VariantJob{Genes::from_array(g), static_cast<int>(k)};
 }
 
+VariantCase case_of(const Scenario& s, const Genes& design, int k) {
+  const int per_object = variants_per_object(s);
+  const auto object = static_cast<std::size_t>(k / per_object);
+  Scenario one = s;
+  if (object > 0) one.object = s.more_objects.at(object - 1);
+  one.more_objects.clear();
+  if (s.robust.enabled()) return apply_variant(one, design, draw_variant(s, k % per_object));
+  return VariantCase{std::move(one), design};
+}
+
 VariantCase variant_case(const Scenario& s, std::span<const double> inputs) {
   const VariantJob job = split_variant_job(s, inputs);
-  return apply_variant(s, job.design, draw_variant(s, job.index));
+  return case_of(s, job.design, job.index);
 }
 
 VariantOutcome variant_outcome(const Scenario& variant_scenario, const EvalResult& r) {
@@ -106,6 +122,8 @@ VariantOutcome variant_outcome(const Scenario& variant_scenario, const EvalResul
   o.safety_factor = r.penalised || !(r.f_weight_n > 0) ? 0.0 : r.f_hold_n / r.f_weight_n;
   o.lifts = lifts(variant_scenario, r);
   o.fitness = r.fitness;
+  o.penalised = r.penalised;
+  o.reason = r.reason;
   return o;
 }
 
@@ -167,6 +185,41 @@ RobustScore robust_score(const Scenario& s, std::span<const VariantOutcome> outc
     r.fitness = r.thesis_fitness = s.penalties.not_robust + r.grade;
   }
   return score;
+}
+
+DesignScore design_score(const Scenario& s, std::span<const VariantOutcome> cases) {
+  const auto per_object = static_cast<std::size_t>(variants_per_object(s));
+  if (cases.size() != static_cast<std::size_t>(cases_per_design(s)))
+    throw std::invalid_argument("design_score: one outcome per case needed");
+  DesignScore d;
+  for (std::size_t o = 0; o * per_object < cases.size(); ++o) {
+    const auto mine = cases.subspan(o * per_object, per_object);
+    if (s.robust.enabled()) {
+      Scenario own = s;  // its weight is the object's own
+      if (o > 0) own.object = s.more_objects[o - 1];
+      d.per_object.push_back(robust_score(own, mine));
+      continue;
+    }
+    // As planned: the object's one result, as the holding fitness scored it.
+    const VariantOutcome& only = mine.front();
+    RobustScore one;
+    one.quantile_safety_factor = only.safety_factor;
+    one.lift = lift_share(only.lifts ? 1 : 0, 1);
+    one.result.penalised = only.penalised;
+    one.result.reason = only.reason;
+    one.result.fitness = one.result.thesis_fitness = only.fitness;
+    one.result.safety_factor = only.safety_factor;
+    one.result.lift = only.lifts;
+    one.result.simulated = true;
+    d.per_object.push_back(one);
+  }
+  const auto worst = std::max_element(
+      d.per_object.begin(), d.per_object.end(),
+      [](const RobustScore& a, const RobustScore& b) { return a.result.fitness < b.result.fitness; });
+  d.result = worst->result;
+  d.result.lift = std::all_of(d.per_object.begin(), d.per_object.end(),
+                              [](const RobustScore& o) { return o.result.lift; });
+  return d;
 }
 
 }  // namespace gripfarm

@@ -37,16 +37,28 @@ struct VariantCase {
 };
 VariantCase apply_variant(const Scenario& scenario, const Genes& genes, const Variant& v);
 
-/// A variant job's inputs: the design's genes followed by the variant's index k (protocol.md).
+/// The cases one design is simulated on: every listed object (`objects`), each on every robust
+/// variant (or once, as planned, with robust.variants 0). Case k is object k / per_object and
+/// variant k % per_object. 1 for a plain scenario, whose jobs carry only the genes.
+int cases_per_design(const Scenario& scenario);
+inline bool has_cases(const Scenario& scenario) {
+  return scenario.is_gripper() && cases_per_design(scenario) > 1;
+}
+/// Variants per object: max(robust.variants, 1).
+int variants_per_object(const Scenario& scenario);
+
+/// A variant job's inputs: the design's genes followed by the case's index k (protocol.md).
 std::vector<double> variant_job_inputs(std::span<const double> design, int k);
-/// The design and the variant index of a variant job's inputs; throws std::invalid_argument
-/// naming the problem (wrong count, an index that is not an integer in [0, variants)).
+/// The design and the case index of a variant job's inputs; throws std::invalid_argument
+/// naming the problem (wrong count, an index that is not an integer in [0, cases_per_design)).
 struct VariantJob {
   Genes design;
   int index{0};
 };
 VariantJob split_variant_job(const Scenario& scenario, std::span<const double> inputs);
-/// The case a variant job is simulated with (split_variant_job, draw_variant, apply_variant).
+/// Case k of a design: its object, and its variant applied when robust.variants > 0.
+VariantCase case_of(const Scenario& scenario, const Genes& design, int k);
+/// The case a variant job is simulated with (split_variant_job, then case_of).
 VariantCase variant_case(const Scenario& scenario, std::span<const double> inputs);
 
 /// What one variant contributes to a design's score.
@@ -54,6 +66,8 @@ struct VariantOutcome {
   double safety_factor{0};  ///< F_hold / F_weight; 0 for a penalised variant
   bool lifts{false};        ///< the lift rule of the variant's own scenario
   double fitness{0};        ///< its own (holding) fitness, penalties included
+  bool penalised{false};
+  Reason reason{Reason::kNone};
 };
 VariantOutcome variant_outcome(const Scenario& variant_scenario, const EvalResult& result);
 
@@ -82,5 +96,14 @@ struct RobustScore {
   EvalResult result;  ///< what the optimiser is told (fitness, penalised, reason, grade, lift)
 };
 RobustScore robust_score(const Scenario& scenario, std::span<const VariantOutcome> outcomes);
+
+/// A design's score over all its cases: each object's (robust_score of its variants, or its one
+/// nominal result), and the design's, the worst of them (the highest fitness; it lifts when
+/// every object does).
+struct DesignScore {
+  std::vector<RobustScore> per_object;
+  EvalResult result;
+};
+DesignScore design_score(const Scenario& scenario, std::span<const VariantOutcome> cases);
 
 }  // namespace gripfarm

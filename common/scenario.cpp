@@ -116,6 +116,11 @@ constexpr KeyRange kKeyRanges[] = {
 };
 
 const PhysicalRange& range_of(const std::string& dotted_key) {
+  // objects[i].mass_g has the range of object.mass_g
+  if (dotted_key.starts_with("objects[")) {
+    if (const auto close = dotted_key.find("]."); close != std::string::npos)
+      return range_of("object." + dotted_key.substr(close + 2));
+  }
   for (const KeyRange& k : kKeyRanges) {
     if (k.key == dotted_key) return k.range;
   }
@@ -452,9 +457,24 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
 
   if (s.is_gripper()) {
     s.dimension = static_cast<int>(r.integer("dimension", kGeneCount, kGeneCount, kGeneCount));
-    auto obj = r.child("object");
-    if (!r.has("object")) r.fail("object", "missing (required for objective gripper)");
-    s.object = read_object(obj);
+    if (r.has("objects")) {
+      // One gripper for several objects: the first is `object` (the gene bounds and the
+      // penalties follow it), the others must be lifted too (docs/robust.md).
+      if (r.has("object")) r.fail("objects", "give either object or objects, not both");
+      const nlohmann::json& list = r.raw("objects");
+      if (!list.is_array() || list.empty() || list.size() > kMaxObjects)
+        r.fail("objects", "must be an array of 1 to " + std::to_string(kMaxObjects) + " objects");
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        if (!list[i].is_object())
+          r.fail("objects", "entry " + std::to_string(i) + " must be an object");
+        ConfigReader one(list[i], r.key_path("objects[" + std::to_string(i) + "]"));
+        (i == 0 ? s.object : s.more_objects.emplace_back()) = read_object(one);
+      }
+    } else {
+      auto obj = r.child("object");
+      if (!r.has("object")) r.fail("object", "missing (required for objective gripper)");
+      s.object = read_object(obj);
+    }
     const bool stiff_object =
         s.object.type == ObjectType::kCylinder || s.object.type == ObjectType::kSphere;
 

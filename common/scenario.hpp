@@ -230,11 +230,16 @@ struct RobustSpec {
   bool enabled() const { return variants > 0; }
 };
 
+/// The most objects one scenario may list.
+inline constexpr std::size_t kMaxObjects = 16;
+
 struct Scenario {
   std::string name{"unnamed"};
   std::string objective{"gripper"};  ///< gripper | sphere | rastrigin | rosenbrock | synthetic
   int dimension{8};
   ObjectSpec object;
+  /// `objects` beyond the first (which is `object`): the same gripper must lift each of them.
+  std::vector<ObjectSpec> more_objects;
   EnvironmentSpec environment;
   MaterialSpec material;
   ElementCounts elements;

@@ -584,7 +584,8 @@ class Coordinator::Impl {
 
   // ---- the robust objective: a design is `robust.variants` jobs (docs/robust.md) ----------
 
-  bool robust() const { return scenario_.is_gripper() && scenario_.robust.enabled(); }
+  /// Robust variants or several objects: a design is several jobs (common/robust_objective.hpp).
+  bool robust() const { return has_cases(scenario_); }
 
   /// A waiter id for variant k of robust design d: the top bit marks it (individual ids are
   /// counted from 0 and never reach it), then d, then k (variants <= 4096 fit 12 bits).
@@ -609,7 +610,7 @@ class Coordinator::Impl {
       robust_designs_.at(pending->second).individuals.push_back(ind.id);
       return;
     }
-    const int variants = scenario_.robust.variants;
+    const int variants = cases_per_design(scenario_);
     const std::uint64_t d = next_robust_design_++;
     RobustDesign design;
     design.key = key;
@@ -634,12 +635,9 @@ class Coordinator::Impl {
     RobustDesign& design = it->second;
     design.answered[k] = true;
     // The variant's own scenario has the nominal lift_safety: the holding kind's rule applies.
-    design.outcomes[k] = VariantOutcome{
-        result.penalised ? 0.0 : result.safety_factor,
-        lifts(scenario_, result.penalised, result.safety_factor, result.fitness), result.fitness};
+    design.outcomes[k] = outcome_of(result);
     if (--design.missing > 0) return;
-    const RobustScore score = robust_score(scenario_, design.outcomes);
-    const CachedResult cached = CachedResult::of(score.result);
+    const CachedResult cached = CachedResult::of(design_score(scenario_, design.outcomes).result);
     cache_.insert(design.key, cached);
     const std::vector<std::uint64_t> individuals = std::move(design.individuals);
     robust_by_key_.erase(design.key);
@@ -650,34 +648,70 @@ class Coordinator::Impl {
   /// What each variant of `design` gave, from the cache (nullopt if one is missing).
   std::optional<std::vector<VariantOutcome>> cached_variant_outcomes(const GeneVector& design) const {
     std::vector<VariantOutcome> outcomes;
-    for (int k = 0; k < scenario_.robust.variants; ++k) {
+    for (int k = 0; k < cases_per_design(scenario_); ++k) {
       const CachedResult* hit = cache_.find(gene_key(variant_job_inputs(design, k)));
       if (hit == nullptr) return std::nullopt;
-      outcomes.push_back(VariantOutcome{
-          hit->penalised ? 0.0 : hit->safety_factor,
-          lifts(scenario_, hit->penalised, hit->safety_factor, hit->fitness), hit->fitness});
+      outcomes.push_back(outcome_of(*hit));
     }
     return outcomes;
   }
 
-  /// result.json's account of the best design's variants (docs/robust.md).
-  nlohmann::json robust_document(const GeneVector& best) const {
+  /// What a case's cached result contributes (its scenario has the nominal lift_safety: the
+  /// holding kind's rule applies).
+  VariantOutcome outcome_of(const CachedResult& r) const {
+    return VariantOutcome{r.penalised ? 0.0 : r.safety_factor,
+                          lifts(scenario_, r.penalised, r.safety_factor, r.fitness), r.fitness,
+                          r.penalised, r.reason};
+  }
+
+  /// result.json's account of the best design's cases (docs/robust.md): its variants, and with
+  /// several objects each object's score. Sets doc["lift"] to the design's verdict.
+  void add_case_documents(nlohmann::json& doc, const GeneVector& best) const {
     const RobustSpec& spec = scenario_.robust;
-    nlohmann::json doc{{"variants", spec.variants},
-                       {"score", spec.score_share ? "share" : "quantile"},
-                       {"quantile", spec.quantile},
-                       {"seed", spec.seed != 0 ? spec.seed : scenario_.seed}};
     const auto outcomes = cached_variant_outcomes(best);
-    if (!outcomes) return doc;
-    const RobustScore score = robust_score(scenario_, *outcomes);
-    nlohmann::json factors = nlohmann::json::array();
-    for (const VariantOutcome& o : *outcomes) factors.push_back(o.safety_factor);
-    doc["safety_factor_quantile"] = score.quantile_safety_factor;
-    doc["lifting"] = score.lift.lifting;
-    doc["p_lift"] = score.lift.share;
-    doc["p_lift_95"] = {score.lift.low, score.lift.high};
-    doc["safety_factors"] = std::move(factors);
-    return doc;
+    const std::optional<DesignScore> score =
+        outcomes ? std::optional(design_score(scenario_, *outcomes)) : std::nullopt;
+    if (score) doc["lift"] = score->result.lift;
+    if (spec.enabled()) {
+      nlohmann::json robust{{"variants", spec.variants},
+                            {"score", spec.score_share ? "share" : "quantile"},
+                            {"quantile", spec.quantile},
+                            {"seed", spec.seed != 0 ? spec.seed : scenario_.seed}};
+      if (score && scenario_.more_objects.empty()) {
+        const RobustScore& only = score->per_object.front();
+        nlohmann::json factors = nlohmann::json::array();
+        for (const VariantOutcome& o : *outcomes) factors.push_back(o.safety_factor);
+        robust["safety_factor_quantile"] = only.quantile_safety_factor;
+        robust["lifting"] = only.lift.lifting;
+        robust["p_lift"] = only.lift.share;
+        robust["p_lift_95"] = {only.lift.low, only.lift.high};
+        robust["safety_factors"] = std::move(factors);
+      }
+      doc["robust"] = std::move(robust);
+    }
+    if (!score || scenario_.more_objects.empty()) return;
+    nlohmann::json objects = nlohmann::json::array();
+    for (std::size_t o = 0; o < score->per_object.size(); ++o) {
+      const ObjectSpec& spec_o = o == 0 ? scenario_.object : scenario_.more_objects[o - 1];
+      const RobustScore& s = score->per_object[o];
+      nlohmann::json entry{
+          {"type", to_string(spec_o.type)},
+          {"mass_g", spec_o.mass_g},
+          {"fitness", s.result.fitness},
+          {"status", s.result.penalised ? "penalty" : "ok"},
+          {"reason", s.result.penalised ? nlohmann::json(reason_code(s.result.reason))
+                                        : nlohmann::json(nullptr)},
+          {"lift", s.result.lift},
+          {"safety_factor", s.quantile_safety_factor},
+      };
+      if (spec.enabled()) {
+        entry["lifting"] = s.lift.lifting;
+        entry["p_lift"] = s.lift.share;
+        entry["p_lift_95"] = {s.lift.low, s.lift.high};
+      }
+      objects.push_back(std::move(entry));
+    }
+    doc["objects"] = std::move(objects);
   }
 
   /// The plausibility rule of a job's answer; a variant job's against its variant's scenario.
@@ -749,7 +783,7 @@ class Coordinator::Impl {
         doc["holds_2d"] = r.holds_2d;
         doc["thesis_fitness"] = r.thesis_fitness;
       }
-      if (robust()) doc["robust"] = robust_document(best);
+      if (robust()) add_case_documents(doc, best);
     }
     return doc;
   }

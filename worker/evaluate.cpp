@@ -60,12 +60,11 @@ EvalResult analytic_result(double fitness, double lift_threshold) {
 }  // namespace
 
 EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes) {
-  const bool robust = scenario.is_gripper() && scenario.robust.enabled();
-  if (robust) {
+  if (has_cases(scenario)) {
     // A variant job: the design's genes, then the variant's index (common/robust_objective.hpp).
     const VariantJob job = split_variant_job(scenario, genes);  // names a wrong count or index
     check_gene_ranges(job.design, "genes");
-    const VariantCase c = apply_variant(scenario, job.design, draw_variant(scenario, job.index));
+    const VariantCase c = case_of(scenario, job.design, job.index);
     inject_faults(scenario.fault, genes);
     const auto start = std::chrono::steady_clock::now();
     EvalResult result = simulate_gripper(c.scenario, c.genes);

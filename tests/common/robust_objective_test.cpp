@@ -2,6 +2,7 @@
 // the job that carries one, and a design's score, each checked against numbers worked by hand.
 
 #include <cmath>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -186,6 +187,72 @@ TEST(VariantJobs, CarryTheDesignThenAnIntegerIndexBelowTheVariantCount) {
     in.back() = bad;
     EXPECT_NE(problem(in).find("variant index must be an integer in [0, 4)"), std::string::npos)
         << bad;
+  }
+}
+
+const std::string kCylinders = std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinders.json";
+
+TEST(SeveralObjects, CaseKIsObjectKOverTheVariantsAndVariantKModuloThem) {
+  const Scenario s = load_scenario(kCylinders, {"robust.variants=4"});
+  ASSERT_EQ(s.more_objects.size(), 2u);
+  ASSERT_EQ(cases_per_design(s), 12);
+  const VariantCase c = case_of(s, *s.example_genes, 9);  // object 2, variant 1
+  Scenario third = s;
+  third.object = s.more_objects[1];
+  third.more_objects.clear();
+  const VariantCase expected = apply_variant(third, *s.example_genes, draw_variant(s, 1));
+  EXPECT_EQ(c.scenario.object.radius_mm, expected.scenario.object.radius_mm);
+  EXPECT_EQ(c.scenario.object.mass_g, expected.scenario.object.mass_g);
+  EXPECT_EQ(c.genes.to_array(), expected.genes.to_array());
+  EXPECT_TRUE(c.scenario.more_objects.empty());
+  // Without robust variants each object is one case, as planned.
+  const Scenario plain = load_scenario(kCylinders);
+  EXPECT_EQ(cases_per_design(plain), 3);
+  EXPECT_EQ(case_of(plain, *plain.example_genes, 2).scenario.object.radius_mm,
+            plain.more_objects[1].radius_mm);
+  EXPECT_EQ(case_of(plain, *plain.example_genes, 2).genes.to_array(),
+            plain.example_genes->to_array());
+}
+
+TEST(SeveralObjects, TheDesignScoresItsWorstObjectAndLiftsOnlyWhenEveryOneDoes) {
+  const Scenario s = load_scenario(kCylinders);
+  VariantOutcome starts_inside{0, false, 390.25, true, Reason::kStartsInside};
+  const std::vector<VariantOutcome> one_fails{holding(2.0), holding(0.5), starts_inside};
+  const DesignScore d = design_score(s, one_fails);
+  ASSERT_EQ(d.per_object.size(), 3u);
+  EXPECT_EQ(d.result.fitness, 390.25);
+  EXPECT_TRUE(d.result.penalised);
+  EXPECT_EQ(d.result.reason, Reason::kStartsInside);
+  EXPECT_FALSE(d.result.lift);
+  EXPECT_TRUE(d.per_object[0].result.lift);
+  const std::vector<VariantOutcome> all_hold{holding(2.0), holding(1.25), holding(4.0)};
+  const DesignScore fine = design_score(s, all_hold);
+  EXPECT_EQ(fine.result.fitness, 1 / 1.25);
+  EXPECT_FALSE(fine.result.penalised);
+  EXPECT_TRUE(fine.result.lift);
+  const std::vector<VariantOutcome> one_short{holding(2.0), holding(0.999), holding(4.0)};
+  EXPECT_FALSE(design_score(s, one_short).result.lift);
+}
+
+TEST(SeveralObjects, AreListedAsObjectsNamedByTheirIndexInErrors) {
+  auto problem = [](std::vector<std::string> set) {
+    try {
+      load_scenario(kCylinders, set);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(problem({"objects[1].mass_g=0"}), "");  // an override does not index arrays
+  EXPECT_NE(problem({"object.mass_g=10"}).find("either object or objects"), std::string::npos);
+  nlohmann::json doc = nlohmann::json::parse(
+      std::ifstream(kCylinders), nullptr, true, /*ignore_comments=*/false);
+  doc["objects"][1]["mass_g"] = 1e5;
+  try {
+    parse_scenario(doc);
+    FAIL() << "a 100 kg object was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("objects[1].mass_g"), std::string::npos) << e.what();
   }
 }
 

@@ -169,5 +169,47 @@ TEST_F(RobustRun, AWorkerKilledWhileHoldingVariantsAndAKilledCoordinatorChangeNo
   EXPECT_GT(given_again, 0);
 }
 
+TEST(SeveralObjects, TheBundledCylindersDesignLiftsEveryOneOfThem) {
+  const Scenario s = load_scenario(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinders.json");
+  ASSERT_EQ(cases_per_design(s), 3);
+  for (int k = 0; k < 3; ++k) {
+    const VariantCase c = case_of(s, *s.example_genes, k);
+    const EvalResult r = simulate_gripper(c.scenario, c.genes);
+    EXPECT_TRUE(r.lift) << "radius " << c.scenario.object.radius_mm << " mm: safety factor "
+                        << r.safety_factor;
+  }
+}
+
+TEST(SeveralObjects, ARunScoresEachBestByItsWorstObjectAsSimulatedHere) {
+  TempDir dir;
+  auto scenario = nlohmann::json::parse(
+      read_file(std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/cylinders.json"));
+  scenario["ga"]["population_size"] = 6;
+  scenario["ga"]["generations"] = 3;
+  write_file(dir.path("s.json"), scenario.dump());
+  FarmProcess p({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
+                 dir.path("run"), "--quiet"});
+  ASSERT_EQ(p.wait_exit(180s), std::optional<int>(0)) << p.all_output();
+  const auto result = read_json(dir.path("run/result.json"));
+  ASSERT_TRUE(result.contains("objects")) << result.dump();
+  ASSERT_EQ(result.at("objects").size(), 3u);
+  const Scenario s = parse_scenario(scenario);
+  std::vector<double> best;
+  for (std::string_view gene : kGeneNames) best.push_back(result.at("best_genes").at(gene).get<double>());
+  double worst = -1;
+  bool all_lift = true;
+  for (int k = 0; k < 3; ++k) {
+    const VariantCase c = variant_case(s, variant_job_inputs(best, k));
+    const EvalResult r = simulate_gripper(c.scenario, c.genes);
+    const auto& reported = result.at("objects").at(k);
+    EXPECT_EQ(reported.at("fitness").get<double>(), r.fitness) << "object " << k;
+    EXPECT_EQ(reported.at("lift").get<bool>(), r.lift) << "object " << k;
+    worst = std::max(worst, r.fitness);
+    all_lift = all_lift && r.lift;
+  }
+  EXPECT_EQ(result.at("best_fitness").get<double>(), worst);
+  EXPECT_EQ(result.at("lift").get<bool>(), all_lift);
+}
+
 }  // namespace
 }  // namespace gripfarm::test
