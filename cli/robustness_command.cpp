@@ -102,6 +102,39 @@ Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs&
   return parse_scenario(first_object_only(run_scenario.source), overrides);
 }
 
+/// A job's inputs and how to name them in an error.
+struct Wanted {
+  GeneVector inputs;
+  std::string name;
+};
+
+/// Each wanted job's result, from the check's journal (the record a resume also reads).
+std::vector<CachedResult> journaled_results(const RunPaths& dir, const std::vector<Wanted>& wanted) {
+  ResultCache cache(wanted.size() + 2);
+  JournalReplay replay;
+  read_journal(dir.journal(), JournalReadOptions{}, cache, replay);
+  std::vector<CachedResult> results;
+  for (const Wanted& w : wanted) {
+    const CachedResult* r = cache.find(gene_key(w.inputs));
+    if (r == nullptr) {
+      throw std::runtime_error(dir.journal() + ": no result for " + w.name +
+                               "; --fresh runs the check again");
+    }
+    results.push_back(*r);
+  }
+  return results;
+}
+
+/// Writes RUN_DIR/`file` and prints its summary and path.
+void write_report(const RobustnessArgs& args, nlohmann::json report, const std::string& origin,
+                  const std::string& file, std::string (*summary)(const nlohmann::json&)) {
+  report["run_dir"] = args.run_dir;
+  report["design_from"] = origin;
+  const std::string path = args.run_dir + "/" + file;
+  write_file_atomically(path, report.dump(2) + "\n");
+  std::cout << summary(report) << path << std::endl;
+}
+
 /// Runs `designs` through a farm in `dir` (resumable: a started check is continued), unless
 /// it finished before. Returns a process exit code; 0 when every design has its result.
 int check_designs(RobustnessArgs& args, const Scenario& scenario, const RunPaths& dir,
@@ -153,24 +186,12 @@ int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneV
                  std::to_string(*args.variants) + " held-out variants (seed " +
                  std::to_string(seed) + ") in " + dir.dir);
   if (const int code = check_designs(args, scenario, dir, {best}, "held-out check")) return code;
-  ResultCache cache(static_cast<std::size_t>(*args.variants) + 2);
-  JournalReplay replay;
-  read_journal(dir.journal(), JournalReadOptions{}, cache, replay);
-  std::vector<CachedResult> results;
-  for (int k = 0; k < *args.variants; ++k) {
-    const CachedResult* r = cache.find(gene_key(variant_job_inputs(best, k)));
-    if (r == nullptr) {
-      throw std::runtime_error(dir.journal() + ": no result for variant " + std::to_string(k) +
-                               "; --fresh runs the check again");
-    }
-    results.push_back(*r);
-  }
+  std::vector<Wanted> wanted;
+  for (int k = 0; k < *args.variants; ++k)
+    wanted.push_back({variant_job_inputs(best, k), "variant " + std::to_string(k)});
+  const std::vector<CachedResult> results = journaled_results(dir, wanted);
   nlohmann::json report = held_out_report(scenario, best, results);
-  report["run_dir"] = args.run_dir;
-  report["design_from"] = origin;
-  const std::string path = args.run_dir + "/held-out.json";
-  write_file_atomically(path, report.dump(2) + "\n");
-  std::cout << held_out_summary(report) << path << std::endl;
+  write_report(args, std::move(report), origin, "held-out.json", held_out_summary);
   return 0;
 }
 
@@ -199,25 +220,12 @@ int run_robustness(RobustnessArgs& args) {
   for (const RobustnessDesign& d : designs) list.push_back(d.genes);
   if (const int code = check_designs(args, scenario, rob, std::move(list), "robustness check"))
     return code;
-  // Every design's result, from the robustness run's journal (the record a resume also reads).
-  ResultCache cache(designs.size() + 1);
-  JournalReplay replay;
-  read_journal(rob.journal(), JournalReadOptions{}, cache, replay);
-  std::vector<CachedResult> results;
-  for (const RobustnessDesign& d : designs) {
-    const CachedResult* r = cache.find(gene_key(d.genes));
-    if (r == nullptr) {
-      throw std::runtime_error(rob.journal() + ": no result for " + to_string(d.kind) + " " +
-                               std::to_string(d.index) + "; --fresh runs the check again");
-    }
-    results.push_back(*r);
-  }
-  nlohmann::json report = robustness_report(scenario, designs, results);
-  report["run_dir"] = args.run_dir;
-  report["design_from"] = origin;
-  const std::string path = args.run_dir + "/robustness.json";
-  write_file_atomically(path, report.dump(2) + "\n");
-  std::cout << robustness_summary(report) << path << std::endl;
+  std::vector<Wanted> wanted;
+  for (const RobustnessDesign& d : designs)
+    wanted.push_back({d.genes, to_string(d.kind) + " " + std::to_string(d.index)});
+  const std::vector<CachedResult> results = journaled_results(rob, wanted);
+  write_report(args, robustness_report(scenario, designs, results), origin, "robustness.json",
+               robustness_summary);
   return 0;
 }
 

@@ -2,6 +2,7 @@
 // Test harness for the farm: real `gripfarm` processes whose stderr is read line by line with
 // bounded waits, temporary run directories, and small readers for run-dir files.
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -17,6 +18,7 @@
 #include <map>
 #include <optional>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -190,6 +192,21 @@ inline std::string read_file(const std::string& path) {
 }
 
 inline nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_file(path)); }
+
+/// Direct children of `pid` (all its threads'), from /proc: a run's local workers.
+inline std::set<pid_t> children_of(pid_t pid) {
+  std::set<pid_t> out;
+  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
+  DIR* dir = ::opendir(tasks.c_str());
+  if (dir == nullptr) return out;
+  while (const dirent* e = ::readdir(dir)) {
+    if (e->d_name[0] == '.') continue;
+    std::ifstream in(tasks + "/" + e->d_name + "/children");
+    for (pid_t child; in >> child;) out.insert(child);
+  }
+  ::closedir(dir);
+  return out;
+}
 
 /// Every complete line of a journal, parsed, with the batched format-2 lines (docs/journal.md)
 /// expanded into one object per job: dispatch {type, job_id, genes, worker, attempt}, result

@@ -2,7 +2,6 @@
 // the restart budget; then the run stops with exit 3 instead of waiting for ever, and a resume
 // finishes it with the result of an uninterrupted run.
 
-#include <dirent.h>
 
 #include <fstream>
 #include <optional>
@@ -16,21 +15,6 @@
 
 namespace gripfarm::test {
 namespace {
-
-/// Direct children of `pid` (all its threads'), from /proc.
-std::set<pid_t> children_of(pid_t pid) {
-  std::set<pid_t> out;
-  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
-  DIR* dir = ::opendir(tasks.c_str());
-  if (dir == nullptr) return out;
-  while (const dirent* e = ::readdir(dir)) {
-    if (e->d_name[0] == '.') continue;
-    std::ifstream in(tasks + "/" + e->d_name + "/children");
-    for (pid_t child; in >> child;) out.insert(child);
-  }
-  ::closedir(dir);
-  return out;
-}
 
 TEST(FarmLocalRestarts, WorkersThatKeepDyingStopTheRunWithExit3AndAResumeFinishesItUnchanged) {
   TempDir dir;

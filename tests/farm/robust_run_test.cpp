@@ -3,7 +3,6 @@
 // held some, or on a coordinator killed and resumed; and it is the score of the variants as
 // simulated here, bit for bit.
 
-#include <dirent.h>
 #include <signal.h>
 
 #include <fstream>
@@ -30,21 +29,6 @@ nlohmann::json robust_cylinder() {
   s["ga"]["generations"] = 10;
   s["robust"]["variants"] = kVariants;
   return s;
-}
-
-/// Direct children of `pid` (all its threads'), from /proc: the run's local workers.
-std::set<pid_t> children_of(pid_t pid) {
-  std::set<pid_t> out;
-  const std::string tasks = "/proc/" + std::to_string(pid) + "/task";
-  DIR* dir = ::opendir(tasks.c_str());
-  if (dir == nullptr) return out;
-  while (const dirent* e = ::readdir(dir)) {
-    if (e->d_name[0] == '.') continue;
-    std::ifstream in(tasks + "/" + e->d_name + "/children");
-    for (pid_t child; in >> child;) out.insert(child);
-  }
-  ::closedir(dir);
-  return out;
 }
 
 class RobustRun : public ::testing::Test {
