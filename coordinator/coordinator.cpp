@@ -582,15 +582,16 @@ class Coordinator::Impl {
     ++told_;
   }
 
-  // ---- the robust objective: a design is `robust.variants` jobs (docs/robust.md) ----------
+  // ---- the robust objective and several objects: a design is several jobs (docs/robust.md) --
 
   /// Robust variants or several objects: a design is several jobs (common/robust_objective.hpp).
   bool robust() const { return has_cases(scenario_); }
 
-  /// A waiter id for variant k of robust design d: the top bit marks it (individual ids are
-  /// counted from 0 and never reach it), then d, then k (variants <= 4096 fit 12 bits).
+  /// A waiter id for case k of robust design d: the top bit marks it (individual ids are
+  /// counted from 0 and never reach it), then d, then k (16 objects × 4096 variants fit 16 bits).
   static constexpr std::uint64_t kVariantWaiter = std::uint64_t{1} << 63;
-  static constexpr int kVariantBits = 12;
+  static constexpr int kVariantBits = 16;
+  static_assert(kMaxObjects * 4096 <= (std::size_t{1} << kVariantBits));
 
   struct RobustDesign {
     GeneKey key;
@@ -634,7 +635,6 @@ class Coordinator::Impl {
     if (it == robust_designs_.end() || it->second.answered[k]) return;  // answered once only
     RobustDesign& design = it->second;
     design.answered[k] = true;
-    // The variant's own scenario has the nominal lift_safety: the holding kind's rule applies.
     design.outcomes[k] = outcome_of(result);
     if (--design.missing > 0) return;
     const CachedResult cached = CachedResult::of(design_score(scenario_, design.outcomes).result);
