@@ -86,10 +86,9 @@ int cases_per_design(const Scenario& s) {
 
 VariantJob split_variant_job(const Scenario& s, std::span<const double> inputs) {
   if (inputs.size() != kGeneCount + 1) {
-    throw std::invalid_argument("genes: a robust scenario's job has " +
-                                std::to_string(kGeneCount + 1) +
-                                " values (the 8 genes, then the variant index), got " +
-                                std::to_string(inputs.size()));
+    throw std::invalid_argument(
+        "genes: a robust scenario's job has " + std::to_string(kGeneCount + 1) +
+        " values (the 8 genes, then the variant index), got " + std::to_string(inputs.size()));
   }
   const double k = inputs[kGeneCount];
   const int cases = cases_per_design(s);
@@ -151,9 +150,9 @@ RobustScore robust_score(const Scenario& s, std::span<const VariantOutcome> outc
     mean_fitness += o.fitness / static_cast<double>(outcomes.size());
   }
   std::sort(factors.begin(), factors.end());
-  const auto index = std::min(factors.size() - 1,
-                              static_cast<std::size_t>(s.robust.quantile *
-                                                       static_cast<double>(factors.size())));
+  const auto index =
+      std::min(factors.size() - 1,
+               static_cast<std::size_t>(s.robust.quantile * static_cast<double>(factors.size())));
   RobustScore score;
   score.quantile_safety_factor = factors[index];
   score.lift = lift_share(lifting, static_cast<int>(outcomes.size()));
@@ -213,9 +212,10 @@ DesignScore design_score(const Scenario& s, std::span<const VariantOutcome> case
     one.result.simulated = true;
     d.per_object.push_back(one);
   }
-  const auto worst = std::max_element(
-      d.per_object.begin(), d.per_object.end(),
-      [](const RobustScore& a, const RobustScore& b) { return a.result.fitness < b.result.fitness; });
+  const auto worst = std::max_element(d.per_object.begin(), d.per_object.end(),
+                                      [](const RobustScore& a, const RobustScore& b) {
+                                        return a.result.fitness < b.result.fitness;
+                                      });
   d.result = worst->result;
   d.result.lift = std::all_of(d.per_object.begin(), d.per_object.end(),
                               [](const RobustScore& o) { return o.result.lift; });

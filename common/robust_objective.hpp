@@ -17,8 +17,8 @@ namespace gripfarm {
 /// One draw of everything the robot cannot know exactly. Factors multiply the nominal value.
 struct Variant {
   std::array<double, kGeneCount> build_factor{1, 1, 1, 1, 1, 1, 1, 1};  ///< per gene
-  double offset_mm{0};      ///< the object stands this far off the gripper's axis (x)
-  double size_factor{1};    ///< every length of the object
+  double offset_mm{0};    ///< the object stands this far off the gripper's axis (x)
+  double size_factor{1};  ///< every length of the object
   double mass_factor{1};
   double mu_factor{1};
   double youngs_factor{1};  ///< the glue's Young's modulus

@@ -151,6 +151,66 @@ std::string settings_html(const RunData& run, const BestDesign* best) {
   return h + "</table>";
 }
 
+/// "0.766 [0.710, 0.813]" from a p_lift and its p_lift_95.
+std::string share_with_interval(const nlohmann::json& j) {
+  std::string text = json_number(j, "p_lift");
+  if (j.contains("p_lift_95") && j["p_lift_95"].is_array() && j["p_lift_95"].size() == 2 &&
+      j["p_lift_95"][0].is_number() && j["p_lift_95"][1].is_number())
+    text += " [" + sig(j["p_lift_95"][0].get<double>()) + ", " +
+            sig(j["p_lift_95"][1].get<double>()) + "] (95 %)";
+  return text;
+}
+
+/// The first-try objective's account (docs/robust.md): the best's variants from result.json,
+/// each object's score, and the held-out check when held-out.json exists.
+std::string first_try_html(const RunData& run) {
+  std::string h = "<table class=\"gf-table\" id=\"table-first-try\">";
+  auto row = [&](const std::string& name, const std::string& value) {
+    h += "<tr><th>" + esc(name) + "</th><td>" + value + "</td></tr>";
+  };
+  if (run.result.is_object() && run.result.contains("robust") && run.result["robust"].is_object()) {
+    const auto& rb = run.result["robust"];
+    row("variants per object", json_number(rb, "variants") + ", score " +
+                                   esc(rb.value("score", std::string("quantile"))) + ", quantile " +
+                                   json_number(rb, "quantile"));
+    if (rb.contains("p_lift")) {
+      row("the best's variants: lifting", json_number(rb, "lifting") + " of " +
+                                              json_number(rb, "variants") +
+                                              ", P(lift) " + share_with_interval(rb));
+      row("safety factor at the quantile", json_number(rb, "safety_factor_quantile"));
+    }
+  }
+  if (run.result.is_object() && run.result.contains("objects") && run.result["objects"].is_array()) {
+    for (const auto& o : run.result["objects"]) {
+      if (!o.is_object()) continue;
+      std::string value = "fitness " + json_number(o, "fitness") + ", safety factor " +
+                          json_number(o, "safety_factor") + ", " +
+                          (o.value("lift", false) ? "lifts" : "does not lift");
+      if (o.contains("p_lift")) value += ", P(lift) " + share_with_interval(o);
+      row("object " + esc(o.value("type", std::string("?"))) + " " + json_number(o, "mass_g") +
+              " g",
+          value);
+    }
+  }
+  if (run.held_out.is_object()) {
+    const auto& ho = run.held_out;
+    row("held-out variants", json_number(ho, "variants") + " (seed " + json_number(ho, "seed") +
+                                 "): " + json_number(ho, "lifting") + " lift, P(lift) " +
+                                 share_with_interval(ho));
+    if (ho.contains("safety_factor") && ho["safety_factor"].is_object()) {
+      const auto& sf = ho["safety_factor"];
+      row("held-out safety factor", "min " + json_number(sf, "min") + ", 10 % " +
+                                        json_number(sf, "q10") + ", median " +
+                                        json_number(sf, "median") + ", 90 % " +
+                                        json_number(sf, "q90") + ", max " + json_number(sf, "max"));
+    }
+    if (ho.contains("hurts_most") && ho["hurts_most"].is_string())
+      row("hurts most (Spearman rho with the safety factor)",
+          esc(ho["hurts_most"].get<std::string>()));
+  }
+  return h + "</table>";
+}
+
 std::string robustness_html(const nlohmann::json& rb) {
   std::string h = "<table class=\"gf-table\" id=\"table-robustness\">";
   auto row = [&](const std::string& name, const std::string& value) {
@@ -239,6 +299,13 @@ ReportFiles write_report(const std::string& run_dir) {
         "<section id=\"build-sheet\"><h2>Build sheet</h2><p>Also in build.json beside this "
         "report (docs/report.md).</p>" +
         build_sheet_html(sheet) + "</section>";
+  }
+  const bool first_try = run.held_out.is_object() ||
+                         (run.result.is_object() &&
+                          (run.result.contains("robust") || run.result.contains("objects")));
+  if (first_try) {
+    html += "<section id=\"first-try\"><h2>First try</h2><p>The best design on its variants and "
+            "objects (docs/robust.md).</p>" + first_try_html(run) + "</section>";
   }
   if (run.robustness.is_object()) {
     html += "<section id=\"robustness\"><h2>Robustness</h2>" + robustness_html(run.robustness) +

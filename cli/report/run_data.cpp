@@ -113,6 +113,7 @@ RunData load_run(const std::string& dir) {
   run.seed = run.scenario.seed;
   run.result = read_json_file(paths.result());
   run.robustness = read_json_file(dir + "/robustness.json");
+  run.held_out = read_json_file(dir + "/held-out.json");
   run.history = read_history(paths.history_jsonl(), run.skipped_lines);
 
   // The journal, through the resume's reader: torn last line and damaged lines skipped.

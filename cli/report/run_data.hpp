@@ -51,6 +51,7 @@ struct RunData {
   std::string scenario_note;  ///< a problem with the snapshot's checksum, "" when none
   nlohmann::json result;      ///< result.json, or null while the run goes on
   nlohmann::json robustness;  ///< robustness.json, or null
+  nlohmann::json held_out;    ///< held-out.json (`gripfarm robustness --variants`), or null
   std::vector<HistoryRow> history;
   std::vector<JobRecord> jobs;  ///< in first-dispatch order
   std::vector<ResultEvent> events;

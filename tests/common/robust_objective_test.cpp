@@ -60,7 +60,7 @@ TEST(RobustScore, TwoFailingVariantsOfTenAreNotRobustGradedByTheMeanFitness) {
 
 TEST(RobustScore, AQuantileSafetyFactorAtTheNoGripLineIsNotRobustAndJustAboveItCounts) {
   const Scenario s = robust_cylinder(4, {"robust.quantile=0"});  // the smallest counts
-  const double line = 1 / s.penalties.no_grip;                      // as the holding kind's no_grip
+  const double line = 1 / s.penalties.no_grip;                   // as the holding kind's no_grip
   std::vector<VariantOutcome> at(3, holding(2.0));
   at.push_back(VariantOutcome{line, false, 1 / line});
   EXPECT_EQ(robust_score(s, at).result.reason, Reason::kNotRobust);
@@ -245,8 +245,8 @@ TEST(SeveralObjects, AreListedAsObjectsNamedByTheirIndexInErrors) {
   };
   EXPECT_NE(problem({"objects[1].mass_g=0"}), "");  // an override does not index arrays
   EXPECT_NE(problem({"object.mass_g=10"}).find("either object or objects"), std::string::npos);
-  nlohmann::json doc = nlohmann::json::parse(
-      std::ifstream(kCylinders), nullptr, true, /*ignore_comments=*/false);
+  nlohmann::json doc =
+      nlohmann::json::parse(std::ifstream(kCylinders), nullptr, true, /*ignore_comments=*/false);
   doc["objects"][1]["mass_g"] = 1e5;
   try {
     parse_scenario(doc);

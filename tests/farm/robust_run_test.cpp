@@ -36,8 +36,8 @@ class RobustRun : public ::testing::Test {
   void SetUp() override { write_file(dir_.path("s.json"), robust_cylinder().dump()); }
 
   nlohmann::json run(const std::string& name, int workers) {
-    FarmProcess p({"run", "--scenario", dir_.path("s.json"), "--workers",
-                   std::to_string(workers), "--run-dir", dir_.path(name), "--quiet"});
+    FarmProcess p({"run", "--scenario", dir_.path("s.json"), "--workers", std::to_string(workers),
+                   "--run-dir", dir_.path(name), "--quiet"});
     const auto code = p.wait_exit(180s);
     EXPECT_EQ(code, std::optional<int>(0)) << p.all_output();
     return read_json(dir_.path(name + "/result.json"));
@@ -91,7 +91,8 @@ TEST_F(RobustRun, TheBestIsTheScoreOfItsVariantsAsSimulatedHereForOneTwoAndFourW
   // The score, from the variants simulated in this process (common/robust_objective.hpp).
   const Scenario s = parse_scenario(robust_cylinder());
   std::vector<double> best;
-  for (std::string_view gene : kGeneNames) best.push_back(one.at("best_genes").at(gene).get<double>());
+  for (std::string_view gene : kGeneNames)
+    best.push_back(one.at("best_genes").at(gene).get<double>());
   std::vector<VariantOutcome> outcomes;
   int lifting = 0;
   for (int k = 0; k < kVariants; ++k) {
@@ -99,7 +100,8 @@ TEST_F(RobustRun, TheBestIsTheScoreOfItsVariantsAsSimulatedHereForOneTwoAndFourW
     const EvalResult r = simulate_gripper(c.scenario, c.genes);
     outcomes.push_back(variant_outcome(c.scenario, r));
     lifting += outcomes.back().lifts;
-    EXPECT_EQ(one.at("robust").at("safety_factors").at(k).get<double>(), outcomes.back().safety_factor)
+    EXPECT_EQ(one.at("robust").at("safety_factors").at(k).get<double>(),
+              outcomes.back().safety_factor)
         << "variant " << k;
   }
   const RobustScore score = robust_score(s, outcomes);
@@ -148,7 +150,8 @@ TEST_F(RobustRun, AWorkerKilledWhileHoldingVariantsAndAKilledCoordinatorChangeNo
   int starts = 0, given_again = 0;
   for (const auto& j : read_journal_lines(dir_.path("killed/journal.jsonl"))) {
     starts += j.at("type") == "start";
-    if (starts == 1 && j.at("type") == "dispatch") given_again += ++dispatches[j.at("genes").dump()] == 2;
+    if (starts == 1 && j.at("type") == "dispatch")
+      given_again += ++dispatches[j.at("genes").dump()] == 2;
   }
   EXPECT_GT(given_again, 0);
 }
@@ -179,7 +182,8 @@ TEST(SeveralObjects, ARunScoresEachBestByItsWorstObjectAsSimulatedHere) {
   ASSERT_EQ(result.at("objects").size(), 3u);
   const Scenario s = parse_scenario(scenario);
   std::vector<double> best;
-  for (std::string_view gene : kGeneNames) best.push_back(result.at("best_genes").at(gene).get<double>());
+  for (std::string_view gene : kGeneNames)
+    best.push_back(result.at("best_genes").at(gene).get<double>());
   double worst = -1;
   bool all_lift = true;
   for (int k = 0; k < 3; ++k) {
