@@ -28,6 +28,8 @@
 #include "coordinator/optimizers/state_io.hpp"
 #include "coordinator/plausibility.hpp"
 #include "coordinator/result_cache.hpp"
+#include "coordinator/robust_designs.hpp"
+#include "coordinator/robust_result.hpp"
 #include "coordinator/run_lock.hpp"
 #include "coordinator/run_record.hpp"
 #include "coordinator/verification.hpp"
@@ -574,7 +576,7 @@ class Coordinator::Impl {
     if (result.penalised && result.reason == Reason::kTimeout) ++timeouts_;
     if (result.penalised && result.reason == Reason::kCrashed) ++crashes_;
     if (result.penalised && result.reason == Reason::kLost) ++lost_;
-    if (waiter & kVariantWaiter) {
+    if (RobustDesigns::is_case_waiter(waiter)) {
       on_variant_result(waiter, result);
       return;
     }
@@ -587,62 +589,25 @@ class Coordinator::Impl {
   /// Robust variants or several objects: a design is several jobs (common/robust_objective.hpp).
   bool robust() const { return has_cases(scenario_); }
 
-  /// A waiter id for case k of robust design d: the top bit marks it (individual ids are
-  /// counted from 0 and never reach it), then d, then k (16 objects × 4096 variants fit 16 bits).
-  static constexpr std::uint64_t kVariantWaiter = std::uint64_t{1} << 63;
-  static constexpr int kVariantBits = 16;
-  static_assert(kMaxObjects * 4096 <= (std::size_t{1} << kVariantBits));
-
-  struct RobustDesign {
-    GeneKey key;
-    std::vector<std::uint64_t> individuals;  ///< optimiser individuals told its score
-    std::vector<VariantOutcome> outcomes;
-    std::vector<bool> answered;
-    int missing{0};
-  };
-
   void submit_robust_design(Individual ind) {
     GeneKey key = gene_key(ind.genes);
-    if (const CachedResult* hit = cache_.find(key)) {  // its score, once every variant was in
+    if (const CachedResult* hit = cache_.find(key)) {  // its score, once every case was in
       tell(ind.id, *hit);
       return;
     }
-    if (const auto pending = robust_by_key_.find(key); pending != robust_by_key_.end()) {
-      robust_designs_.at(pending->second).individuals.push_back(ind.id);
-      return;
-    }
-    const int variants = cases_per_design(scenario_);
-    const std::uint64_t d = next_robust_design_++;
-    RobustDesign design;
-    design.key = key;
-    design.individuals.push_back(ind.id);
-    design.outcomes.resize(static_cast<std::size_t>(variants));
-    design.answered.assign(static_cast<std::size_t>(variants), false);
-    design.missing = variants;
-    robust_by_key_.emplace(std::move(key), d);
-    robust_designs_.emplace(d, std::move(design));
-    // Variant jobs answered from the cache (a resume) can complete the design inside this loop.
-    for (int k = 0; k < variants; ++k) {
-      submit_job(variant_job_inputs(ind.genes, k),
-                 kVariantWaiter | (d << kVariantBits) | static_cast<std::uint64_t>(k));
-    }
+    const auto waiters = robust_designs_.add(key, ind.id, cases_per_design(scenario_));
+    if (!waiters) return;  // already waiting: told with it
+    // Cases answered from the cache (a resume) can complete the design inside this loop.
+    for (std::size_t k = 0; k < waiters->size(); ++k)
+      submit_job(variant_job_inputs(ind.genes, static_cast<int>(k)), (*waiters)[k]);
   }
 
   void on_variant_result(std::uint64_t waiter, const CachedResult& result) {
-    const std::uint64_t d = (waiter & ~kVariantWaiter) >> kVariantBits;
-    const auto k = static_cast<std::size_t>(waiter & ((std::uint64_t{1} << kVariantBits) - 1));
-    const auto it = robust_designs_.find(d);
-    if (it == robust_designs_.end() || it->second.answered[k]) return;  // answered once only
-    RobustDesign& design = it->second;
-    design.answered[k] = true;
-    design.outcomes[k] = outcome_of(result);
-    if (--design.missing > 0) return;
-    const CachedResult cached = CachedResult::of(design_score(scenario_, design.outcomes).result);
-    cache_.insert(design.key, cached);
-    const std::vector<std::uint64_t> individuals = std::move(design.individuals);
-    robust_by_key_.erase(design.key);
-    robust_designs_.erase(it);
-    for (std::uint64_t individual : individuals) tell(individual, cached);
+    const auto done = robust_designs_.record(waiter, outcome_of(result));
+    if (!done) return;
+    const CachedResult cached = CachedResult::of(design_score(scenario_, done->outcomes).result);
+    cache_.insert(done->key, cached);
+    for (std::uint64_t individual : done->individuals) tell(individual, cached);
   }
 
   /// What each variant of `design` gave, from the cache (nullopt if one is missing).
@@ -662,56 +627,6 @@ class Coordinator::Impl {
     return VariantOutcome{r.penalised ? 0.0 : r.safety_factor,
                           lifts(scenario_, r.penalised, r.safety_factor, r.fitness), r.fitness,
                           r.penalised, r.reason};
-  }
-
-  /// result.json's account of the best design's cases (docs/robust.md): its variants, and with
-  /// several objects each object's score. Sets doc["lift"] to the design's verdict.
-  void add_case_documents(nlohmann::json& doc, const GeneVector& best) const {
-    const RobustSpec& spec = scenario_.robust;
-    const auto outcomes = cached_variant_outcomes(best);
-    const std::optional<DesignScore> score =
-        outcomes ? std::optional(design_score(scenario_, *outcomes)) : std::nullopt;
-    if (score) doc["lift"] = score->result.lift;
-    if (spec.enabled()) {
-      nlohmann::json robust{{"variants", spec.variants},
-                            {"score", spec.score_share ? "share" : "quantile"},
-                            {"quantile", spec.quantile},
-                            {"seed", spec.seed != 0 ? spec.seed : scenario_.seed}};
-      if (score && scenario_.more_objects.empty()) {
-        const RobustScore& only = score->per_object.front();
-        nlohmann::json factors = nlohmann::json::array();
-        for (const VariantOutcome& o : *outcomes) factors.push_back(o.safety_factor);
-        robust["safety_factor_quantile"] = only.quantile_safety_factor;
-        robust["lifting"] = only.lift.lifting;
-        robust["p_lift"] = only.lift.share;
-        robust["p_lift_95"] = {only.lift.low, only.lift.high};
-        robust["safety_factors"] = std::move(factors);
-      }
-      doc["robust"] = std::move(robust);
-    }
-    if (!score || scenario_.more_objects.empty()) return;
-    nlohmann::json objects = nlohmann::json::array();
-    for (std::size_t o = 0; o < score->per_object.size(); ++o) {
-      const ObjectSpec& spec_o = o == 0 ? scenario_.object : scenario_.more_objects[o - 1];
-      const RobustScore& s = score->per_object[o];
-      nlohmann::json entry{
-          {"type", to_string(spec_o.type)},
-          {"mass_g", spec_o.mass_g},
-          {"fitness", s.result.fitness},
-          {"status", s.result.penalised ? "penalty" : "ok"},
-          {"reason", s.result.penalised ? nlohmann::json(reason_code(s.result.reason))
-                                        : nlohmann::json(nullptr)},
-          {"lift", s.result.lift},
-          {"safety_factor", s.quantile_safety_factor},
-      };
-      if (spec.enabled()) {
-        entry["lifting"] = s.lift.lifting;
-        entry["p_lift"] = s.lift.share;
-        entry["p_lift_95"] = {s.lift.low, s.lift.high};
-      }
-      objects.push_back(std::move(entry));
-    }
-    doc["objects"] = std::move(objects);
   }
 
   /// The plausibility rule of a job's answer; a variant job's against its variant's scenario.
@@ -783,7 +698,7 @@ class Coordinator::Impl {
         doc["holds_2d"] = r.holds_2d;
         doc["thesis_fitness"] = r.thesis_fitness;
       }
-      if (robust()) add_case_documents(doc, best);
+      if (robust()) add_case_documents(doc, scenario_, cached_variant_outcomes(best));
     }
     return doc;
   }
@@ -1633,9 +1548,7 @@ class Coordinator::Impl {
   std::unordered_map<std::uint64_t, JobState> jobs_;
   std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;
   std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> waiters
-  std::unordered_map<std::uint64_t, RobustDesign> robust_designs_;  ///< designs awaiting variants
-  std::map<GeneKey, std::uint64_t> robust_by_key_;
-  std::uint64_t next_robust_design_{0};
+  RobustDesigns robust_designs_;  ///< designs awaiting their cases' results
   std::deque<std::uint64_t> queue_;
   std::vector<std::uint64_t> finished_jobs_;  ///< finished since the loop's last turn
   std::deque<std::uint64_t> recently_finished_;
