@@ -118,7 +118,7 @@ VariantCase variant_case(const Scenario& s, std::span<const double> inputs) {
 
 VariantOutcome variant_outcome(const Scenario& variant_scenario, const EvalResult& r) {
   VariantOutcome o;
-  o.safety_factor = r.penalised || !(r.f_weight_n > 0) ? 0.0 : r.f_hold_n / r.f_weight_n;
+  o.safety_factor = r.penalised ? 0.0 : r.safety_factor;
   o.lifts = lifts(variant_scenario, r);
   o.fitness = r.fitness;
   o.penalised = r.penalised;

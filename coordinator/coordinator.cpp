@@ -603,7 +603,7 @@ class Coordinator::Impl {
   }
 
   void on_variant_result(std::uint64_t waiter, const CachedResult& result) {
-    const auto done = robust_designs_.record(waiter, outcome_of(result));
+    const auto done = robust_designs_.record(waiter, outcome_of(scenario_, result));
     if (!done) return;
     const CachedResult cached = CachedResult::of(design_score(scenario_, done->outcomes).result);
     cache_.insert(done->key, cached);
@@ -616,18 +616,11 @@ class Coordinator::Impl {
     for (int k = 0; k < cases_per_design(scenario_); ++k) {
       const CachedResult* hit = cache_.find(gene_key(variant_job_inputs(design, k)));
       if (hit == nullptr) return std::nullopt;
-      outcomes.push_back(outcome_of(*hit));
+      outcomes.push_back(outcome_of(scenario_, *hit));
     }
     return outcomes;
   }
 
-  /// What a case's cached result contributes (its scenario has the nominal lift_safety: the
-  /// holding kind's rule applies).
-  VariantOutcome outcome_of(const CachedResult& r) const {
-    return VariantOutcome{r.penalised ? 0.0 : r.safety_factor,
-                          lifts(scenario_, r.penalised, r.safety_factor, r.fitness), r.fitness,
-                          r.penalised, r.reason};
-  }
 
   /// The plausibility rule of a job's answer; a variant job's against its variant's scenario.
   std::string implausibility_of(const JobState& job, const EvalResult& r) const {

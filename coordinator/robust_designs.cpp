@@ -1,6 +1,14 @@
 #include "coordinator/robust_designs.hpp"
 
+#include "common/lift_verdict.hpp"
+
 namespace gripfarm {
+
+VariantOutcome outcome_of(const Scenario& scenario, const CachedResult& r) {
+  return VariantOutcome{r.penalised ? 0.0 : r.safety_factor,
+                        lifts(scenario, r.penalised, r.safety_factor, r.fitness), r.fitness,
+                        r.penalised, r.reason};
+}
 
 std::optional<std::vector<std::uint64_t>> RobustDesigns::add(const GeneKey& key,
                                                              std::uint64_t individual, int cases) {

@@ -11,8 +11,13 @@
 
 #include "common/robust_objective.hpp"
 #include "coordinator/gene_key.hpp"
+#include "coordinator/result_cache.hpp"
 
 namespace gripfarm {
+
+/// What a case's cached result contributes to its design's score: variant_outcome's rule on
+/// the figures the cache keeps (a case's scenario has the nominal lift_safety).
+VariantOutcome outcome_of(const Scenario& scenario, const CachedResult& result);
 
 class RobustDesigns {
  public:

@@ -2,6 +2,7 @@
 
 #include "common/lift_verdict.hpp"
 #include "common/robust_objective.hpp"
+#include "coordinator/robust_designs.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -244,8 +245,9 @@ nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& desig
   std::vector<double> factors;
   int lifting = 0;
   for (const CachedResult& r : variant_results) {
-    factors.push_back(r.penalised ? 0.0 : r.safety_factor);
-    lifting += lifts(scenario, r.penalised, r.safety_factor, r.fitness);
+    const VariantOutcome o = outcome_of(scenario, r);
+    factors.push_back(o.safety_factor);
+    lifting += o.lifts;
   }
   // Each source's draws, in variant order, signed so that + is "more than nominal".
   std::vector<std::pair<std::string, std::vector<double>>> sources;
