@@ -1,6 +1,7 @@
 #include "coordinator/run_record.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -35,31 +36,35 @@ std::FILE* open_truncated(const std::string& path) {
 }  // namespace
 
 void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A temporary name of its own: two writers of one file (a live run refreshing its report
+  // while `gripfarm report` runs) must not truncate or rename each other's temporary file.
+  std::string tmp = path + ".tmp.XXXXXX";
+  const int fd = ::mkostemp(tmp.data(), O_CLOEXEC);
   if (fd < 0) throw std::runtime_error(tmp + ": cannot write (" + std::strerror(errno) + ")");
+  const auto fail = [&](const std::string& what) {
+    const int err = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(tmp + ": " + what + " (" + std::strerror(err) + ")");
+  };
+  if (::fchmod(fd, 0644) != 0) fail("cannot set permissions");
   const char* p = text.data();
   std::size_t left = text.size();
   while (left > 0) {
     const ssize_t n = ::write(fd, p, left);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      const int err = errno;
-      ::close(fd);
-      throw std::runtime_error(tmp + ": write failed (" + std::strerror(err) + ")");
-    }
+    if (n < 0) fail("write failed");
     p += n;
     left -= static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    throw std::runtime_error(tmp + ": fsync failed (" + std::strerror(err) + ")");
-  }
+  if (::fsync(fd) != 0) fail("fsync failed");
   ::close(fd);
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot replace (" + ec.message() + ")");
+  if (ec) {
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path + ": cannot replace (" + ec.message() + ")");
+  }
 }
 
 void prepare_fresh_run_dir(const RunPaths& paths) {

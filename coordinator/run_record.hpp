@@ -28,8 +28,9 @@ struct RunPaths {
 /// Creates `dir` (and parents) for a fresh run. Throws std::runtime_error if it already holds a
 /// journal with content (resume it or choose another directory) or cannot be created.
 void prepare_fresh_run_dir(const RunPaths& paths);
-/// Writes `text` to `path` atomically: temporary file, fsync, rename. Throws std::runtime_error
-/// naming the file and the system's reason.
+/// Writes `text` to `path` atomically: a temporary file of a unique name beside it, fsync,
+/// rename. Safe with several writers of one path. Throws std::runtime_error naming the file and
+/// the system's reason, and leaves no temporary file behind.
 void write_file_atomically(const std::string& path, const std::string& text);
 /// Writes the snapshot atomically; returns its CRC-32C (8 hex digits), which the journal's start
 /// line records.

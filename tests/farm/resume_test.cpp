@@ -444,12 +444,15 @@ TEST(FarmResume, ASteadyStateRunResumesFromACheckpointWithOutstandingJobsAndUses
 TEST(FarmRunDir, ASnapshotThatCannotBeWrittenIsReportedWithTheSystemsReason) {
   TempDir dir;
   write_file(dir.path("s.json"), sphere_scenario(6, 2).dump());
-  std::filesystem::create_directories(dir.path("run/scenario.json.tmp"));  // open() fails: EISDIR
+  std::filesystem::create_directories(dir.path("run/scenario.json"));  // rename() fails: EISDIR
   FarmProcess run(
       {"run", "--scenario", dir.path("s.json"), "--workers", "1", "--run-dir", dir.path("run")});
   EXPECT_EQ(run.wait_exit(30s), std::optional<int>(2)) << run.all_output();
-  EXPECT_GE(run.count_lines("scenario.json.tmp: cannot write \\(Is a directory\\)"), 1u)
+  EXPECT_GE(run.count_lines("scenario.json: cannot replace \\(Is a directory\\)"), 1u)
       << run.all_output();
+  // The failed write leaves no temporary file behind.
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path("run")))
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
 }
 
 }  // namespace
