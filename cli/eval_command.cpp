@@ -8,16 +8,19 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <system_error>
 
 #include "cli/commands.hpp"
 #include "cli/report/gripper_drawing.hpp"
+#include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/run_record.hpp"
@@ -83,33 +86,82 @@ class JsonlTraceWriter {
   std::ofstream out_;
 };
 
-/// The design `args` names, checked against the genes' physical ranges and the scenario's
-/// bounds: a gene outside them is refused (exit 2), naming where it came from.
-Genes gripper_genes(const EvalArgs& args, const Scenario& scenario) {
+/// One comma-separated field of --genes as a number; nothing when it is not one, whole.
+std::optional<double> number_field(const std::string& field) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(field, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used == 0 || used != field.size()) return std::nullopt;
+  return v;
+}
+
+/// The design `args` names: the eight genes, then the scenario's extra genes (docs/scenario.md),
+/// checked against the physical ranges and the scenario's bounds: a value outside them is
+/// refused (exit 2), naming where it came from. Eight values on a scenario with extra genes
+/// take the environment's own values for them (the design placed as planned).
+std::vector<double> gripper_design(const EvalArgs& args, const Scenario& scenario) {
   std::string where = "--genes";
-  Genes genes;
+  std::vector<double> design;
+  std::size_t checked = kGeneCount;
   if (!args.genes_csv.empty()) {
-    genes = Genes::parse_csv(args.genes_csv);
+    std::string_view csv = args.genes_csv;
+    std::vector<double> extras;
+    if (!scenario.extra_genes.empty()) {
+      // "l1,...,beta,pos_ground_mm,...": the values after the eighth are the extra genes.
+      std::size_t comma = 0, commas = 0;
+      for (std::size_t i = 0; i < csv.size(); ++i)
+        if (csv[i] == ',' && ++commas == kGeneCount) comma = i;
+      if (commas + 1 == static_cast<std::size_t>(scenario.dimension)) {
+        std::stringstream in{std::string(csv.substr(comma + 1))};
+        for (std::string field; std::getline(in, field, ',');) {
+          const std::optional<double> v = number_field(field);
+          if (!v || !std::isfinite(*v)) {
+            throw std::invalid_argument("genes: " + gene_names(scenario)[kGeneCount + extras.size()] +
+                                        " = '" + field + "' is not a finite number");
+          }
+          extras.push_back(*v);
+        }
+        csv = csv.substr(0, comma);
+        checked = kGeneCount + extras.size();
+      } else if (commas + 1 != kGeneCount) {
+        throw std::invalid_argument("genes: expected 8 comma-separated numbers "
+                                    "(l1,w1,l2,w2,l3,w3,alpha,beta), or " +
+                                    std::to_string(scenario.dimension) +
+                                    " with the scenario's extra genes, got " +
+                                    std::to_string(commas + 1));
+      }
+    }
+    const Genes genes = Genes::parse_csv(csv);
     check_gene_ranges(genes, "genes");
+    const auto values = genes.to_array();
+    design.assign(values.begin(), values.end());
+    design.insert(design.end(), extras.begin(), extras.end());
   } else if (scenario.example_genes) {
-    genes = *scenario.example_genes;  // the scenario parser checked the physical ranges
+    const auto values = scenario.example_genes->to_array();  // checked by the scenario parser
+    design.assign(values.begin(), values.end());
     where = args.scenario_path + ": example_genes";
   } else {
     throw std::invalid_argument(args.scenario_path +
                                 ": no --genes given and the scenario has no example_genes");
   }
-  const auto values = genes.to_array();
-  for (std::size_t i = 0; i < kGeneCount; ++i) {
-    if (values[i] < scenario.bounds.lower[i] || values[i] > scenario.bounds.upper[i]) {
+  const std::vector<std::string> names = gene_names(scenario);
+  for (std::size_t i = 0; i < checked; ++i) {
+    if (design[i] < scenario.bounds.lower[i] || design[i] > scenario.bounds.upper[i]) {
       std::ostringstream message;
       message.precision(12);
-      message << where << ": " << kGeneNames[i] << " = " << values[i]
+      message << where << ": " << names[i] << " = " << design[i]
               << " lies outside the scenario bounds [" << scenario.bounds.lower[i] << ", "
               << scenario.bounds.upper[i] << "] (widen bounds.lower/bounds.upper to evaluate it)";
       throw std::invalid_argument(message.str());
     }
   }
-  return genes;
+  for (std::size_t i = design.size() - kGeneCount; i < scenario.extra_genes.size(); ++i)
+    design.push_back(environment_value(scenario.environment, scenario.extra_genes[i].key));
+  return design;
 }
 
 std::vector<double> analytic_genes(const EvalArgs& args, const Scenario& scenario) {
@@ -118,16 +170,9 @@ std::vector<double> analytic_genes(const EvalArgs& args, const Scenario& scenari
   std::vector<double> genes;
   std::stringstream in(args.genes_csv);
   for (std::string field; std::getline(in, field, ',');) {
-    std::size_t used = 0;
-    double v = 0;
-    try {
-      v = std::stod(field, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != field.size())
-      throw std::invalid_argument("--genes: '" + field + "' is not a number");
-    genes.push_back(v);
+    const std::optional<double> v = number_field(field);
+    if (!v) throw std::invalid_argument("--genes: '" + field + "' is not a number");
+    genes.push_back(*v);
   }
   return genes;
 }
@@ -226,17 +271,19 @@ int run_eval(const EvalArgs& args) {
   const double timeout_s = args.timeout_s > 0 ? args.timeout_s : scenario.timeout_s;
   ChildEnd end;
   if (scenario.is_gripper()) {
-    Genes genes = gripper_genes(args, scenario);
+    const std::vector<double> design = gripper_design(args, scenario);
+    Genes genes = gripper_genes(design);
     if (args.variant) {
       // The design as variant k of the robust objective builds and meets it; without --variant
       // a robust scenario's design is evaluated as planned (nominal).
       if (!has_cases(scenario))
         throw std::invalid_argument(
             "--variant needs a scenario with robust.variants > 0 or several objects");
-      const auto g = genes.to_array();
-      VariantCase c = variant_case(scenario, variant_job_inputs(g, *args.variant));
+      VariantCase c = variant_case(scenario, variant_job_inputs(design, *args.variant));
       scenario = std::move(c.scenario);
       genes = c.genes;
+    } else {
+      scenario = with_extra_genes(scenario, design);  // names an extra gene it cannot run
     }
     end = run_in_child(timeout_s, [&] {
       std::unique_ptr<JsonlTraceWriter> trace;

@@ -48,7 +48,7 @@ struct RobustnessArgs {
 
 /// The run's best design: result.json's best genes, or for a run not finished the best so far of
 /// the last history line. Throws std::invalid_argument when there is none.
-GeneVector best_design(const RunPaths& run, std::string& origin) {
+GeneVector best_design(const RunPaths& run, const Scenario& scenario, std::string& origin) {
   nlohmann::json genes;
   if (std::filesystem::exists(run.result())) {
     std::ifstream in(run.result());
@@ -73,17 +73,34 @@ GeneVector best_design(const RunPaths& run, std::string& origin) {
     origin = run.history_jsonl() + " (the run is not finished: its best so far, generation " +
              std::to_string(row.value("generation", -1)) + ")";
   }
+  // The eight genes (strictly), then the scenario's extra genes by name.
+  std::vector<double> extras;
+  const std::vector<std::string> names = gene_names(scenario);
+  for (std::size_t i = kGeneCount; i < names.size(); ++i) {
+    if (!genes.is_object() || !genes.contains(names[i]) || !genes[names[i]].is_number())
+      throw std::invalid_argument(origin + ": best_genes has no number " + names[i]);
+    extras.push_back(genes[names[i]].get<double>());
+    genes.erase(names[i]);
+  }
   const auto a = genes_from_json(genes, origin).to_array();
-  return GeneVector(a.begin(), a.end());
+  GeneVector design(a.begin(), a.end());
+  design.insert(design.end(), extras.begin(), extras.end());
+  return design;
 }
 
-/// The run's scenario document with only its first object: the checks below are of one object
-/// (a run on several objects is checked on the first, its `object`).
-nlohmann::json first_object_only(nlohmann::json source) {
+/// The run's scenario document for checking one of its designs: only its first object (a run
+/// on several objects is checked on the first, its `object`), and its extra genes fixed at the
+/// design's values, so that the checks vary the eight genes of a gripper placed as chosen.
+nlohmann::json checked_source(const Scenario& run_scenario, const GeneVector& design) {
+  nlohmann::json source = run_scenario.source;
   if (source.contains("objects") && source["objects"].is_array() && !source["objects"].empty()) {
     source["object"] = source["objects"][0];
     source.erase("objects");
   }
+  const std::vector<std::string> names = gene_names(run_scenario);
+  for (std::size_t i = kGeneCount; i < names.size() && i < design.size(); ++i)
+    source["environment"][names[i]] = design[i];
+  source.erase("extra_genes");
   return source;
 }
 
@@ -99,7 +116,7 @@ Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs&
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = nominal[i];
   overrides.push_back("example_genes=" + genes.dump());
   overrides.push_back("robust.variants=0");  // the corners are nominal designs, each one job
-  return parse_scenario(first_object_only(run_scenario.source), overrides);
+  return parse_scenario(checked_source(run_scenario, nominal), overrides);
 }
 
 /// A job's inputs and how to name them in an error.
@@ -164,7 +181,7 @@ int check_designs(RobustnessArgs& args, const Scenario& scenario, const RunPaths
 
 /// `--variants N`: the best design on N robust variants drawn with a seed the run did not use
 /// (docs/robust.md), in RUN_DIR/held-out, reported in RUN_DIR/held-out.json.
-int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneVector& best,
+int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneVector& design,
                  const std::string& origin) {
   const std::uint64_t trained = run_scenario.robust.seed != 0 ? run_scenario.robust.seed
                                                               : run_scenario.seed;
@@ -174,10 +191,11 @@ int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneV
   overrides.push_back("robust.variants=" + std::to_string(*args.variants));
   overrides.push_back("robust.seed=" + std::to_string(seed));
   overrides.push_back("fitness.kind=holding");
+  const GeneVector best(design.begin(), design.begin() + kGeneCount);
   nlohmann::json genes = nlohmann::json::object();
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = best[i];
   overrides.push_back("example_genes=" + genes.dump());
-  const Scenario scenario = parse_scenario(first_object_only(run_scenario.source), overrides);
+  const Scenario scenario = parse_scenario(checked_source(run_scenario, design), overrides);
   const RunPaths dir{args.run_dir + "/held-out"};
   if (args.fresh) std::filesystem::remove_all(dir.dir);
   args.progress.json_progress = false;
@@ -205,9 +223,10 @@ int run_robustness(RobustnessArgs& args) {
                                 "\": robustness to build error needs objective gripper");
   }
   std::string origin;
-  const GeneVector nominal = best_design(run, origin);
-  if (args.variants) return run_held_out(args, run_scenario, nominal, origin);
-  Scenario scenario = robustness_scenario(run_scenario, args, nominal);
+  const GeneVector design = best_design(run, run_scenario, origin);
+  if (args.variants) return run_held_out(args, run_scenario, design, origin);
+  Scenario scenario = robustness_scenario(run_scenario, args, design);
+  const GeneVector nominal(design.begin(), design.begin() + kGeneCount);
   const std::vector<RobustnessDesign> designs = robustness_designs(nominal, scenario.robustness);
 
   const RunPaths rob{args.run_dir + "/robustness"};

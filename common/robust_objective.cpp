@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/extra_genes.hpp"
 #include "common/lift_verdict.hpp"
 
 namespace gripfarm {
@@ -85,20 +86,28 @@ int cases_per_design(const Scenario& s) {
 }
 
 VariantJob split_variant_job(const Scenario& s, std::span<const double> inputs) {
-  if (inputs.size() != kGeneCount + 1) {
-    throw std::invalid_argument(
-        "genes: a robust scenario's job has " + std::to_string(kGeneCount + 1) +
-        " values (the 8 genes, then the variant index), got " + std::to_string(inputs.size()));
+  const auto design = static_cast<std::size_t>(s.dimension);
+  if (inputs.size() != design + 1) {
+    throw std::invalid_argument("genes: a robust scenario's job has " +
+                                std::to_string(design + 1) + " values (the " +
+                                std::to_string(design) + " genes, then the variant index), got " +
+                                std::to_string(inputs.size()));
   }
-  const double k = inputs[kGeneCount];
+  const double k = inputs[design];
   const int cases = cases_per_design(s);
   if (!(k >= 0 && k < cases && k == std::floor(k))) {
-    throw std::invalid_argument("genes[8]: the variant index must be an integer in [0, " +
+    throw std::invalid_argument("genes[" + std::to_string(design) +
+                                "]: the variant index must be an integer in [0, " +
                                 std::to_string(cases) + "), got " + std::to_string(k));
   }
+  return VariantJob{gripper_genes(inputs), {inputs.begin() + kGeneCount, inputs.begin() + design},
+                    static_cast<int>(k)};
+}
+
+Genes gripper_genes(std::span<const double> design) {
   std::array<double, kGeneCount> g{};
-  std::copy(inputs.begin(), inputs.begin() + kGeneCount, g.begin());
-  return VariantJob{Genes::from_array(g), static_cast<int>(k)};
+  std::copy_n(design.begin(), std::min(design.size(), kGeneCount), g.begin());
+  return Genes::from_array(g);
 }
 
 VariantCase case_of(const Scenario& s, const Genes& design, int k) {
@@ -113,7 +122,19 @@ VariantCase case_of(const Scenario& s, const Genes& design, int k) {
 
 VariantCase variant_case(const Scenario& s, std::span<const double> inputs) {
   const VariantJob job = split_variant_job(s, inputs);
-  return case_of(s, job.design, job.index);
+  if (job.extras.empty()) return case_of(s, job.design, job.index);
+  Scenario placed = s;
+  apply_extra_genes(placed, job.extras);
+  return case_of(placed, job.design, job.index);
+}
+
+VariantCase gripper_case(const Scenario& s, std::span<const double> inputs) {
+  if (has_cases(s)) return variant_case(s, inputs);
+  if (inputs.size() != static_cast<std::size_t>(s.dimension)) {
+    throw std::invalid_argument("genes: expected " + std::to_string(s.dimension) +
+                                " values, got " + std::to_string(inputs.size()));
+  }
+  return VariantCase{with_extra_genes(s, inputs), gripper_genes(inputs)};
 }
 
 VariantOutcome variant_outcome(const Scenario& variant_scenario, const EvalResult& r) {

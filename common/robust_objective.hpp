@@ -47,19 +47,27 @@ inline bool has_cases(const Scenario& scenario) {
 /// Variants per object: max(robust.variants, 1).
 int variants_per_object(const Scenario& scenario);
 
-/// A variant job's inputs: the design's genes followed by the case's index k (protocol.md).
+/// A variant job's inputs: the design's values followed by the case's index k (protocol.md).
 std::vector<double> variant_job_inputs(std::span<const double> design, int k);
 /// The design and the case index of a variant job's inputs; throws std::invalid_argument
 /// naming the problem (wrong count, an index that is not an integer in [0, cases_per_design)).
 struct VariantJob {
   Genes design;
+  std::vector<double> extras;  ///< the design's extra genes (common/extra_genes.hpp)
   int index{0};
 };
 VariantJob split_variant_job(const Scenario& scenario, std::span<const double> inputs);
+/// The eight gripper genes of a design (its first values; the extra genes follow them).
+Genes gripper_genes(std::span<const double> design);
 /// Case k of a design: its object, and its variant applied when robust.variants > 0.
 VariantCase case_of(const Scenario& scenario, const Genes& design, int k);
-/// The case a variant job is simulated with (split_variant_job, then case_of).
+/// The case a variant job is simulated with (split_variant_job, its extra genes applied, then
+/// case_of).
 VariantCase variant_case(const Scenario& scenario, std::span<const double> inputs);
+/// What any gripper job is simulated with: variant_case for a scenario with cases, else the
+/// design's genes and the scenario with its extra genes applied. Throws std::invalid_argument
+/// naming a wrong count or a bad extra gene; the eight genes' ranges are the caller's check.
+VariantCase gripper_case(const Scenario& scenario, std::span<const double> inputs);
 
 /// What one variant contributes to a design's score.
 struct VariantOutcome {

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/config_reader.hpp"
+#include "common/extra_genes.hpp"
 #include "common/json_limits.hpp"
 
 namespace gripfarm {
@@ -432,6 +433,56 @@ Bounds default_gene_bounds(const ObjectSpec& o, const EnvironmentSpec& env,
   return Bounds{lo, hi};
 }
 
+namespace {
+
+/// `extra_genes`: environment values chosen by the optimiser (common/extra_genes.hpp). Appends
+/// their bounds to s.bounds; every value in the bounds must give an environment that can be run.
+void read_extra_genes(ConfigReader& r, Scenario& s) {
+  const nlohmann::json& list = r.raw("extra_genes");
+  const std::size_t most = extra_gene_keys().size();
+  const std::string shape = "{\"key\", \"lower\", \"upper\"}";
+  if (!list.is_array() || list.size() > most)
+    r.fail("extra_genes", "must be an array of at most " + std::to_string(most) + " " + shape);
+  std::string allowed;
+  for (std::string_view key : extra_gene_keys())
+    allowed += (allowed.empty() ? "" : ", ") + std::string(key);
+  // The worst corner of the ranges: the lowest start height with the longest descent.
+  double lowest_ground = s.environment.pos_ground_mm, longest_descent = s.environment.descent_mm;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string where = "extra_genes[" + std::to_string(i) + "]";
+    if (!list[i].is_object()) r.fail(where, "must be an object " + shape);
+    ConfigReader one(list[i], r.key_path(where));
+    ExtraGene gene;
+    gene.key = one.text("key", std::nullopt);
+    const auto keys = extra_gene_keys();
+    if (std::find(keys.begin(), keys.end(), gene.key) == keys.end()) {
+      one.fail("key", "cannot be a gene; one of " + allowed +
+                          " (what the robot chooses; the others are facts of the robot or world)");
+    }
+    for (const ExtraGene& earlier : s.extra_genes)
+      if (earlier.key == gene.key) one.fail("key", "is already an extra gene");
+    const PhysicalRange& range = range_of(gene.key);
+    gene.lower = one.number_in("lower", std::nullopt, range);
+    gene.upper = one.number_in("upper", std::nullopt, range);
+    if (!(gene.lower < gene.upper)) one.fail("lower", "must be < upper");
+    one.reject_unknown();
+    if (gene.key == "environment.pos_ground_mm") lowest_ground = gene.lower;
+    if (gene.key == "environment.descent_mm") longest_descent = gene.upper;
+    s.extra_genes.push_back(gene);
+    s.bounds.lower.push_back(gene.lower);
+    s.bounds.upper.push_back(gene.upper);
+  }
+  if (!(longest_descent < lowest_ground)) {
+    std::ostringstream problem;
+    problem << "every design must keep environment.descent_mm < pos_ground_mm (E would hit the "
+               "ground), but descent_mm reaches "
+            << longest_descent << " and pos_ground_mm goes down to " << lowest_ground;
+    r.fail("extra_genes", problem.str());
+  }
+}
+
+}  // namespace
+
 Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::string>& overrides) {
   nlohmann::json doc = input;
   if (!doc.is_object()) throw ConfigError("scenario: must be a JSON object");
@@ -561,6 +612,8 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
     b.reject_unknown();
     check_physical_bound(s.bounds.lower, b.key_path("lower"));
     check_physical_bound(s.bounds.upper, b.key_path("upper"));
+    if (r.has("extra_genes")) read_extra_genes(r, s);
+    s.dimension = static_cast<int>(kGeneCount + s.extra_genes.size());
     {
       auto rob = r.child("robustness");
       s.robustness.relative =

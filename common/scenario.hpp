@@ -230,6 +230,14 @@ struct RobustSpec {
   bool enabled() const { return variants > 0; }
 };
 
+/// An environment value the optimiser chooses (common/extra_genes.hpp, docs/scenario.md): gene
+/// 8 + i of a design is scenario.extra_genes[i], within [lower, upper].
+struct ExtraGene {
+  std::string key;  ///< "environment.pos_ground_mm", ...
+  double lower{0};
+  double upper{0};
+};
+
 /// The most objects one scenario may list.
 inline constexpr std::size_t kMaxObjects = 16;
 
@@ -253,6 +261,9 @@ struct Scenario {
   /// Holding kind: lift when F_hold >= lift_safety × F_weight (docs/model.md).
   double lift_safety{1};
   double timeout_s{10};
+  /// Gripper only: values beyond the eight genes (dimension = 8 + their number); their bounds
+  /// are the last entries of `bounds`.
+  std::vector<ExtraGene> extra_genes;
   Bounds bounds;
   GaOptions ga;
   std::uint64_t seed{1};

@@ -112,7 +112,8 @@ constexpr std::size_t kLongestNumberText = 24;
 }  // namespace
 
 std::size_t jobs_message_bytes_needed(const Scenario& scenario) {
-  const std::size_t genes = gene_names(scenario).size();
+  // A variant job carries its case index after the design's values (common/robust_objective.hpp).
+  const std::size_t genes = gene_names(scenario).size() + (has_cases(scenario) ? 1 : 0);
   const std::size_t longest_genes = 2 + genes * kLongestNumberText + (genes > 0 ? genes - 1 : 0);
   const std::string header =
       encode_jobs(std::string(16, '0'), scenario_hash(scenario), &scenario.source, {});

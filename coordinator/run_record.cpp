@@ -110,6 +110,9 @@ std::vector<std::string> gene_names(const Scenario& scenario) {
   std::vector<std::string> names;
   if (scenario.is_gripper()) {
     for (auto n : kGeneNames) names.emplace_back(n);
+    // An extra gene by its environment key's last part: "pos_ground_mm".
+    for (const ExtraGene& gene : scenario.extra_genes)
+      names.push_back(gene.key.substr(gene.key.rfind('.') + 1));
   } else {
     for (int i = 0; i < scenario.dimension; ++i) {
       std::string name = "x";

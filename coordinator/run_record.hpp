@@ -42,7 +42,8 @@ std::string scenario_snapshot_crc(const RunPaths& paths);
 /// std::runtime_error otherwise.
 Scenario load_scenario_snapshot(const RunPaths& paths);
 
-/// Gene names: kGeneNames for the gripper, x0..x{n-1} for analytic objectives.
+/// Gene names: kGeneNames then the extra genes (pos_ground_mm, ...) for the gripper,
+/// x0..x{n-1} for analytic objectives.
 std::vector<std::string> gene_names(const Scenario& scenario);
 
 /// Writes history.jsonl and history.csv from scratch, one flushed row per generation.

@@ -60,11 +60,12 @@ EvalResult analytic_result(double fitness, double lift_threshold) {
 }  // namespace
 
 EvalResult evaluate(const Scenario& scenario, const std::vector<double>& genes) {
-  if (has_cases(scenario)) {
-    // A variant job: the design's genes, then the variant's index (common/robust_objective.hpp).
-    const VariantJob job = split_variant_job(scenario, genes);  // names a wrong count or index
-    check_gene_ranges(job.design, "genes");
-    const VariantCase c = case_of(scenario, job.design, job.index);
+  if (has_cases(scenario) || !scenario.extra_genes.empty()) {
+    // A variant job (the design's values, then the variant's index) or a design with extra
+    // genes (common/robust_objective.hpp, common/extra_genes.hpp); the plain design below is
+    // simulated with the scenario itself, without a copy.
+    const VariantCase c = gripper_case(scenario, genes);  // names a wrong count, index or extra
+    check_gene_ranges(gripper_genes(genes), "genes");     // the design's, before a build error
     inject_faults(scenario.fault, genes);
     const auto start = std::chrono::steady_clock::now();
     EvalResult result = simulate_gripper(c.scenario, c.genes);

@@ -80,8 +80,18 @@ nlohmann::json build_sheet(const Scenario& s, const Genes& g, const nlohmann::js
         {"layer_height_mm", s.material.thickness_mm / s.build.layers},
         {"temperature_c", s.build.temperature_c},
         {"speed_mm_s", s.build.speed_mm_s}}},
+      {"placement", placement_json(s)},
       {"design", design}};
   return sheet;
+}
+
+nlohmann::json placement_json(const Scenario& s) {
+  nlohmann::json chosen = nlohmann::json::array();
+  for (const ExtraGene& gene : s.extra_genes) chosen.push_back(gene.key);
+  return {{"pos_ground_mm", s.environment.pos_ground_mm},
+          {"descent_mm", s.environment.descent_mm},
+          {"speed_mm_s", s.environment.speed_mm_s},
+          {"chosen_by_optimiser", chosen}};
 }
 
 std::string build_sheet_html(const nlohmann::json& sheet) {
@@ -116,6 +126,17 @@ std::string build_sheet_html(const nlohmann::json& sheet) {
                     sig(b.at("layer_height_mm").get<double>()) + " mm each)");
   row("glue temperature", sig(b.at("temperature_c").get<double>()) + " °C");
   row("glue gun speed", sig(b.at("speed_mm_s").get<double>()) + " mm/s");
+  h += "</table><table class=\"gf-table\" id=\"build-placement\"><caption>Placement (the "
+       "robot's moves; * chosen by the optimiser)</caption>";
+  const auto& p = sheet.at("placement");
+  const auto& chosen = p.at("chosen_by_optimiser");
+  auto mark = [&](const std::string& key) {
+    return std::find(chosen.begin(), chosen.end(), "environment." + key) != chosen.end() ? " *"
+                                                                                         : "";
+  };
+  row("start height of E", sig(p.at("pos_ground_mm").get<double>()) + " mm" + mark("pos_ground_mm"));
+  row("descent", sig(p.at("descent_mm").get<double>()) + " mm" + mark("descent_mm"));
+  row("speed", sig(p.at("speed_mm_s").get<double>()) + " mm/s" + mark("speed_mm_s"));
   h += "</table><table class=\"gf-table\" id=\"build-centre-line\"><caption>Centre line (robot "
        "frame: origin at E, x right, y up, mm)</caption><tr><th>#</th><th>x</th><th>y</th><th>"
        "point</th></tr>";

@@ -25,6 +25,10 @@ std::vector<Vec2> rest_centre_line(const Scenario& scenario, const Genes& genes)
 nlohmann::json build_sheet(const Scenario& scenario, const Genes& genes,
                            const nlohmann::json& design);
 
+/// Where and how the robot places the gripper: the environment's start height, descent and
+/// speed, and which of them the optimiser chose (extra_genes).
+nlohmann::json placement_json(const Scenario& scenario);
+
 /// The build sheet as an HTML section body (tables).
 std::string build_sheet_html(const nlohmann::json& sheet);
 

@@ -12,6 +12,8 @@
 #include "cli/report/run_data.hpp"
 #include "cli/report/svg.hpp"
 #include "common/build_info.hpp"
+#include "common/extra_genes.hpp"
+#include "common/robust_objective.hpp"
 #include "coordinator/run_record.hpp"
 
 namespace gripfarm::report {
@@ -69,6 +71,7 @@ std::string json_number(const nlohmann::json& j, const char* key) {
 /// The best design re-simulated, or nothing (not a gripper run, no result yet).
 struct BestDesign {
   Genes genes;
+  Scenario placed;  ///< the run's scenario with the design's extra genes applied
   SimulatedDesign sim;
 };
 
@@ -249,12 +252,12 @@ ReportFiles write_report(const std::string& run_dir) {
   // A design that timed out or crashed is not simulated again here (it would again).
   const bool unfinished = run.best_reason == "timeout" || run.best_reason == "crashed" ||
                           run.best_reason == "lost";
-  if (s.is_gripper() && run.best_genes && run.best_genes->size() == kGeneCount && !unfinished) {
-    std::array<double, kGeneCount> a{};
-    std::copy(run.best_genes->begin(), run.best_genes->end(), a.begin());
+  if (s.is_gripper() && run.best_genes &&
+      run.best_genes->size() == static_cast<std::size_t>(s.dimension) && !unfinished) {
     BestDesign b;
-    b.genes = Genes::from_array(a);
-    b.sim = simulate_design(s, b.genes);
+    b.genes = gripper_genes(*run.best_genes);
+    b.placed = with_extra_genes(s, *run.best_genes);
+    b.sim = simulate_design(b.placed, b.genes);
     best = std::move(b);
   }
 
@@ -275,7 +278,7 @@ ReportFiles write_report(const std::string& run_dir) {
           fitness_history_svg(run.history, lift_fitness(s)) + "</section>";
   if (best) {
     html += "<section id=\"gripper\"><h2>The best gripper, to scale</h2>" +
-            design_figure_svg(s, best->genes, best->sim, "design") + "</section>";
+            design_figure_svg(best->placed, best->genes, best->sim, "design") + "</section>";
   }
   html +=
       "<section id=\"genes\"><h2>Population spread per gene</h2><p>Each panel: the designs "
@@ -292,7 +295,7 @@ ReportFiles write_report(const std::string& run_dir) {
                              {"f_hold_n", best->sim.result.f_hold_n},
                              {"safety_factor", best->sim.result.safety_factor},
                              {"finished", run.result.is_object()}};
-    const nlohmann::json sheet = build_sheet(s, best->genes, design);
+    const nlohmann::json sheet = build_sheet(best->placed, best->genes, design);
     files.build = run_dir + "/build.json";
     write_file_atomically(files.build, sheet.dump(2) + "\n");
     html +=

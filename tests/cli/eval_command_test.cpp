@@ -93,6 +93,57 @@ TEST(EvalCommand, GenesOutsideTheBoundsAreRefusedNamingGeneValueAndBounds) {
   EXPECT_NO_THROW(nlohmann::json::parse(inside.out));
 }
 
+/// The cylinder's example design as --genes text, at full precision.
+std::string example_csv() {
+  const auto a = gripfarm::load_scenario(scenario("cylinder")).example_genes->to_array();
+  std::string csv;
+  for (double v : a) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    csv += (csv.empty() ? "" : ",") + std::string(buf);
+  }
+  return csv;
+}
+
+TEST(EvalCommand, AStartHeightGeneIsTheNinthValueAndDefaultsToTheEnvironment) {
+  const std::string extra =
+      " --set 'extra_genes=[{\"key\":\"environment.pos_ground_mm\",\"lower\":70,\"upper\":110}]'";
+  const std::string base = "eval --scenario " + scenario("cylinder");
+  const auto f_hold = [](const Outcome& o) {
+    return nlohmann::json::parse(o.out).at("f_hold_n").get<double>();
+  };
+  const Outcome chosen = run(base + extra + " --genes " + example_csv() + ",96");
+  ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
+  const Outcome fixed =
+      run(base + " --set environment.pos_ground_mm=96 --genes " + example_csv());
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.err;
+  EXPECT_EQ(f_hold(chosen), f_hold(fixed));
+  // Eight values: the environment's own start height (90 mm).
+  const Outcome nominal = run(base + extra + " --genes " + example_csv());
+  ASSERT_EQ(nominal.exit_code, 0) << nominal.err;
+  const Outcome plain = run(base + " --genes " + example_csv());
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_EQ(f_hold(nominal), f_hold(plain));
+  EXPECT_NE(f_hold(nominal), f_hold(chosen));
+  // Outside the extra gene's bounds, on either side, or one value too many: refused.
+  Outcome o = run(base + extra + " --genes " + example_csv() + ",110.5");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.err.find("--genes: pos_ground_mm = 110.5 lies outside the scenario bounds [70, 110]"),
+            std::string::npos)
+      << o.err;
+  o = run(base + extra + " --genes " + example_csv() + ",69.5");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.err.find("pos_ground_mm = 69.5 lies outside"), std::string::npos) << o.err;
+  EXPECT_EQ(run(base + extra + " --genes " + example_csv() + ",110").exit_code, 0);
+  o = run(base + extra + " --genes " + example_csv() + ",96,1");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.err.find("or 9 with the scenario's extra genes, got 10"), std::string::npos) << o.err;
+  o = run(base + extra + " --genes " + example_csv() + ",high");
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_NE(o.err.find("genes: pos_ground_mm = 'high' is not a finite number"), std::string::npos)
+      << o.err;
+}
+
 TEST(EvalCommand, AnExampleGeneOutsideTheBoundsIsNamedAsTheScenarioKey) {
   const Outcome zero = run("eval --scenario " + scenario("cylinder") + " --set example_genes.l3=0");
   EXPECT_EQ(zero.exit_code, 2);

@@ -41,3 +41,38 @@ TEST(Evaluate, GenesOutsideTheScenarioBoundsButInsideTheRangesAreEvaluated) {
 
 }  // namespace
 }  // namespace gripfarm
+
+namespace gripfarm {
+namespace {
+
+/// The solid cylinder's example design, then a start height.
+std::vector<double> placed_design(const Scenario& s, double pos_ground_mm) {
+  const auto a = s.example_genes->to_array();
+  std::vector<double> design(a.begin(), a.end());
+  design.push_back(pos_ground_mm);
+  return design;
+}
+
+TEST(Evaluate, AStartHeightGeneSimulatesAsTheScenarioPlacedThere) {
+  const Scenario s = test::solid_bundled(
+      "cylinder", {R"(extra_genes=[{"key":"environment.pos_ground_mm","lower":70,"upper":110}])"});
+  std::vector<double> heights_differ;
+  for (const double height : {84.0, 96.0}) {
+    const EvalResult chosen = evaluate(s, placed_design(s, height));
+    const Scenario fixed =
+        test::solid_bundled("cylinder", {"environment.pos_ground_mm=" + std::to_string(height)});
+    const auto a = fixed.example_genes->to_array();
+    const EvalResult expected = evaluate(fixed, std::vector<double>(a.begin(), a.end()));
+    EXPECT_EQ(chosen.fitness, expected.fitness) << height;
+    EXPECT_EQ(chosen.f_hold_n, expected.f_hold_n) << height;
+    EXPECT_EQ(chosen.reason, expected.reason) << height;
+    EXPECT_EQ(chosen.peak_push_n, expected.peak_push_n) << height;
+    heights_differ.push_back(chosen.f_hold_n);
+  }
+  // The height matters: the two placements hold differently (else the test proves nothing).
+  ASSERT_EQ(heights_differ.size(), 2u);
+  EXPECT_NE(heights_differ[0], heights_differ[1]);
+}
+
+}  // namespace
+}  // namespace gripfarm
