@@ -31,6 +31,32 @@ std::optional<CheckFailure> upper_edge_hit(const Scenario& s, const Genes& g,
 
 }  // namespace
 
+double fused_length_mm(double corner_deg, double width_mm, double other_width_mm) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  if (!(corner_deg < 90)) return 0;  // a right or open corner: the beams part at the joint
+  const double sin_c = std::sin(corner_deg * kDeg), cos_c = std::cos(corner_deg * kDeg);
+  if (!(sin_c > 0)) return std::numeric_limits<double>::infinity();  // folded flat
+  // Along this beam at distance d from the joint, its near edge is d·sin(c) − (w/2)·cos(c)
+  // from the other beam's centre line; it leaves the other's glue where that reaches w_other/2.
+  return (other_width_mm / 2 + width_mm / 2 * cos_c) / sin_c;
+}
+
+double fold_violation_mm(const Scenario& s, const Genes& g) {
+  const double top = s.elements.upper * g.l1_mm / 2;  // E to the shoulder
+  const double vertical = s.elements.vertical * g.l2_mm;
+  const double tip = s.elements.tip * g.l3_mm;
+  // The corners between the beams at rest (MODEL.md §5): the shoulder between the top beam and
+  // the vertical beam, 90° + alpha; the knee between the vertical beam and the tip,
+  // 90° − (2·alpha − beta) (0: the tip lies back along its beam).
+  const double shoulder = 90 + g.alpha_deg;
+  const double knee = 90 - (2 * g.alpha_deg - g.beta_deg);
+  const double share = s.build.max_fold_share;
+  return std::max({fused_length_mm(shoulder, g.w1_mm, g.w2_mm) - share * top,
+                   fused_length_mm(shoulder, g.w2_mm, g.w1_mm) - share * vertical,
+                   fused_length_mm(knee, g.w2_mm, g.w3_mm) - share * vertical,
+                   fused_length_mm(knee, g.w3_mm, g.w2_mm) - share * tip});
+}
+
 double rest_gap_mm(const HalfLayout& rest) {
   double least = std::numeric_limits<double>::infinity();
   for (std::size_t i = static_cast<std::size_t>(rest.vertical_begin); i < rest.elements.size();
@@ -69,6 +95,8 @@ std::optional<CheckFailure> precheck(const Scenario& s, const Genes& g) {
     return CheckFailure{Reason::kTipGap, p.tip_gap,
                         violation_grade(s.build.min_gap_mm - gap, scale)};
   }
+  if (const double fold = fold_violation_mm(s, g); fold > 0)
+    return CheckFailure{Reason::kFolded, p.folded, violation_grade(fold, scale)};
   if (auto failed = upper_edge_hit(s, g, object_mm)) return failed;
   const bool both_sides = !(s.simulation.use_symmetry && object_mm.mirror_symmetric());
   const double clearance = pose_clearance_mm(start, object_mm, both_sides);

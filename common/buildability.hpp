@@ -21,11 +21,20 @@ struct CheckFailure {
   double fitness() const { return penalty + grade; }
 };
 
-/// Solid contact model: tip gap (the tips' inner edges keep build.min_gap_mm at rest), the
-/// thesis' upper-edge hit (box and prism), then starts-inside (every element clears the object
+/// Solid contact model: tip gap (the tips' inner edges keep build.min_gap_mm at rest), folded
+/// (fold_violation_mm), the thesis' upper-edge hit (box and prism), then starts-inside (every element clears the object
 /// and the table by its half-width at the start pose). Thesis model: the thesis' tip crossing
 /// and upper-edge hit, from a = sin(alpha)·n_vert·l2 and c = cos(beta − alpha)·n_tip·l3.
 std::optional<CheckFailure> precheck(const Scenario& scenario, const Genes& genes);
+
+/// How far (mm) a beam of `width_mm` lies inside the glue of the beam it joins at a corner of
+/// `corner_deg` (their centre lines' angle at the joint), both straight: 0 for a right or open
+/// corner, growing without bound as the corner closes.
+double fused_length_mm(double corner_deg, double width_mm, double other_width_mm);
+/// The solid model's fold rule (build.max_fold_share): the most by which a beam's fused length
+/// at the shoulder or the knee exceeds that share of the beam's length (mm; <= 0: built as
+/// planned).
+double fold_violation_mm(const Scenario& scenario, const Genes& genes);
 
 /// The smallest gap (mm) between the two halves' tips and vertical beams at rest, edge to edge
 /// (their widths counted): twice the least x of the right half's inner edges.

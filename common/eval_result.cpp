@@ -8,7 +8,7 @@ namespace gripfarm {
 
 namespace {
 
-constexpr std::array<std::pair<Reason, const char*>, 19> kReasonCodes{{
+constexpr std::array<std::pair<Reason, const char*>, 20> kReasonCodes{{
     {Reason::kNone, ""},
     {Reason::kTipCrossing, "tip_crossing"},
     {Reason::kUpperEdgeHit, "upper_edge_hit"},
@@ -28,6 +28,7 @@ constexpr std::array<std::pair<Reason, const char*>, 19> kReasonCodes{{
     {Reason::kOverstrained, "overstrained"},
     {Reason::kObjectPushed, "object_pushed"},
     {Reason::kNotRobust, "not_robust"},
+    {Reason::kFolded, "folded"},
 }};
 
 nlohmann::json point(const Point2& p) { return nlohmann::json::array({p[0], p[1]}); }
@@ -78,6 +79,7 @@ bool graded_reason(Reason reason) {
     case Reason::kObjectPushed:
     case Reason::kNoGrip:
     case Reason::kNotRobust:
+    case Reason::kFolded:
       return true;
     default:
       return false;

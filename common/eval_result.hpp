@@ -33,9 +33,10 @@ enum class Reason {
   kOverstrained,  ///< a joint bent beyond material.max_strain while placing or lifting
   kObjectPushed,  ///< the gripper pushed the object away or tipped it over
   kNotRobust,     ///< robust objective: too few of a design's variants hold (coordinator only)
+  kFolded,        ///< pre-check: a beam folds back onto the one it joins (fused, not built)
 };
 /// The last Reason (for range checks of stored codes).
-inline constexpr Reason kLastReason = Reason::kNotRobust;
+inline constexpr Reason kLastReason = Reason::kFolded;
 
 /// True for the reasons whose fitness is the penalty plus a grade in [0, 1) (`EvalResult::grade`).
 bool graded_reason(Reason reason);

@@ -89,6 +89,7 @@ constexpr KeyRange kKeyRanges[] = {
     {"pullout.travel_mm", {0.01, 1e4, "mm"}},
     {"pullout.joint_damping", {0, 1000, "N*m*s/rad"}},
     {"build.min_gap_mm", {0, 100, "mm"}},
+    {"build.max_fold_share", {0.05, 1, ""}},
     {"build.layers", {1, 1000, ""}},
     {"build.temperature_c", {60, 300, "°C"}},
     {"build.speed_mm_s", {0.01, 100, "mm/s"}},
@@ -106,6 +107,7 @@ constexpr KeyRange kKeyRanges[] = {
     {"penalties.no_grip", {0, 1e6, ""}},
     {"penalties.low_enough_depth_mm", {0, 1000, "mm"}},
     {"penalties.tip_gap", {0, 1e6, ""}},
+    {"penalties.folded", {0, 1e6, ""}},
     {"penalties.starts_inside", {0, 1e6, ""}},
     {"penalties.push_limit", {0, 1e6, ""}},
     {"penalties.overstrained", {0, 1e6, ""}},
@@ -322,6 +324,7 @@ PenaltySpec read_penalties(ConfigReader& r, PenaltySpec p) {
   p.no_grip = ranged(r, "no_grip", p.no_grip);
   p.low_enough_depth_mm = ranged(r, "low_enough_depth_mm", p.low_enough_depth_mm);
   p.tip_gap = ranged(r, "tip_gap", p.tip_gap);
+  p.folded = ranged(r, "folded", p.folded);
   p.starts_inside = ranged(r, "starts_inside", p.starts_inside);
   p.push_limit = ranged(r, "push_limit", p.push_limit);
   p.overstrained = ranged(r, "overstrained", p.overstrained);
@@ -597,6 +600,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
 
     auto bld = r.child("build");
     s.build.min_gap_mm = ranged(bld, "min_gap_mm", s.build.min_gap_mm);
+    s.build.max_fold_share = ranged(bld, "max_fold_share", s.build.max_fold_share);
     s.build.layers = ranged_int(bld, "layers", s.build.layers);
     s.build.temperature_c = ranged(bld, "temperature_c", s.build.temperature_c);
     s.build.speed_mm_s = ranged(bld, "speed_mm_s", s.build.speed_mm_s);

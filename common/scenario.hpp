@@ -150,6 +150,7 @@ struct PenaltySpec {
   // Solid contact model (docs/model.md, "A gripper you can build"). Each of these is graded: the
   // penalty plus a grade in [0, 1) that grows with the violation, so the optimiser can climb out.
   double tip_gap{370};        ///< pre-check: the tips' inner edges closer than build.min_gap_mm
+  double folded{380};         ///< pre-check: a beam folds back onto the one it joins
   double starts_inside{390};  ///< pre-check: an element overlaps the object at the start pose
   double push_limit{65};      ///< the robot would need more than environment.max_push_n
   double overstrained{66};    ///< a joint bent beyond material.max_strain before the pull
@@ -164,6 +165,9 @@ struct BuildSpec {
   /// Solid model: the tips' inner edges keep at least this gap at rest, or the robot would build
   /// one fused ring (`tip_gap`).
   double min_gap_mm{1.0};
+  /// Solid model: at an acute corner (shoulder or knee), at most this share of either beam may lie
+  /// inside the other's glue; beyond it the robot lays one fused beam, not two (`folded`).
+  double max_fold_share{0.5};
   int layers{10};             ///< layers of glue laid on top of each other
   double temperature_c{145};  ///< glue temperature at the nozzle, deg C
   double speed_mm_s{0.5};     ///< travel speed of the glue gun while laying a layer

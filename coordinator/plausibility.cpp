@@ -51,6 +51,8 @@ std::optional<double> penalty_of(const Scenario& s, Reason reason) {
       return p.unstable;
     case Reason::kTipGap:
       return p.tip_gap;
+    case Reason::kFolded:
+      return p.folded;
     case Reason::kStartsInside:
       return p.starts_inside;
     case Reason::kPushLimit:
