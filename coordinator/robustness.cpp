@@ -281,6 +281,7 @@ nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& desig
       {"variants", n},
       {"seed", scenario.robust.seed != 0 ? scenario.robust.seed : scenario.seed},
       {"lifting", lifting},
+      {"lift_safety", scenario.lift_safety},  // a variant lifts at this safety factor or above
       {"p_lift", share.share},
       {"p_lift_95", {share.low, share.high}},
       {"safety_factor",

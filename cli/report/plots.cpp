@@ -26,6 +26,31 @@ std::string polyline(const std::string& cls, const std::vector<double>& xs,
   return "<polyline class=\"" + cls + "\" points=\"" + pts + "\"" + data + "/>";
 }
 
+/// How many of `values` fall in each of `bins` equal bins over [0, top] (the last one closed).
+std::vector<int> bin_counts(const std::vector<double>& values, double top, int bins) {
+  std::vector<int> count(static_cast<std::size_t>(bins), 0);
+  for (double v : values) count[std::min(bins - 1, static_cast<int>(v / top * bins))]++;
+  return count;
+}
+
+/// The bars of bin_counts(values, top, count.size()), each with its count and its bin's ends
+/// (data-from, data-to) for a reader of the file; empty bins are not drawn.
+std::string histogram_bars(const std::vector<int>& count, double top, const Axis& x,
+                           const Axis& y) {
+  const int bins = static_cast<int>(count.size());
+  std::string s;
+  for (int b = 0; b < bins; ++b) {
+    if (count[b] == 0) continue;
+    const double from = top * b / bins, to = top * (b + 1) / bins;
+    const double x0 = x(from), x1 = x(to);
+    s += "<rect class=\"gf-bar\" data-count=\"" + std::to_string(count[b]) + "\" data-from=\"" +
+         sig(from, 8) + "\" data-to=\"" + sig(to, 8) + "\" x=\"" + num(x0, 2) + "\" y=\"" +
+         num(y(count[b]), 2) + "\" width=\"" + num(std::max(0.5, x1 - x0 - 1), 2) +
+         "\" height=\"" + num(y(0) - y(count[b]), 2) + "\"/>";
+  }
+  return s;
+}
+
 const char* kind_colour(const std::string& kind) {
   if (kind == "ok") return "#2e8b57";
   if (kind == "penalty") return "#d9a400";
@@ -159,20 +184,12 @@ std::string wall_time_histogram_svg(const RunData& run) {
   if (t.empty()) return s + "<text x=\"20\" y=\"40\">No evaluation has finished yet.</text></svg>";
   std::sort(t.begin(), t.end());
   const double top = std::max(t.back(), 1e-6);
-  const int bins = 40;
-  std::vector<int> count(bins, 0);
-  for (double v : t) count[std::min(bins - 1, static_cast<int>(v / top * bins))]++;
+  const std::vector<int> count = bin_counts(t, top, 40);
   const int peak = *std::max_element(count.begin(), count.end());
   const Axis x{0, top, 70, w - 20, false};
   const Axis y{0, static_cast<double>(peak), h - 50, 20, false};
   s += axes_svg(x, y, "wall time per evaluation (s)", "evaluations");
-  for (int b = 0; b < bins; ++b) {
-    if (count[b] == 0) continue;
-    const double x0 = x(top * b / bins), x1 = x(top * (b + 1) / bins);
-    s += "<rect class=\"gf-bar\" data-count=\"" + std::to_string(count[b]) + "\" x=\"" +
-         num(x0, 2) + "\" y=\"" + num(y(count[b]), 2) + "\" width=\"" +
-         num(std::max(0.5, x1 - x0 - 1), 2) + "\" height=\"" + num(y(0) - y(count[b]), 2) + "\"/>";
-  }
+  s += histogram_bars(count, top, x, y);
   s += "<text x=\"" + num(w - 20) + "\" y=\"16\" text-anchor=\"end\">" + std::to_string(t.size()) +
        " evaluations; median " + sig(t[t.size() / 2], 3) + " s, longest " + sig(t.back(), 3) +
        " s</text>";
@@ -274,6 +291,77 @@ std::string reasons_table_html(const RunData& run) {
       "<tr><th>simulated (final results)</th><th>" + std::to_string(finals) + "</th><th></th></tr>";
   if (run.retries > 0)
     h += "<tr><td>crashes retried</td><td>" + std::to_string(run.retries) + "</td><td></td></tr>";
+  return h + "</table>";
+}
+
+std::string held_out_svg(const nlohmann::json& held_out, double lift_safety) {
+  const double w = 720, h = 260;
+  std::string s = svg_open("plot-held-out", w, h);
+  std::vector<double> factors;
+  if (held_out.is_object() && held_out.contains("safety_factors") &&
+      held_out["safety_factors"].is_array()) {
+    for (const auto& f : held_out["safety_factors"])
+      if (f.is_number() && std::isfinite(f.get<double>()) && f.get<double>() >= 0)
+        factors.push_back(f.get<double>());
+  }
+  if (factors.empty())
+    return s + "<text x=\"20\" y=\"40\">held-out.json has no safety factors.</text></svg>";
+  // Variants that hold nothing (or are penalised: safety factor 0) get a bar of their own left
+  // of the axis' zero; the others are binned over (0, the largest], the lift line among them.
+  std::vector<double> holding;
+  for (double f : factors)
+    if (f > 0) holding.push_back(f);
+  const int none = static_cast<int>(factors.size() - holding.size());
+  // Bins of lift_safety / d (d = 10, 5, 2 or 1, the finest that needs at most 40 bins), so the
+  // lift line is a bin edge and every bar lies wholly on one side of it.
+  const double ls = lift_safety > 0 ? lift_safety : 1.0;
+  const double largest =
+      std::max(holding.empty() ? 0.0 : *std::max_element(holding.begin(), holding.end()), 1.25 * ls);
+  double width = ls * std::ceil(largest / ls / 40);
+  for (const double d : {1.0, 2.0, 5.0, 10.0})
+    if (largest / (ls / d) <= 40) width = ls / d;
+  const int bins = static_cast<int>(std::floor(largest / width)) + 1;
+  const double top = bins * width;
+  const std::vector<int> count = bin_counts(holding, top, bins);
+  const int peak = std::max(none, *std::max_element(count.begin(), count.end()));
+  const Axis x{0, top, 110, w - 20, false};
+  const Axis y{0, static_cast<double>(std::max(peak, 1)), h - 50, 24, false};
+  s += axes_svg(x, y, "safety factor F_hold / F_weight of each held-out variant", "variants");
+  if (none > 0) {
+    s += "<rect class=\"gf-bar gf-none\" data-count=\"" + std::to_string(none) +
+         "\" x=\"72\" y=\"" + num(y(none), 2) + "\" width=\"28\" height=\"" +
+         num(y(0) - y(none), 2) + "\"/><text class=\"gf-small\" x=\"86\" y=\"" + num(h - 36) +
+         "\" text-anchor=\"middle\">none</text>";
+  }
+  s += histogram_bars(count, top, x, y);
+  const int lifting = static_cast<int>(
+      std::count_if(factors.begin(), factors.end(), [&](double f) { return f >= lift_safety; }));
+  s += "<line class=\"gf-threshold\" data-lift-safety=\"" + sig(lift_safety, 8) + "\" x1=\"" +
+       num(x(lift_safety), 2) + "\" x2=\"" + num(x(lift_safety), 2) + "\" y1=\"" + num(y.px_lo) +
+       "\" y2=\"" + num(y.px_hi) + "\"/>";
+  s += "<text x=\"" + num(w - 20) + "\" y=\"16\" text-anchor=\"end\">" +
+       std::to_string(factors.size()) + " variants: " + std::to_string(none) +
+       " hold nothing, " + std::to_string(lifting) + " reach the lift line (safety factor " +
+       sig(lift_safety, 3) + ")</text>";
+  return s + "</svg>";
+}
+
+std::string sensitivity_table_html(const nlohmann::json& held_out) {
+  std::vector<std::pair<std::string, double>> rows;
+  if (held_out.is_object() && held_out.contains("sensitivity_spearman") &&
+      held_out["sensitivity_spearman"].is_object()) {
+    for (const auto& [source, rho] : held_out["sensitivity_spearman"].items())
+      if (rho.is_number()) rows.emplace_back(source, rho.get<double>());
+  }
+  std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) {
+    return std::abs(a.second) > std::abs(b.second);
+  });
+  std::string h = "<table class=\"gf-table\" id=\"table-sensitivity\"><caption>What hurts most: "
+                  "Spearman's rho of each source's draw with the safety factor (− : more of it, "
+                  "less held; offset by its size)</caption><tr><th>source</th><th>rho</th></tr>";
+  for (const auto& [source, rho] : rows)
+    h += "<tr data-rho=\"" + sig(rho, 8) + "\"><td>" + esc(source) + "</td><td>" + num(rho, 3) +
+         "</td></tr>";
   return h + "</table>";
 }
 

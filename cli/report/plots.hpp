@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/report/run_data.hpp"
 
 namespace gripfarm::report {
@@ -20,6 +22,12 @@ std::string wall_time_histogram_svg(const RunData& run);
 /// One row per worker: its evaluations by outcome, at their time stamps when the journal has
 /// them ("t"), otherwise laid end to end in journal order (busy time).
 std::string worker_timeline_svg(const RunData& run);
+/// Histogram of the held-out check's safety factors (held-out.json, `gripfarm robustness
+/// --variants`): a bar for the variants that hold nothing, the others binned, the lift line at
+/// `lift_safety`.
+std::string held_out_svg(const nlohmann::json& held_out, double lift_safety);
+/// held-out.json's sensitivity per source (Spearman's rho), the strongest first.
+std::string sensitivity_table_html(const nlohmann::json& held_out);
 /// Final results by outcome and reason, with counts.
 std::string reasons_table_html(const RunData& run);
 

@@ -46,7 +46,7 @@ svg{font:11px sans-serif;max-width:100%;height:auto}
 .gf-best{fill:none;stroke:#0a58ca;stroke-width:2}.gf-mean{fill:none;stroke:#888;stroke-width:1.2;stroke-dasharray:4 3}
 .gf-threshold{stroke:#b02a2a;stroke-dasharray:6 3}.gf-small{font-size:10px;fill:#555}
 .gf-bounds{fill:#fafafa;stroke:#ccc}.gf-band{fill:#9ec5fe;opacity:.7}.gf-median{fill:none;stroke:#0a58ca;stroke-width:1.2}
-.gf-bar{fill:#6c8ebf}.gf-axisline{stroke:#444}
+.gf-bar{fill:#6c8ebf}.gf-none{fill:#b9b9b9}.gf-axisline{stroke:#444}
 )";
 
 std::string yes_no(bool v) {
@@ -308,7 +308,16 @@ ReportFiles write_report(const std::string& run_dir) {
                           (run.result.contains("robust") || run.result.contains("objects")));
   if (first_try) {
     html += "<section id=\"first-try\"><h2>First try</h2><p>The best design on its variants and "
-            "objects (docs/robust.md).</p>" + first_try_html(run) + "</section>";
+            "objects (docs/robust.md).</p>" + first_try_html(run);
+    if (run.held_out.is_object()) {
+      const double lift_safety = run.held_out.contains("lift_safety") &&
+                                         run.held_out["lift_safety"].is_number()
+                                     ? run.held_out["lift_safety"].get<double>()
+                                     : s.lift_safety;
+      html += "<h3>Held-out safety factors</h3>" + held_out_svg(run.held_out, lift_safety) +
+              sensitivity_table_html(run.held_out);
+    }
+    html += "</section>";
   }
   if (run.robustness.is_object()) {
     html += "<section id=\"robustness\"><h2>Robustness</h2>" + robustness_html(run.robustness) +

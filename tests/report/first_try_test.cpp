@@ -51,5 +51,70 @@ TEST(FirstTryReport, ShowsTheBestsVariantsAndItsHeldOutCheckAsTheirFilesHaveThem
       << row_text(html, "held-out variants");
 }
 
+/// Every <rect> of the held-out plot with its class and data-count, and the lift line's x.
+struct HeldOutBars {
+  int none{-1};                 ///< the "holds nothing" bar's count (-1: no such bar)
+  int right_of_line{0};         ///< binned variants whose bin starts at or above the line
+  int binned{0};
+  double lift_safety{-1};
+};
+
+HeldOutBars held_out_bars(const std::string& html) {
+  HeldOutBars b;
+  const auto from = html.find("id=\"plot-held-out\"");
+  if (from == std::string::npos) return b;
+  const std::string plot = html.substr(from, html.find("</svg>", from) - from);
+  for (const Tag& t : tags(plot)) {
+    if (t.name == "line" && t.has_class("gf-threshold")) b.lift_safety = t.num("data-lift-safety");
+  }
+  for (const Tag& t : tags(plot)) {
+    if (t.name != "rect") continue;
+    const int n = std::stoi(t.attr.at("data-count"));
+    if (t.has_class("gf-none")) {
+      b.none = n;
+    } else {
+      b.binned += n;
+      if (t.num("data-from") >= b.lift_safety) b.right_of_line += n;
+    }
+  }
+  return b;
+}
+
+TEST(FirstTryReport, TheHeldOutPlotCountsEveryVariantOnTheRightSideOfTheLiftLine) {
+  const ScratchDir scratch("held-out-plot");
+  const std::string run = scratch.path() + "/run";
+  // A short run (seed 2) whose best lifts as planned (safety factor 1.8); at the thesis' build
+  // error some of its variants hold nothing and some still lift (10 of 32).
+  Outcome o = gripfarm("run --scenario " + scenario_path("cylinder") +
+                           " --set ga.population_size=10 --set ga.generations=20 --seed 2"
+                           " --workers 2"
+                           " --quiet --run-dir " + run,
+                       scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  o = gripfarm("robustness " + run + " --variants 32 --workers 2 --quiet", scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  o = gripfarm("report " + run, scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto held = nlohmann::json::parse(read_file(run + "/held-out.json"));
+  const std::string html = read_file(run + "/report.html");
+  const HeldOutBars bars = held_out_bars(html);
+  int zero = 0;
+  for (const auto& f : held.at("safety_factors")) zero += f.get<double>() == 0;
+  EXPECT_EQ(bars.lift_safety, held.at("lift_safety").get<double>());
+  EXPECT_EQ(bars.none, zero > 0 ? zero : -1);
+  EXPECT_EQ(bars.binned + std::max(bars.none, 0), 32);
+  // The lift line is a bin edge (docs/report.md): the bars right of it are the lifting variants.
+  EXPECT_EQ(bars.right_of_line, held.at("lifting").get<int>());
+  EXPECT_GT(held.at("lifting").get<int>(), 0);  // both sides are populated, else this proves little
+  EXPECT_GT(zero, 0);
+  // The sensitivity table lists every source, the strongest first.
+  const auto sources = held.at("sensitivity_spearman");
+  std::vector<double> shown;
+  for (const Tag& t : tags(html))
+    if (t.name == "tr" && t.attr.count("data-rho")) shown.push_back(std::abs(t.num("data-rho")));
+  EXPECT_EQ(shown.size(), sources.size());
+  EXPECT_TRUE(std::is_sorted(shown.rbegin(), shown.rend()));
+}
+
 }  // namespace
 }  // namespace gripfarm::report_test
