@@ -89,6 +89,7 @@ bool graded_reason(Reason reason) {
 double violation_grade(double violation, double scale) {
   if (!(violation > 0)) return 0.0;
   if (!(scale > 0)) return 0.5;
+  if (std::isinf(violation)) return std::nextafter(1.0, 0.0);  // inf / inf would be NaN
   const double g = violation / (violation + scale);
   return std::min(g, std::nextafter(1.0, 0.0));
 }

@@ -93,6 +93,16 @@ TEST(Fold, ATipFoldedBackOntoItsBeamFailsBeyondHalfItsLength) {
   EXPECT_TRUE(!failed || failed->reason != Reason::kFolded);
 }
 
+TEST(Fold, ATipFoldedFlatOntoItsBeamScoresAFiniteWorstGrade) {
+  const Scenario s = solid_cylinder();
+  const Genes g{4, 4, 9, 4, 5, 4, 45, 0};  // knee 90 − (90 − 0) = 0°: the tip lies on its beam
+  EXPECT_EQ(fold_violation_mm(s, g), std::numeric_limits<double>::infinity());
+  const auto failed = precheck(s, g);
+  ASSERT_TRUE(failed);
+  EXPECT_EQ(failed->reason, Reason::kFolded);
+  EXPECT_EQ(failed->grade, std::nextafter(1.0, 0.0));
+}
+
 TEST(Fold, ABeamSplayedInwardUnderTheTopBeamFailsAtTheShoulder) {
   const Scenario s = solid_cylinder();
   // alpha = −60°: the shoulder is 30°. Along the top beam's half (5·l1/2) the fused length is
