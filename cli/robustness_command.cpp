@@ -88,13 +88,16 @@ GeneVector best_design(const RunPaths& run, const Scenario& scenario, std::strin
   return design;
 }
 
-/// The run's scenario document for checking one of its designs: only its first object (a run
-/// on several objects is checked on the first, its `object`), and its extra genes fixed at the
-/// design's values, so that the checks vary the eight genes of a gripper placed as chosen.
-nlohmann::json checked_source(const Scenario& run_scenario, const GeneVector& design) {
+/// The run's scenario document for checking one of its designs on one of its objects (`object`
+/// of a run on several: its `objects` entry; the corner check uses the first), with the extra
+/// genes fixed at the design's values, so that the checks vary the eight genes of a gripper
+/// placed as chosen.
+nlohmann::json checked_source(const Scenario& run_scenario, const GeneVector& design,
+                              std::size_t object = 0) {
   nlohmann::json source = run_scenario.source;
-  if (source.contains("objects") && source["objects"].is_array() && !source["objects"].empty()) {
-    source["object"] = source["objects"][0];
+  if (source.contains("objects") && source["objects"].is_array() &&
+      object < source["objects"].size()) {
+    source["object"] = source["objects"][object];
     source.erase("objects");
   }
   const std::vector<std::string> names = gene_names(run_scenario);
@@ -180,7 +183,9 @@ int check_designs(RobustnessArgs& args, const Scenario& scenario, const RunPaths
 }
 
 /// `--variants N`: the best design on N robust variants drawn with a seed the run did not use
-/// (docs/robust.md), in RUN_DIR/held-out, reported in RUN_DIR/held-out.json.
+/// (docs/robust.md), in RUN_DIR/held-out (a run on several objects: each object in a check of
+/// its own, RUN_DIR/held-out for the first, RUN_DIR/held-out-object-J for object J), reported in
+/// RUN_DIR/held-out.json.
 int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneVector& design,
                  const std::string& origin) {
   const std::uint64_t trained = run_scenario.robust.seed != 0 ? run_scenario.robust.seed
@@ -195,21 +200,30 @@ int run_held_out(RobustnessArgs& args, const Scenario& run_scenario, const GeneV
   nlohmann::json genes = nlohmann::json::object();
   for (std::size_t i = 0; i < kGeneCount; ++i) genes[std::string(kGeneNames[i])] = best[i];
   overrides.push_back("example_genes=" + genes.dump());
-  const Scenario scenario = parse_scenario(checked_source(run_scenario, design), overrides);
-  const RunPaths dir{args.run_dir + "/held-out"};
-  if (args.fresh) std::filesystem::remove_all(dir.dir);
   args.progress.json_progress = false;
   args.options.progress = configure_console(args.progress);
-  console().info("gripfarm robustness: the best of " + origin + " on " +
-                 std::to_string(*args.variants) + " held-out variants (seed " +
-                 std::to_string(seed) + ") in " + dir.dir);
-  if (const int code = check_designs(args, scenario, dir, {best}, "held-out check")) return code;
-  std::vector<Wanted> wanted;
-  for (int k = 0; k < *args.variants; ++k)
-    wanted.push_back({variant_job_inputs(best, k), "variant " + std::to_string(k)});
-  const std::vector<CachedResult> results = journaled_results(dir, wanted);
-  nlohmann::json report = held_out_report(scenario, best, results);
-  write_report(args, std::move(report), origin, "held-out.json", held_out_summary);
+  const std::size_t objects = 1 + run_scenario.more_objects.size();
+  std::vector<nlohmann::json> reports;
+  for (std::size_t j = 0; j < objects; ++j) {
+    const Scenario scenario = parse_scenario(checked_source(run_scenario, design, j), overrides);
+    const RunPaths dir{args.run_dir + (j == 0 ? "/held-out" : "/held-out-object-" + std::to_string(j))};
+    if (args.fresh) std::filesystem::remove_all(dir.dir);
+    console().info("gripfarm robustness: the best of " + origin + " on " +
+                   std::to_string(*args.variants) + " held-out variants (seed " +
+                   std::to_string(seed) + ")" +
+                   (objects > 1 ? " of object " + std::to_string(j) : std::string()) + " in " +
+                   dir.dir);
+    if (const int code = check_designs(args, scenario, dir, {best}, "held-out check")) return code;
+    std::vector<Wanted> wanted;
+    for (int k = 0; k < *args.variants; ++k)
+      wanted.push_back({variant_job_inputs(best, k), "variant " + std::to_string(k)});
+    reports.push_back(held_out_report(scenario, best, journaled_results(dir, wanted)));
+    reports.back()["object"] = {{"index", j},
+                                {"type", to_string(scenario.object.type)},
+                                {"mass_g", scenario.object.mass_g}};
+  }
+  write_report(args, several_objects_report(std::move(reports)), origin, "held-out.json",
+               held_out_summary);
   return 0;
 }
 

@@ -296,7 +296,36 @@ nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& desig
   };
 }
 
+nlohmann::json several_objects_report(std::vector<nlohmann::json> reports) {
+  if (reports.empty()) throw std::invalid_argument("held-out report: no object checked");
+  if (reports.size() == 1) return std::move(reports.front());
+  std::size_t worst = 0;
+  const auto key = [&](std::size_t j) {
+    return std::pair{reports[j].at("p_lift").get<double>(),
+                     reports[j].at("safety_factor").at("q10").get<double>()};
+  };
+  for (std::size_t j = 1; j < reports.size(); ++j)
+    if (key(j) < key(worst)) worst = j;
+  nlohmann::json doc = reports[worst];
+  doc["worst_object"] = worst;
+  doc["objects"] = reports;
+  return doc;
+}
+
 std::string held_out_summary(const nlohmann::json& report) {
+  if (report.contains("objects")) {
+    std::string text;
+    for (const auto& one : report["objects"]) {
+      const auto& o = one["object"];
+      text += "object " + std::to_string(o["index"].get<int>()) + " (" +
+              o["type"].get<std::string>() + ", " + fixed(o["mass_g"].get<double>(), "%.4g") +
+              " g): ";
+      nlohmann::json alone = one;
+      alone.erase("object");
+      text += held_out_summary(alone);
+    }
+    return text + "worst: object " + std::to_string(report["worst_object"].get<int>()) + "\n";
+  }
   const auto& sf = report["safety_factor"];
   std::string text = std::to_string(report["lifting"].get<int>()) + " of " +
                      std::to_string(report["variants"].get<int>()) +

@@ -55,6 +55,11 @@ std::string robustness_summary(const nlohmann::json& report);
 /// the largest |rho| hurts most).
 nlohmann::json held_out_report(const Scenario& scenario, const GeneVector& design,
                                const std::vector<CachedResult>& variant_results);
+/// The held-out report of a design checked on several objects, one held_out_report each (in
+/// object order): the worst object's report (the lowest P(lift), then the lowest 10 % safety
+/// factor; the first try is on an object of the set the robot has not seen) with `worst_object`
+/// its index and `objects` all of them. One report is returned as it is.
+nlohmann::json several_objects_report(std::vector<nlohmann::json> reports);
 std::string held_out_summary(const nlohmann::json& report);
 
 }  // namespace gripfarm

@@ -210,6 +210,16 @@ std::string first_try_html(const RunData& run) {
     if (ho.contains("hurts_most") && ho["hurts_most"].is_string())
       row("hurts most (Spearman rho with the safety factor)",
           esc(ho["hurts_most"].get<std::string>()));
+    // A run on several objects: each object's check; the rows above are its worst object's.
+    if (ho.contains("objects") && ho["objects"].is_array()) {
+      for (const auto& one : ho["objects"]) {
+        if (!one.is_object() || !one.contains("object") || !one["object"].is_object()) continue;
+        const auto& o = one["object"];
+        row("held-out object " + json_number(o, "index") + " (" +
+                esc(o.value("type", std::string("?"))) + " " + json_number(o, "mass_g") + " g)",
+            json_number(one, "lifting") + " lift, P(lift) " + share_with_interval(one));
+      }
+    }
   }
   return h + "</table>";
 }

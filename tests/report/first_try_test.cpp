@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <nlohmann/json.hpp>
 
 #include "report_test_support.hpp"
@@ -114,6 +116,62 @@ TEST(FirstTryReport, TheHeldOutPlotCountsEveryVariantOnTheRightSideOfTheLiftLine
     if (t.name == "tr" && t.attr.count("data-rho")) shown.push_back(std::abs(t.num("data-rho")));
   EXPECT_EQ(shown.size(), sources.size());
   EXPECT_TRUE(std::is_sorted(shown.rbegin(), shown.rend()));
+}
+
+TEST(FirstTryReport, ARunOnSeveralObjectsIsCheckedOnEachAndReportsItsWorst) {
+  const ScratchDir scratch("held-out-objects");
+  const std::string run = scratch.path() + "/run";
+  // The bundled cylinders, smallest first: this short run's best lifts the middle one in every
+  // variant and the first in a quarter of them (measured), so the objects' checks differ.
+  nlohmann::json listed = nlohmann::json::parse(read_file(scenario_path("cylinders"))).at("objects");
+  std::reverse(listed.begin(), listed.end());
+  Outcome o = gripfarm("run --scenario " + scenario_path("cylinders") + " --set 'objects=" +
+                           listed.dump() + "'" +
+                           " --set ga.population_size=10 --set ga.generations=10 --workers 2"
+                           " --quiet --run-dir " + run,
+                       scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  o = gripfarm("robustness " + run + " --variants 8 --workers 2 --quiet"
+                   " --set robust.build_scale=0.1 --set robust.size_pct=1",
+               scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto held = nlohmann::json::parse(read_file(run + "/held-out.json"));
+  ASSERT_EQ(held.at("objects").size(), listed.size());
+  // Each object's check ran on that object: its own run directory's scenario says so.
+  for (std::size_t j = 0; j < listed.size(); ++j) {
+    const auto& one = held["objects"][j];
+    EXPECT_EQ(one.at("object").at("index").get<std::size_t>(), j);
+    EXPECT_EQ(one.at("object").at("mass_g"), listed[j].at("mass_g"));
+    EXPECT_EQ(one.at("variants").get<int>(), 8);
+    const std::string dir = run + (j == 0 ? "/held-out" : "/held-out-object-" + std::to_string(j));
+    const auto checked = nlohmann::json::parse(read_file(dir + "/scenario.json"));
+    EXPECT_EQ(checked.at("object").at("radius_mm"), listed[j].at("radius_mm")) << j;
+    EXPECT_FALSE(checked.contains("objects"));
+  }
+  // The top level is the worst object's: the lowest P(lift), then the lowest 10 % quantile.
+  std::size_t worst = 0;
+  const auto key = [&](std::size_t j) {
+    const auto& one = held["objects"][j];
+    return std::pair{one.at("p_lift").get<double>(),
+                     one.at("safety_factor").at("q10").get<double>()};
+  };
+  for (std::size_t j = 1; j < listed.size(); ++j)
+    if (key(j) < key(worst)) worst = j;
+  EXPECT_EQ(held.at("worst_object").get<std::size_t>(), worst);
+  EXPECT_NE(held["objects"][0].at("lifting"), held["objects"][1].at("lifting"));
+  EXPECT_EQ(held.at("safety_factors"), held["objects"][worst].at("safety_factors"));
+  o = gripfarm("report " + run, scratch.path());
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::string html = read_file(run + "/report.html");
+  for (std::size_t j = 0; j < listed.size(); ++j) {
+    const std::string name = "held-out object " + std::to_string(j) + " (cylinder " +
+                             listed[j].at("mass_g").dump() + " g)";
+    EXPECT_EQ(row_text(html, name).rfind(std::to_string(held["objects"][j].at("lifting").get<int>()) +
+                                             " lift, P(lift) ",
+                                         0),
+              0u)
+        << name << ": " << row_text(html, name);
+  }
 }
 
 }  // namespace

@@ -226,3 +226,32 @@ TEST(FixedDesigns, RefusesAnEmptyListOrMixedLengths) {
 
 }  // namespace
 }  // namespace gripfarm
+
+namespace gripfarm {
+namespace {
+
+nlohmann::json held_out_of(double p_lift, double q10, int index) {
+  return {{"p_lift", p_lift}, {"safety_factor", {{"q10", q10}}}, {"object", {{"index", index}}}};
+}
+
+TEST(SeveralObjectsReport, TheTopLevelIsTheObjectLeastLikelyToLiftThenTheWeakestTail) {
+  // Object 1 lifts least often; object 2 as often as object 0 but with a weaker 10 % tail.
+  std::vector<nlohmann::json> reports{held_out_of(0.5, 1.2, 0), held_out_of(0.25, 1.4, 1),
+                                      held_out_of(0.5, 0.9, 2)};
+  nlohmann::json doc = several_objects_report(reports);
+  EXPECT_EQ(doc.at("worst_object"), 1);
+  EXPECT_EQ(doc.at("p_lift"), 0.25);
+  ASSERT_EQ(doc.at("objects").size(), 3u);
+  EXPECT_EQ(doc["objects"][2], reports[2]);
+  // Without object 1 the tie on P(lift) goes to the weaker tail, object 2.
+  doc = several_objects_report({reports[0], reports[2]});
+  EXPECT_EQ(doc.at("worst_object"), 1);  // its index in this list
+  EXPECT_EQ(doc.at("safety_factor").at("q10"), 0.9);
+  // One object: its report as it is, no list.
+  doc = several_objects_report({reports[0]});
+  EXPECT_EQ(doc, reports[0]);
+  EXPECT_THROW(several_objects_report({}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace gripfarm
