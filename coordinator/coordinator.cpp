@@ -1030,7 +1030,9 @@ class Coordinator::Impl {
   }
 
   /// Forgets a worker (its jobs are re-queued); `reason` goes to workers.jsonl (docs/farm.md).
-  void remove_worker(const std::string& identity, const char* reason,
+  /// `identity` by value: callers pass the worker's own `w.identity`, which erasing the worker
+  /// frees (ASan caught the lru_ removal below reading it afterwards).
+  void remove_worker(const std::string identity, const char* reason,
                      const std::string& detail = "") {
     const auto it = workers_.find(identity);
     if (it == workers_.end()) return;
