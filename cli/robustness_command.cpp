@@ -13,6 +13,7 @@
 
 #include "cli/farm_support.hpp"
 #include "common/config_reader.hpp"
+#include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
 #include "coordinator/gene_key.hpp"
 #include "coordinator/journal.hpp"
@@ -100,9 +101,9 @@ nlohmann::json checked_source(const Scenario& run_scenario, const GeneVector& de
     source["object"] = source["objects"][object];
     source.erase("objects");
   }
-  const std::vector<std::string> names = gene_names(run_scenario);
-  for (std::size_t i = kGeneCount; i < names.size() && i < design.size(); ++i)
-    source["environment"][names[i]] = design[i];
+  const std::span<const double> extras = extras_of(design);
+  for (std::size_t i = 0; i < run_scenario.extra_genes.size() && i < extras.size(); ++i)
+    source["environment"][extra_gene_name(run_scenario.extra_genes[i])] = extras[i];
   source.erase("extra_genes");
   return source;
 }

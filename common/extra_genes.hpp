@@ -4,6 +4,7 @@
 // followed by one value per scenario.extra_genes entry, in the scenario's order.
 
 #include <span>
+#include <string>
 #include <string_view>
 
 #include "common/scenario.hpp"
@@ -28,6 +29,12 @@ inline std::span<const double> extras_of(std::span<const double> design) {
 /// The scenario a design is simulated in: a copy with the design's extra genes applied
 /// (`design`: the 8 genes then the extras, or only the 8 when the scenario declares none).
 Scenario with_extra_genes(const Scenario& scenario, std::span<const double> design);
+
+/// An extra gene's name in results and as its field of the scenario's `environment` block: its
+/// key's last part ("pos_ground_mm").
+inline std::string extra_gene_name(const ExtraGene& gene) {
+  return gene.key.substr(gene.key.rfind('.') + 1);
+}
 
 /// The environment's value at an extra gene's key.
 double environment_value(const EnvironmentSpec& environment, std::string_view key);

@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "common/config_reader.hpp"
+#include "common/extra_genes.hpp"
 #include "coordinator/crc32c.hpp"
 #include "coordinator/journal.hpp"
 
@@ -110,9 +111,7 @@ std::vector<std::string> gene_names(const Scenario& scenario) {
   std::vector<std::string> names;
   if (scenario.is_gripper()) {
     for (auto n : kGeneNames) names.emplace_back(n);
-    // An extra gene by its environment key's last part: "pos_ground_mm".
-    for (const ExtraGene& gene : scenario.extra_genes)
-      names.push_back(gene.key.substr(gene.key.rfind('.') + 1));
+    for (const ExtraGene& gene : scenario.extra_genes) names.push_back(extra_gene_name(gene));
   } else {
     for (int i = 0; i < scenario.dimension; ++i) {
       std::string name = "x";

@@ -11,16 +11,21 @@
 namespace gripfarm::report_test {
 namespace {
 
+/// A short cylinder run in `dir`/run whose start height is a gene in [70, 110] mm, with `more`
+/// (further --set options).
+Outcome run_with_free_height(const std::string& dir, const std::string& more) {
+  return gripfarm("run --scenario " + scenario_path("cylinder") +
+                      " --set 'extra_genes=[{\"key\":\"environment.pos_ground_mm\","
+                      "\"lower\":70,\"upper\":110}]' " +
+                      more + " --workers 2 --quiet --run-dir " + dir + "/run",
+                  dir);
+}
+
 TEST(Placement, TheChosenStartHeightReachesResultAndBuildSheet) {
   const ScratchDir scratch("placement");
   const std::string& dir = scratch.path();
   const std::string run = dir + "/run";
-  Outcome o = gripfarm("run --scenario " + scenario_path("cylinder") +
-                           " --set 'extra_genes=[{\"key\":\"environment.pos_ground_mm\","
-                           "\"lower\":70,\"upper\":110}]'"
-                           " --set ga.population_size=10 --set ga.generations=4 --workers 2"
-                           " --quiet --run-dir " + run,
-                       dir);
+  Outcome o = run_with_free_height(dir, "--set ga.population_size=10 --set ga.generations=4");
   ASSERT_EQ(o.code, 0) << o.err;
   const nlohmann::json result = nlohmann::json::parse(read_file(run + "/result.json"));
   const nlohmann::json& best = result.at("best_genes");
@@ -47,12 +52,8 @@ TEST(Placement, ARobustRunChoosesTheStartHeightAndItsHeldOutCheckKeepsIt) {
   const ScratchDir scratch("placement-robust");
   const std::string& dir = scratch.path();
   const std::string run = dir + "/run";
-  Outcome o = gripfarm("run --scenario " + scenario_path("cylinder") +
-                           " --set 'extra_genes=[{\"key\":\"environment.pos_ground_mm\","
-                           "\"lower\":70,\"upper\":110}]' --set robust.variants=4"
-                           " --set ga.population_size=6 --set ga.generations=2 --workers 2"
-                           " --quiet --run-dir " + run,
-                       dir);
+  Outcome o = run_with_free_height(
+      dir, "--set robust.variants=4 --set ga.population_size=6 --set ga.generations=2");
   ASSERT_EQ(o.code, 0) << o.err;
   const nlohmann::json result = nlohmann::json::parse(read_file(run + "/result.json"));
   ASSERT_TRUE(result.at("best_genes").contains("pos_ground_mm")) << result;
