@@ -61,7 +61,7 @@
 
 #include "common/genes.hpp"
 #include "common/scenario.hpp"
-#include "coordinator/gene_key.hpp"
+#include "coordinator/run/gene_key.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/optimizers/ivakpour_ga.hpp"
 #include "coordinator/optimizers/random_draws.hpp"

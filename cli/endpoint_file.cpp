@@ -4,7 +4,7 @@
 
 #include "cli/farm_support.hpp"
 #include "coordinator/coordinator.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::cli {
 

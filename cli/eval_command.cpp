@@ -23,7 +23,7 @@
 #include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
 #include "common/scenario.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 #include "worker/evaluate.hpp"
 #include "worker/simulate.hpp"
 

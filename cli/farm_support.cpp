@@ -8,7 +8,7 @@
 #include "cli/commands.hpp"
 #include "cli/security_options.hpp"
 #include "coordinator/progress.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::cli {
 

@@ -15,12 +15,12 @@
 #include "common/config_reader.hpp"
 #include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
-#include "coordinator/gene_key.hpp"
-#include "coordinator/journal.hpp"
+#include "coordinator/run/gene_key.hpp"
+#include "coordinator/run/journal.hpp"
 #include "coordinator/optimizers/fixed_designs.hpp"
 #include "coordinator/progress.hpp"
 #include "coordinator/robustness.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::cli {
 

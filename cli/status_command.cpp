@@ -20,7 +20,7 @@
 #include "cli/commands.hpp"
 #include "cli/security_options.hpp"
 #include "common/protocol.hpp"
-#include "coordinator/membership.hpp"
+#include "coordinator/broker/membership.hpp"
 
 namespace gripfarm::cli {
 

@@ -5,7 +5,8 @@ add_library(gripfarm_ga STATIC ${GRIPFARM_GA_SOURCES})
 target_link_libraries(gripfarm_ga PUBLIC gripfarm_common PRIVATE gripfarm_warnings)
 gripfarm_reuse_pch(gripfarm_ga)
 
-file(GLOB GRIPFARM_COORDINATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+file(GLOB GRIPFARM_COORDINATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/run/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/broker/*.cpp)
 if(GRIPFARM_COORDINATOR_SOURCES)
   add_library(gripfarm_coordinator STATIC ${GRIPFARM_COORDINATOR_SOURCES})
   target_link_libraries(gripfarm_coordinator PUBLIC gripfarm_ga gripfarm_curve cppzmq PRIVATE gripfarm_warnings)

@@ -43,7 +43,7 @@ ProgressBudget progress_budget(const GaOptions& options) {
 
 double evaluation_rate(const ProgressState& s) {
   if (!(s.elapsed_s > 0)) return 0;
-  return static_cast<double>(std::max<long long>(s.evaluations - s.evaluations_at_start, 0)) /
+  return static_cast<double>(std::max<long long>(s.figures.told - s.evaluations_at_start, 0)) /
          s.elapsed_s;
 }
 
@@ -57,12 +57,18 @@ std::optional<double> eta_seconds(const ProgressState& s) {
            static_cast<double>(done);
   }
   if (s.budget.evaluations > 0) {
-    if (s.evaluations >= s.budget.evaluations) return 0.0;
+    if (s.figures.told >= s.budget.evaluations) return 0.0;
     const double rate = evaluation_rate(s);
     if (!(rate > 0)) return std::nullopt;
-    return static_cast<double>(s.budget.evaluations - s.evaluations) / rate;
+    return static_cast<double>(s.budget.evaluations - s.figures.told) / rate;
   }
   return std::nullopt;
+}
+
+std::string six_digits(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
 std::string format_duration(std::optional<double> seconds) {
@@ -93,14 +99,14 @@ std::string progress_line(const ProgressState& s) {
   line += ") mean ";
   line += number(s.mean);
   line += " evals ";
-  line += std::to_string(s.evaluations);
+  line += std::to_string(s.figures.told);
   if (s.budget.generations <= 0 && s.budget.evaluations > 0) {
     line += '/';
     line += std::to_string(s.budget.evaluations);
   }
   char rest[160];
   std::snprintf(rest, sizeof rest, " (%.0f/s) workers %zu timeouts %lld crashed %lld elapsed ",
-                evaluation_rate(s), s.workers, s.timeouts, s.crashes);
+                evaluation_rate(s), s.workers, s.figures.timeouts, s.figures.crashes);
   line += rest;
   line += format_duration(s.elapsed_s);
   line += " eta ";
@@ -118,14 +124,14 @@ nlohmann::json progress_json(const ProgressState& s) {
       {"best", number_or_null(s.best)},
       {"best_so_far", number_or_null(s.best_so_far)},
       {"mean", number_or_null(s.mean)},
-      {"evaluations", s.evaluations},
+      {"evaluations", s.figures.told},
       {"max_evaluations",
        s.budget.evaluations > 0 ? nlohmann::json(s.budget.evaluations) : nlohmann::json(nullptr)},
-      {"simulated", s.simulated},
+      {"simulated", s.figures.simulated},
       {"evals_per_s", evaluation_rate(s)},
       {"workers", s.workers},
-      {"timeouts", s.timeouts},
-      {"crashes", s.crashes},
+      {"timeouts", s.figures.timeouts},
+      {"crashes", s.figures.crashes},
       {"elapsed_s", s.elapsed_s},
       {"eta_s", eta ? nlohmann::json(*eta) : nlohmann::json(nullptr)},
   };

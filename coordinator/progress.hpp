@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/ga_options.hpp"
+#include "coordinator/run/run_figures.hpp"
 
 namespace gripfarm {
 
@@ -36,9 +37,9 @@ struct ProgressState {
   double best{std::numeric_limits<double>::infinity()};  ///< of the last completed generation
   double best_so_far{std::numeric_limits<double>::infinity()};
   double mean{std::numeric_limits<double>::quiet_NaN()};  ///< of the last completed generation
-  long long evaluations{0};  ///< results told so far (cache hits included), whole run
-  long long simulated{0};    ///< evaluations run by workers in this session
-  long long timeouts{0}, crashes{0};
+  /// The run's figures; `told` is the results told so far (cache hits included, whole run; a
+  /// generation's own line uses its record's count), `simulated` this session's.
+  RunFigures figures;
   std::size_t workers{0};  ///< workers alive
   double elapsed_s{0};     ///< since this coordinator started (this session)
   /// What was already done when this session started (a resume): rates count only this session.
@@ -56,6 +57,9 @@ std::optional<double> eta_seconds(const ProgressState& state);
 
 /// "4.2s", "3m07s", "2h05m" (whole seconds from a minute on); "-" for nullopt.
 std::string format_duration(std::optional<double> seconds);
+
+/// `v` with six significant digits (printf's %.6g), as the coordinator's log lines show numbers.
+std::string six_digits(double v);
 
 /// The human line (no newline): `gen 12/200 best 3.1 (so far 2.9) mean 17.4 evals 2412 (5321/s)
 /// workers 4 timeouts 1 crashed 0 elapsed 4.1s eta 1m03s`. "gen" shows the number of the last

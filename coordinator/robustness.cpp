@@ -2,7 +2,7 @@
 
 #include "common/lift_verdict.hpp"
 #include "common/robust_objective.hpp"
-#include "coordinator/robust_designs.hpp"
+#include "coordinator/run/robust_designs.hpp"
 
 #include <algorithm>
 #include <cmath>

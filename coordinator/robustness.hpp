@@ -10,7 +10,7 @@
 
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/result_cache.hpp"
 
 namespace gripfarm {
 

@@ -68,6 +68,8 @@ add_subdirectory(deploy)  # the SLURM, systemd and install scripts, tested for r
 gripfarm_test_suite(report_tests report integration gripfarm_report)  # the run report, drawing and build sheet
 if(TARGET gripfarm_coordinator)
   gripfarm_test_suite(progress_unit_tests progress/unit unit gripfarm_coordinator)
+  # The job table and the dispatcher, with no socket and a clock the test sets.
+  gripfarm_test_suite(broker_unit_tests broker/unit unit gripfarm_coordinator)
 endif()
 if(TARGET gripfarm_coordinator)
   gripfarm_test_suite(progress_tests progress integration nlohmann_json::nlohmann_json)

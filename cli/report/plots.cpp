@@ -5,7 +5,7 @@
 #include <map>
 
 #include "cli/report/svg.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::report {
 

@@ -14,7 +14,7 @@
 #include "common/build_info.hpp"
 #include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::report {
 

@@ -11,8 +11,8 @@
 #include <unordered_map>
 
 #include "common/json_limits.hpp"
-#include "coordinator/journal.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/journal.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::report {
 

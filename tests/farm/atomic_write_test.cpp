@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 #include "tests/farm/farm_harness.hpp"
 
 namespace gripfarm::test {

@@ -13,8 +13,8 @@
 
 #include "common/objectives.hpp"
 #include "common/scenario.hpp"
-#include "coordinator/checkpoint.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/checkpoint.hpp"
+#include "coordinator/run/result_cache.hpp"
 #include "tests/farm/fake_worker.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"
@@ -107,8 +107,8 @@ TEST(FarmResumeFigures, EveryCountOfResultAndStatusIsTheUninterruptedRunsAfterAR
   CheckpointState checkpoint;
   ResultCache cache;
   ASSERT_TRUE(read_checkpoint(dir.path("run/checkpoint.bin"), checkpoint, cache));
-  for (long long count : {checkpoint.told, checkpoint.simulated, checkpoint.unique_designs,
-                          checkpoint.timeouts, checkpoint.crashes, checkpoint.lost})
+  const RunFigures& f = checkpoint.figures;
+  for (long long count : {f.told, f.simulated_before, f.unique_designs, f.timeouts, f.crashes, f.lost})
     ASSERT_GT(count, 0) << "a figure the restore carries is 0 in the checkpoint";
   ASSERT_FALSE(std::filesystem::exists(dir.path("run/result.json")));
 

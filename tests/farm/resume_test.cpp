@@ -7,9 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/crc32c.hpp"
-#include "coordinator/journal.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/crc32c.hpp"
+#include "coordinator/run/journal.hpp"
+#include "coordinator/run/result_cache.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"
 

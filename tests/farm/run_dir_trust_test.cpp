@@ -14,7 +14,7 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/crc32c.hpp"
+#include "coordinator/run/crc32c.hpp"
 #include "tests/farm/fake_worker.hpp"
 #include "tests/farm/farm_harness.hpp"
 #include "tests/farm/farm_scenarios.hpp"

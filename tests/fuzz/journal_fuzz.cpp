@@ -1,4 +1,4 @@
-// Fuzzes journal replay (coordinator/journal.*): the input is written to a file and read back
+// Fuzzes journal replay (coordinator/run/journal.*): the input is written to a file and read back
 // with read_journal, as a resumed run does, with and without --repair. Oracle: only a
 // JournalError escapes (damage refused, another format); a journal read has valid_bytes up to
 // its last complete line, as many cached designs as results counted, no more lines counted than
@@ -14,8 +14,8 @@
 #include <string>
 #include <string_view>
 
-#include "coordinator/journal.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/journal.hpp"
+#include "coordinator/run/result_cache.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
 namespace {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/crc32c.hpp"
+#include "coordinator/run/crc32c.hpp"
 #include "membership_support.hpp"
 
 namespace gripfarm::test {

@@ -10,8 +10,8 @@
 
 #include "cli/report/report.hpp"
 #include "cli/report/run_data.hpp"
-#include "coordinator/journal.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/journal.hpp"
+#include "coordinator/run/run_record.hpp"
 #include "report_test_support.hpp"
 
 namespace gripfarm::report_test {

@@ -1,4 +1,4 @@
-// The plausibility rule (coordinator/plausibility.hpp, docs/security.md): real results from the
+// The plausibility rule (coordinator/broker/plausibility.hpp, docs/security.md): real results from the
 // simulator and the analytic objectives pass; each bound is probed on both sides.
 
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include "common/objectives.hpp"
 #include "common/lift_verdict.hpp"
-#include "coordinator/plausibility.hpp"
+#include "coordinator/broker/plausibility.hpp"
 #include "worker/evaluate.hpp"
 
 namespace gripfarm::test {

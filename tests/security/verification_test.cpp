@@ -1,4 +1,4 @@
-// --verify-share's decisions (coordinator/verification.hpp): which designs are re-evaluated and
+// --verify-share's decisions (coordinator/broker/verification.hpp): which designs are re-evaluated and
 // what two or three answers mean.
 
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "coordinator/verification.hpp"
+#include "coordinator/broker/verification.hpp"
 
 namespace gripfarm {
 namespace {

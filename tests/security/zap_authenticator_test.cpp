@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/curve_keys.hpp"
-#include "coordinator/zap_authenticator.hpp"
+#include "coordinator/broker/zap_authenticator.hpp"
 #include "tests/farm/farm_harness.hpp"
 
 namespace gripfarm::test {

@@ -20,10 +20,10 @@ ProgressState generational_state() {
   s.best = 1.5;
   s.best_so_far = 1.25;
   s.mean = 2;
-  s.evaluations = 40;
-  s.simulated = 38;
-  s.timeouts = 1;
-  s.crashes = 0;
+  s.figures.told = 40;
+  s.figures.simulated = 38;
+  s.figures.timeouts = 1;
+  s.figures.crashes = 0;
   s.workers = 2;
   s.elapsed_s = 4;
   return s;
@@ -78,16 +78,16 @@ TEST(ProgressEta, FromTheGenerationRateOfThisSession) {
 TEST(ProgressEta, FromTheEvaluationRateWithoutAGenerationBudget) {
   ProgressState s;
   s.budget = ProgressBudget{0, 1000};
-  s.evaluations = 250;
+  s.figures.told = 250;
   s.elapsed_s = 5;
   EXPECT_DOUBLE_EQ(evaluation_rate(s), 50.0);
   EXPECT_DOUBLE_EQ(*eta_seconds(s), 15.0);  // 750 left at 50/s
   s.evaluations_at_start = 200;             // a resume replayed 200 of them
   EXPECT_DOUBLE_EQ(evaluation_rate(s), 10.0);
   EXPECT_DOUBLE_EQ(*eta_seconds(s), 75.0);
-  s.evaluations = 999;
+  s.figures.told = 999;
   EXPECT_GT(*eta_seconds(s), 0.0);
-  s.evaluations = 1000;
+  s.figures.told = 1000;
   EXPECT_DOUBLE_EQ(*eta_seconds(s), 0.0);
 }
 

@@ -1,8 +1,8 @@
-// The coordinator's bookkeeping of designs that wait for their cases (coordinator/robust_designs.hpp).
+// The coordinator's bookkeeping of designs that wait for their cases (coordinator/run/robust_designs.hpp).
 
 #include <gtest/gtest.h>
 
-#include "coordinator/robust_designs.hpp"
+#include "coordinator/run/robust_designs.hpp"
 
 namespace gripfarm::test {
 namespace {

@@ -1,4 +1,4 @@
-#include "coordinator/zap_authenticator.hpp"
+#include "coordinator/broker/zap_authenticator.hpp"
 
 #include <sys/stat.h>
 

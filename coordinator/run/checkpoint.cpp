@@ -1,13 +1,13 @@
-#include "coordinator/checkpoint.hpp"
+#include "coordinator/run/checkpoint.hpp"
 
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
-#include "coordinator/crc32c.hpp"
-#include "coordinator/journal.hpp"
+#include "coordinator/run/crc32c.hpp"
+#include "coordinator/run/journal.hpp"
 #include "coordinator/optimizers/state_io.hpp"
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 namespace gripfarm {
 
@@ -31,11 +31,11 @@ void write_checkpoint(const std::string& path, const CheckpointState& state,
   w.put_string(state.scenario_hash);
   w.put_uint(state.journal_offset);
   w.put_uint(state.next_job_id);
-  w.put_int(state.told);
-  w.put_int(state.timeouts);
-  w.put_int(state.crashes);
-  w.put_int(state.lost);
-  w.put_int(state.unique_designs);
+  w.put_int(state.figures.told);
+  w.put_int(state.figures.timeouts);
+  w.put_int(state.figures.crashes);
+  w.put_int(state.figures.lost);
+  w.put_int(state.figures.unique_designs);
   w.put_uint(state.open_jobs.size());
   for (const auto& [id, key] : state.open_jobs) {
     w.put_uint(id);
@@ -47,7 +47,7 @@ void write_checkpoint(const std::string& path, const CheckpointState& state,
     w.put_int(attempts);
   }
   w.put_string(state.optimizer_state);
-  w.put_int(state.simulated);
+  w.put_int(state.figures.simulated_before);
   w.put(state.earlier_sessions_s);
   w.put(state.session_start_t);
   w.put(state.session_s);
@@ -101,11 +101,11 @@ bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCach
     state.scenario_hash = r.get_string();
     state.journal_offset = r.get_uint();
     state.next_job_id = r.get_uint();
-    state.told = r.get_int();
-    state.timeouts = r.get_int();
-    state.crashes = r.get_int();
-    state.lost = r.get_int();
-    state.unique_designs = r.get_int();
+    state.figures.told = r.get_int();
+    state.figures.timeouts = r.get_int();
+    state.figures.crashes = r.get_int();
+    state.figures.lost = r.get_int();
+    state.figures.unique_designs = r.get_int();
     state.open_jobs.clear();
     for (std::size_t i = 0, n = r.get_size(); i < n; ++i) {
       const std::uint64_t id = r.get_uint();
@@ -118,7 +118,7 @@ bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCach
     }
     state.optimizer_state = r.get_string();
     if (format != "1") {
-      state.simulated = r.get_int();
+      state.figures.simulated_before = r.get_int();
       state.earlier_sessions_s = r.get_double();
       state.session_start_t = r.get_double();
       state.session_s = r.get_double();

@@ -1,4 +1,4 @@
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/result_cache.hpp"
 
 #include <cstring>
 #include <stdexcept>

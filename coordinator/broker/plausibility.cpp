@@ -1,4 +1,4 @@
-#include "coordinator/plausibility.hpp"
+#include "coordinator/broker/plausibility.hpp"
 
 #include <algorithm>
 #include <cmath>

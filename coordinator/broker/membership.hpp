@@ -14,6 +14,7 @@
 #include "common/build_info.hpp"
 #include "common/eval_result.hpp"
 #include "common/protocol.hpp"
+#include "coordinator/run/run_figures.hpp"
 
 namespace gripfarm {
 
@@ -89,7 +90,7 @@ struct RunStatus {
   long long pid{0};
   std::string host;
   int generation{0}, generations{0};
-  long long evaluations{0}, simulated{0}, timeouts{0}, crashes{0}, lost{0};
+  RunFigures figures;  ///< `simulated`: this session's
   std::optional<double> best_fitness;
   double started_unix{0}, elapsed_s{0};
 };

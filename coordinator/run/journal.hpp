@@ -17,8 +17,8 @@
 #include <vector>
 
 #include "common/eval_result.hpp"
-#include "coordinator/gene_key.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/gene_key.hpp"
+#include "coordinator/run/result_cache.hpp"
 
 namespace gripfarm {
 

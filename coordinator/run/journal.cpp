@@ -1,4 +1,4 @@
-#include "coordinator/journal.hpp"
+#include "coordinator/run/journal.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -11,8 +11,8 @@
 
 #include "common/json_limits.hpp"
 #include "common/protocol.hpp"
-#include "coordinator/crc32c.hpp"
-#include "coordinator/membership.hpp"
+#include "coordinator/run/crc32c.hpp"
+#include "coordinator/broker/membership.hpp"
 
 namespace gripfarm {
 

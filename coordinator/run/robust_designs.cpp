@@ -1,4 +1,4 @@
-#include "coordinator/robust_designs.hpp"
+#include "coordinator/run/robust_designs.hpp"
 
 #include "common/lift_verdict.hpp"
 

@@ -1,7 +1,7 @@
 #pragma once
 // The human-facing files of a run directory: scenario.json (the snapshot a resume starts from),
 // history.jsonl + history.csv (one row per generation) and result.json (written at the end).
-// The journal (coordinator/journal.hpp) is the machine-facing record.
+// The journal (coordinator/run/journal.hpp) is the machine-facing record.
 
 #include <cstdio>
 #include <string>

@@ -1,4 +1,4 @@
-#include "coordinator/membership.hpp"
+#include "coordinator/broker/membership.hpp"
 
 #include <unistd.h>
 
@@ -186,12 +186,12 @@ nlohmann::json status_document(const RunStatus& run, const std::vector<MemberRec
       {"elapsed_s", ms(run.elapsed_s)},
       {"generation", run.generation},
       {"generations", run.generations},
-      {"evaluations", run.evaluations},
-      {"simulated", run.simulated},
+      {"evaluations", run.figures.told},
+      {"simulated", run.figures.simulated},
       {"best_fitness", run.best_fitness ? nlohmann::json(*run.best_fitness) : nlohmann::json()},
-      {"timeouts", run.timeouts},
-      {"crashes", run.crashes},
-      {"lost", run.lost},
+      {"timeouts", run.figures.timeouts},
+      {"crashes", run.figures.crashes},
+      {"lost", run.figures.lost},
       {"slots", slots},
       {"workers", std::move(workers)},
       {"departed", std::move(left)},

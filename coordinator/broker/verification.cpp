@@ -1,4 +1,4 @@
-#include "coordinator/verification.hpp"
+#include "coordinator/broker/verification.hpp"
 
 #include <cstring>
 

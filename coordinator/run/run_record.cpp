@@ -1,4 +1,4 @@
-#include "coordinator/run_record.hpp"
+#include "coordinator/run/run_record.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -13,8 +13,8 @@
 
 #include "common/config_reader.hpp"
 #include "common/extra_genes.hpp"
-#include "coordinator/crc32c.hpp"
-#include "coordinator/journal.hpp"
+#include "coordinator/run/crc32c.hpp"
+#include "coordinator/run/journal.hpp"
 
 namespace gripfarm {
 

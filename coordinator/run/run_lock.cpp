@@ -1,4 +1,4 @@
-#include "coordinator/run_lock.hpp"
+#include "coordinator/run/run_lock.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/membership.hpp"
+#include "coordinator/broker/membership.hpp"
 
 namespace gripfarm {
 

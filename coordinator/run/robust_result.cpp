@@ -1,4 +1,4 @@
-#include "coordinator/robust_result.hpp"
+#include "coordinator/run/robust_result.hpp"
 
 namespace gripfarm {
 

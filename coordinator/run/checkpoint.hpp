@@ -9,8 +9,9 @@
 #include <string>
 #include <unordered_map>
 
-#include "coordinator/gene_key.hpp"
-#include "coordinator/result_cache.hpp"
+#include "coordinator/run/gene_key.hpp"
+#include "coordinator/run/result_cache.hpp"
+#include "coordinator/run/run_figures.hpp"
 
 namespace gripfarm {
 
@@ -23,12 +24,13 @@ struct CheckpointState {
   std::string scenario_hash;
   std::uint64_t journal_offset{0};  ///< the journal bytes this state includes
   std::uint64_t next_job_id{1};
-  long long told{0}, timeouts{0}, crashes{0}, lost{0}, unique_designs{0};
+  /// The run's figures; `simulated_before` is every final result computed by workers so far
+  /// (`simulated` is 0: the sessions after the checkpoint count their own).
+  RunFigures figures;
   std::string optimizer_state;  ///< Optimizer::checkpoint() text
-  /// The run's figures across sessions (docs/journal.md, "Figures across resumes"): final results
-  /// computed by workers so far, the wall time of the sessions before the checkpoint's own, and
-  /// that session's start (unix seconds, its journal start line's `t`) and time so far.
-  long long simulated{0};
+  /// The run's time across sessions (docs/journal.md, "Figures across resumes"): the wall time of
+  /// the sessions before the checkpoint's own, and that session's start (unix seconds, its
+  /// journal start line's `t`) and time so far.
   double earlier_sessions_s{0}, session_start_t{-1}, session_s{0};
   /// Jobs dispatched at the offset without a final result: their results may follow in the journal.
   std::unordered_map<std::uint64_t, GeneKey> open_jobs;
@@ -40,7 +42,7 @@ struct CheckpointState {
 void write_checkpoint(const std::string& path, const CheckpointState& state,
                       const ResultCache& cache);
 
-/// False when `path` does not exist. Throws JournalError (coordinator/journal.hpp) for a damaged
+/// False when `path` does not exist. Throws JournalError (coordinator/run/journal.hpp) for a damaged
 /// or foreign file, naming it.
 bool read_checkpoint(const std::string& path, CheckpointState& state, ResultCache& cache);
 

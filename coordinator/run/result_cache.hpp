@@ -13,7 +13,7 @@
 #include <unordered_map>
 
 #include "common/eval_result.hpp"
-#include "coordinator/gene_key.hpp"
+#include "coordinator/run/gene_key.hpp"
 
 namespace gripfarm {
 

@@ -1,0 +1,79 @@
+#pragma once
+// Who may take part in the run (docs/security.md): hellos refused (a banned key, another build's
+// physics, an unknown protocol), workers banned for a wrong answer, keys cut off when the
+// allow-list drops them, and the give-up rule when nobody usable is left (docs/farm.md).
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "common/protocol.hpp"
+#include "coordinator/broker/bans.hpp"
+#include "coordinator/broker/router.hpp"
+#include "coordinator/broker/worker_pool.hpp"
+#include "coordinator/run/run_ledger.hpp"
+
+namespace gripfarm {
+
+struct GatekeeperOptions {
+  std::string allow_list;  ///< the workers' public keys (CURVE), named in a revoked key's reason
+  std::chrono::milliseconds heartbeat{1000};
+  int give_up_heartbeats{60};  ///< 0: wait for ever
+};
+
+/// What the gatekeeper needs done by the coordinator, which owns the workers' connections.
+struct GatekeeperHooks {
+  std::function<void(const std::string& text)> log;
+  /// Sends a payload; false (and the worker removed) when the peer is gone.
+  std::function<bool(const std::string& identity, const std::string& payload)> send;
+  /// Forgets a worker (its jobs re-queued); `reason` goes to workers.jsonl.
+  std::function<void(const std::string& identity, const char* reason, const std::string& detail)>
+      remove_worker;
+};
+
+class Gatekeeper {
+ public:
+  Gatekeeper(GatekeeperOptions options, WorkerPool& pool, RunLedger& ledger, Router& router,
+             GatekeeperHooks hooks);
+
+  const Bans& bans() const { return bans_; }
+  /// Why a connection is refused whatever it says (nullptr: it is not).
+  const std::string* connection_ban(const std::string& identity) const {
+    return bans_.connection_ban(identity);
+  }
+
+  /// Whether a well-formed hello on `identity` with CURVE key `key` may join; when not, it was
+  /// answered with `refused`. `address`: the connection's peer address.
+  bool admit(const std::string& identity, const HelloMsg& hello, int version,
+             const std::string& key, const std::string& address);
+  /// Answers a hello (`hello` nullptr: a malformed one) with `refused` (the worker exits), logs
+  /// it and records it in workers.jsonl.
+  void refuse(const std::string& identity, const HelloMsg* hello, int version,
+              const std::string& reason, const std::string& address, const std::string& key);
+  /// A worker caught with a wrong answer to `job_id` (the plausibility rule, or a lie
+  /// --verify-share found): journaled as evidence (never as a result), logged, and the worker
+  /// dropped for the rest of the run, its key refused at every later handshake.
+  /// Takes its strings by value: they may be the dropped worker's own, which the pool frees.
+  void ban_forger(std::string identity, std::string name, std::string key, std::uint64_t job_id,
+                  double fitness, const std::string& problem);
+  /// After an allow-list reload: a connected worker whose key the list no longer admits is cut
+  /// off at once: told why (`refused`), its jobs re-queued, its connection refused from then on.
+  void cut_off_revoked_keys();
+  /// The give-up rule: no usable worker for give_up_heartbeats heartbeats while every worker
+  /// that called meanwhile was refused or banned (at least one). True once the run should stop.
+  bool nobody_usable_left(Clock::time_point now);
+
+ private:
+  GatekeeperOptions options_;
+  WorkerPool& pool_;
+  RunLedger& ledger_;
+  Router& router_;
+  GatekeeperHooks hooks_;
+  Bans bans_;
+  std::size_t seen_reloads_{0};  ///< allow-list reloads handled by cut_off_revoked_keys()
+  long long refusals_at_last_usable_{0};
+  Clock::time_point last_usable_{Clock::now()};
+};
+
+}  // namespace gripfarm
