@@ -1,18 +1,12 @@
 #include "worker/service/eval_child.hpp"
 
 #include <fcntl.h>
-#include <poll.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstring>
-#include <memory>
-#include <optional>
-#include <system_error>
 
 #include "common/protocol.hpp"
 #include "common/scenario.hpp"
@@ -47,27 +41,14 @@ void begin_frame(std::string& out, char kind, std::size_t payload_size) {
   out.push_back(kind);
 }
 
-/// Writes everything, retrying after EINTR; false when the other end has gone.
-bool write_fd(int fd, const char* data, std::size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, data, size);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    data += n;
-    size -= static_cast<std::size_t>(n);
-  }
-  return true;
-}
-
 /// The child's whole life: read frames, evaluate, answer; leave when the parent closes the pipe.
 [[noreturn]] void child_main(int in, int out) {
   std::optional<Scenario> scenario;
-  std::string in_buffer, out_buffer;
+  FrameReader frames;
+  std::string out_buffer;
   auto last_flush = std::chrono::steady_clock::now();
   auto flush = [&] {
-    if (!out_buffer.empty() && !write_fd(out, out_buffer.data(), out_buffer.size())) ::_exit(0);
+    if (!out_buffer.empty() && !write_all(out, out_buffer)) ::_exit(0);
     out_buffer.clear();
     last_flush = std::chrono::steady_clock::now();
   };
@@ -79,19 +60,11 @@ bool write_fd(int fd, const char* data, std::size_t size) {
       if (errno == EINTR) continue;
       ::_exit(1);
     }
-    in_buffer.append(chunk, static_cast<std::size_t>(n));
-    std::size_t pos = 0;
-    while (in_buffer.size() - pos >= 4) {
-      std::uint32_t len;
-      std::memcpy(&len, in_buffer.data() + pos, 4);
-      if (in_buffer.size() - pos - 4 < len) break;
-      const char* p = in_buffer.data() + pos + 4;
-      const char kind = *p++;
-      const std::size_t payload = len - 1;
-      pos += 4 + len;
-      if (kind == kScenarioFrame) {
+    frames.append(chunk, static_cast<std::size_t>(n));
+    while (const std::optional<Frame> frame = frames.next()) {
+      if (frame->kind == kScenarioFrame) {
         try {
-          scenario = parse_scenario(nlohmann::json::parse(std::string_view(p, payload)));
+          scenario = parse_scenario(nlohmann::json::parse(frame->payload));
         } catch (const std::exception& e) {
           scenario.reset();
           const std::string msg = std::string("scenario: ") + e.what();
@@ -101,7 +74,8 @@ bool write_fd(int fd, const char* data, std::size_t size) {
         }
         continue;
       }
-      if (kind != kTaskFrame) ::_exit(3);
+      if (frame->kind != kTaskFrame) ::_exit(3);
+      const char* p = frame->payload.data();
       const auto job_id = get<std::uint64_t>(p);
       const auto count = get<std::uint32_t>(p);
       std::vector<double> genes(count);
@@ -125,68 +99,65 @@ bool write_fd(int fd, const char* data, std::size_t size) {
       }
       // Quick evaluations are answered in bulk; anything slower goes out at once so the
       // parent's per-evaluation clock stays close to the truth.
-      const bool more_queued = in_buffer.size() - pos >= 4;
-      if (!more_queued || std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(1) ||
+      if (!frames.has_more() ||
+          std::chrono::steady_clock::now() - last_flush > std::chrono::milliseconds(1) ||
           out_buffer.size() > 32768) {
         flush();
       }
     }
-    in_buffer.erase(0, pos);
     flush();
   }
 }
 
 }  // namespace
 
-EvalChild::EvalChild() {
-  int down[2], up[2];
-  if (::pipe2(down, O_CLOEXEC) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
-  if (::pipe2(up, O_CLOEXEC) != 0) {
-    ::close(down[0]);
-    ::close(down[1]);
-    throw std::system_error(errno, std::generic_category(), "pipe");
-  }
-  const pid_t parent = ::getpid();
-  pid_ = ::fork();
-  if (pid_ < 0) {
-    const int err = errno;
-    for (int fd : {down[0], down[1], up[0], up[1]}) ::close(fd);
-    throw std::system_error(err, std::generic_category(), "fork");
-  }
-  if (pid_ == 0) {
-    ::setpgid(0, 0);
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(0);
-    std::signal(SIGTERM, SIG_DFL);
-    std::signal(SIGINT, SIG_IGN);  // Ctrl-C reaches the whole foreground group; the worker decides
-    std::signal(SIGPIPE, SIG_DFL);
-    // Keep only our two pipes: the parent's ZeroMQ descriptors are none of the child's business.
-    ::dup2(down[0], 3);
-    ::dup2(up[1], 4);
-    ::close_range(5, ~0U, 0);
-    child_main(3, 4);
-  }
-  ::setpgid(pid_, pid_);  // also from here, so the group exists before any kill
-  ::close(down[0]);
-  ::close(up[1]);
-  to_child_ = down[1];
-  from_child_ = up[0];
-  ::fcntl(from_child_, F_SETFL, ::fcntl(from_child_, F_GETFL) | O_NONBLOCK);
+void FrameReader::append(const char* data, std::size_t size) {
+  buffer_.erase(0, pos_);
+  pos_ = 0;
+  buffer_.append(data, size);
 }
 
-EvalChild::~EvalChild() {
-  kill_and_reap();
-  if (to_child_ >= 0) ::close(to_child_);
-  if (from_child_ >= 0) ::close(from_child_);
+std::optional<Frame> FrameReader::next() {
+  if (!has_more()) return std::nullopt;
+  std::uint32_t len;
+  std::memcpy(&len, buffer_.data() + pos_, 4);
+  if (buffer_.size() - pos_ - 4 < len) return std::nullopt;
+  const char* p = buffer_.data() + pos_ + 4;
+  pos_ += 4 + len;
+  if (len == 0) return Frame{};
+  return Frame{*p, std::string_view(p + 1, len - 1)};
 }
 
-void EvalChild::write_all(const std::string& bytes) { write_fd(to_child_, bytes.data(), bytes.size()); }
+namespace {
+
+ChildOptions eval_child_options() {
+  ChildOptions o;
+  o.own_process_group = true;
+  o.parent_death_signal = SIGKILL;
+  o.pipe_to_child = true;
+  o.pipe_from_child = true;
+  o.keep_only_pipes = true;  // the parent's ZeroMQ descriptors are none of the child's business
+  return o;
+}
+
+}  // namespace
+
+EvalChild::EvalChild()
+    : process_(eval_child_options(), [](const ChildEnds& ends) -> int {
+        std::signal(SIGTERM, SIG_DFL);
+        std::signal(SIGINT, SIG_IGN);  // Ctrl-C reaches the whole foreground group; the worker decides
+        std::signal(SIGPIPE, SIG_DFL);
+        child_main(ends.in, ends.out);
+      }) {
+  const int from_child = process_.from_child_fd();
+  ::fcntl(from_child, F_SETFL, ::fcntl(from_child, F_GETFL) | O_NONBLOCK);
+}
 
 void EvalChild::load_scenario(const std::string& hash, const std::string& scenario_json) {
   std::string frame;
   begin_frame(frame, kScenarioFrame, scenario_json.size());
   frame += scenario_json;
-  write_all(frame);
+  (void)process_.write_to_child(frame);
   scenario_hash_ = hash;
 }
 
@@ -202,33 +173,27 @@ void EvalChild::submit(const std::vector<ChildTask>& tasks) {
     put(frames, static_cast<std::uint32_t>(t.genes.size()));
     frames.append(reinterpret_cast<const char*>(t.genes.data()), t.genes.size() * sizeof(double));
   }
-  write_all(frames);
+  (void)process_.write_to_child(frames);
 }
 
 bool EvalChild::read_available(std::vector<ChildOutput>& out) {
   char chunk[65536];
   bool open = true;
   while (true) {
-    const ssize_t n = ::read(from_child_, chunk, sizeof chunk);
+    const ssize_t n = ::read(process_.from_child_fd(), chunk, sizeof chunk);
     if (n > 0) {
-      read_buffer_.append(chunk, static_cast<std::size_t>(n));
+      frames_.append(chunk, static_cast<std::size_t>(n));
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
     if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) open = false;
     break;
   }
-  std::size_t pos = 0;
-  while (read_buffer_.size() - pos >= 4) {
-    std::uint32_t len;
-    std::memcpy(&len, read_buffer_.data() + pos, 4);
-    if (read_buffer_.size() - pos - 4 < len) break;
-    const char* p = read_buffer_.data() + pos + 4;
-    const char* end = p + len;
-    const char kind = *p++;
-    pos += 4 + len;
+  while (const std::optional<Frame> frame = frames_.next()) {
+    const char* p = frame->payload.data();
+    const char* end = p + frame->payload.size();
     ChildOutput o;
-    if (kind == kResultFrame && end - p >= 26) {
+    if (frame->kind == kResultFrame && end - p >= 26) {
       o.job_id = get<std::uint64_t>(p);
       const auto fitness = get<double>(p);
       const auto wall = get<double>(p);
@@ -246,7 +211,7 @@ bool EvalChild::read_available(std::vector<ChildOutput>& out) {
       o.result.wall_time_s = wall;
       o.result.penalised = penalised != 0;
       o.result.reason = static_cast<Reason>(reason);
-    } else if (kind == kErrorFrame && end - p >= 8) {
+    } else if (frame->kind == kErrorFrame && end - p >= 8) {
       o.job_id = get<std::uint64_t>(p);
       o.is_error = true;
       o.error.assign(p, end);
@@ -256,25 +221,11 @@ bool EvalChild::read_available(std::vector<ChildOutput>& out) {
     }
     out.push_back(std::move(o));
   }
-  read_buffer_.erase(0, pos);
   return open;
 }
 
 std::string EvalChild::kill_and_reap() {
-  if (reaped_ || pid_ <= 0) return end_description_;
-  ::kill(-pid_, SIGKILL);
-  ::kill(pid_, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
-  }
-  reaped_ = true;
-  if (WIFSIGNALED(status)) {
-    end_description_ = std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" +
-                       strsignal(WTERMSIG(status)) + ")";
-  } else if (WIFEXITED(status)) {
-    end_description_ = "exited with status " + std::to_string(WEXITSTATUS(status));
-  }
-  return end_description_;
+  return describe_wait_status(process_.kill_and_reap(), ExitWording::kSignalNamed);
 }
 
 }  // namespace gripfarm

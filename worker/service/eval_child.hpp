@@ -6,9 +6,13 @@
 #include <sys/types.h>
 
 #include <cstdint>
+#include <cstddef>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "common/child_process.hpp"
 #include "common/eval_result.hpp"
 
 namespace gripfarm {
@@ -27,18 +31,40 @@ struct ChildOutput {
   std::string error;
 };
 
+/// One pipe frame: its kind and payload (a view into the reader's buffer).
+struct Frame {
+  char kind{0};
+  std::string_view payload;
+};
+
+/// Cuts the bytes read from a pipe into frames (u32 length of what follows, in host order, u8
+/// kind, payload): the child reading tasks and the parent reading results. The views it hands
+/// out stay valid until the next append().
+class FrameReader {
+ public:
+  void append(const char* data, std::size_t size);
+  /// The next complete frame, or nullopt while the rest is incomplete. A frame too short to hold
+  /// its kind comes out with kind 0, which no reader accepts.
+  std::optional<Frame> next();
+  /// True when at least the start of another frame is waiting.
+  bool has_more() const { return buffer_.size() - pos_ >= 4; }
+
+ private:
+  std::string buffer_;
+  std::size_t pos_{0};  ///< start of the first frame not handed out
+};
+
 class EvalChild {
  public:
   /// Forks the child. Throws std::system_error when pipes or fork fail.
   EvalChild();
-  /// Kills the child's process group and reaps it.
-  ~EvalChild();
+  /// The child's process group is killed and the child reaped (ChildProcess).
   EvalChild(const EvalChild&) = delete;
   EvalChild& operator=(const EvalChild&) = delete;
 
-  pid_t pid() const { return pid_; }
+  pid_t pid() const { return process_.pid(); }
   /// Readable when the child has output (or has died: end of file).
-  int output_fd() const { return from_child_; }
+  int output_fd() const { return process_.from_child_fd(); }
   /// Hash of the scenario the child holds ("" before the first load_scenario).
   const std::string& scenario_hash() const { return scenario_hash_; }
 
@@ -56,19 +82,13 @@ class EvalChild {
   bool read_available(std::vector<ChildOutput>& out);
 
   /// SIGKILLs the whole process group, reaps the child and says how it ended
-  /// ("killed by signal 9", "exited with status 0", ...).
+  /// ("killed by signal 9 (Killed)", "exited with status 0", ...).
   std::string kill_and_reap();
 
  private:
-  void write_all(const std::string& bytes);
-
-  pid_t pid_{-1};
-  int to_child_{-1};
-  int from_child_{-1};
-  std::string read_buffer_;
+  ChildProcess process_;
+  FrameReader frames_;
   std::string scenario_hash_;
-  bool reaped_{false};
-  std::string end_description_;
 };
 
 }  // namespace gripfarm
