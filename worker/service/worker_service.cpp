@@ -4,45 +4,21 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
-#include <deque>
-#include <iostream>
-#include <map>
 #include <memory>
 #include <optional>
 #include <thread>
 
 #include <zmq.hpp>
 
-#include "common/scenario.hpp"
-#include "worker/service/eval_child.hpp"
+#include "worker/service/evaluation_slots.hpp"
 #include "worker/service/result_messages.hpp"
+#include "worker/service/worker_log.hpp"
 
 namespace gripfarm {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-struct Task {
-  std::uint64_t job_id{0};
-  std::vector<double> genes;
-  std::string scenario_hash;
-  /// Run alone: it was in a batch whose child died or hung, so which task did it is unknown.
-  bool isolate{false};
-};
-
-struct KnownScenario {
-  Scenario scenario;
-  std::string text;  ///< the document as sent to children
-};
-
-/// One evaluation slot: a child and the tasks it holds, in the order it runs them.
-struct Slot {
-  std::unique_ptr<EvalChild> child;
-  std::deque<Task> running;
-  Clock::time_point current_started;  ///< when running.front() started (at the latest)
-};
 
 std::string host_name() {
   char buf[256] = {};
@@ -53,11 +29,12 @@ std::string host_name() {
 class Worker {
  public:
   Worker(const WorkerOptions& options, const std::atomic<bool>& stop)
-      : options_(options), stop_(stop), slots_(static_cast<std::size_t>(options.slots)) {
+      : options_(options),
+        stop_(stop),
+        slots_(options.slots, [this](const Message& message) { send(message); }) {
     heartbeat_ = options.heartbeat;
     liveness_ = options.liveness;
     max_message_bytes_ = options.max_message_bytes;
-    for (auto& s : slots_) s.child = std::make_unique<EvalChild>();
   }
 
   int run() {
@@ -94,9 +71,7 @@ class Worker {
   }
 
  private:
-  void log(const std::string& text) const {
-    std::cerr << "gripfarm worker " << ::getpid() << ": " << text << std::endl;
-  }
+  static void log(const std::string& text) { worker_log(text); }
 
   void connect() {
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
@@ -186,8 +161,8 @@ class Worker {
   void poll_once() {
     std::vector<zmq::pollitem_t> items;
     items.push_back({static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0});
-    for (auto& s : slots_)
-      items.push_back({nullptr, s.child ? s.child->output_fd() : -1, ZMQ_POLLIN, 0});
+    for (std::size_t i = 0; i < slots_.size(); ++i)
+      items.push_back({nullptr, slots_.output_fd(i), ZMQ_POLLIN, 0});
     try {
       zmq::poll(items, next_timeout());
     } catch (const zmq::error_t& e) {
@@ -196,31 +171,14 @@ class Worker {
     }
     if (items[0].revents & ZMQ_POLLIN) receive_all();
     for (std::size_t i = 0; i < slots_.size(); ++i) {
-      if (items[i + 1].revents & (ZMQ_POLLIN | ZMQ_POLLERR)) collect(slots_[i]);
+      if (items[i + 1].revents & (ZMQ_POLLIN | ZMQ_POLLERR)) slots_.collect(i);
     }
-    check_deadlines();
-    feed_slots();
+    slots_.check_deadlines();
+    slots_.feed();
     flush_results();
   }
 
-  std::chrono::milliseconds next_timeout() const {
-    auto wait = heartbeat_ / 2;
-    const auto now = Clock::now();
-    for (const auto& s : slots_) {
-      if (s.running.empty()) continue;
-      const auto deadline = s.current_started + limit_of(s.running.front());
-      wait = std::min(wait, std::chrono::ceil<std::chrono::milliseconds>(
-                                std::max(deadline - now, Clock::duration::zero())) +
-                                std::chrono::milliseconds(1));
-    }
-    return std::max(wait, std::chrono::milliseconds(1));
-  }
-
-  Clock::duration limit_of(const Task& task) const {
-    const auto it = scenarios_.find(task.scenario_hash);
-    const double limit_s = it == scenarios_.end() ? 10.0 : it->second.scenario.timeout_s;
-    return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit_s));
-  }
+  std::chrono::milliseconds next_timeout() const { return slots_.next_timeout(heartbeat_ / 2); }
 
   void receive_all() {
     while (true) {
@@ -265,7 +223,7 @@ class Worker {
       run_id_ = w->run_id;
       if (options_.verbose) log("joined run " + w->run_id);
     } else if (const auto* j = std::get_if<JobsMsg>(&message)) {
-      on_jobs(*j);
+      slots_.accept(*j);
     } else if (std::holds_alternative<ReconnectMsg>(message)) {
       log("coordinator does not know us; saying hello again");
       drop_all_work();
@@ -292,207 +250,27 @@ class Worker {
     }
   }
 
-  void on_jobs(const JobsMsg& m) {
-    std::vector<std::uint64_t> ids;
-    for (const auto& job : m.jobs) ids.push_back(job.job_id);
-    if (!scenarios_.contains(m.scenario_hash)) {
-      if (!m.scenario) {
-        send(RejectMsg{ids, "unknown_scenario", "send the scenario for hash " + m.scenario_hash});
-        return;
-      }
-      try {
-        Scenario s = parse_scenario(*m.scenario);
-        const std::string actual = scenario_hash(s);
-        if (actual != m.scenario_hash) {
-          send(RejectMsg{ids, "bad_scenario",
-                         "hash " + m.scenario_hash + " announced, document hashes to " + actual});
-          return;
-        }
-        if (scenarios_.size() >= 4) scenarios_.erase(scenarios_.begin());
-        std::string text = s.source.dump();
-        scenarios_.emplace(m.scenario_hash, KnownScenario{std::move(s), std::move(text)});
-      } catch (const std::exception& e) {
-        send(RejectMsg{ids, "bad_scenario", e.what()});
-        return;
-      }
-    }
-    for (const auto& job : m.jobs) queue_.push_back(Task{job.job_id, job.genes, m.scenario_hash});
-  }
-
-  /// Hands queued tasks to idle children: a fair share each, never more than the pipe holds.
-  void feed_slots() {
-    for (auto& s : slots_) {
-      if (queue_.empty()) return;
-      if (!s.running.empty()) continue;
-      if (!s.child) {
-        try {
-          s.child = std::make_unique<EvalChild>();
-        } catch (const std::exception& e) {
-          log(std::string("cannot start evaluation child: ") + e.what());
-          continue;
-        }
-      }
-      const std::string hash = queue_.front().scenario_hash;
-      const auto known = scenarios_.find(hash);
-      if (known == scenarios_.end()) {  // evicted meanwhile: ask again
-        send(RejectMsg{{queue_.front().job_id}, "unknown_scenario", "evicted"});
-        queue_.pop_front();
-        continue;
-      }
-      if (s.child->scenario_hash() != hash) s.child->load_scenario(hash, known->second.text);
-      const std::size_t share =
-          std::max<std::size_t>(1, (queue_.size() + slots_.size() - 1) / slots_.size());
-      std::vector<ChildTask> batch;
-      std::size_t bytes = 0;
-      const std::size_t limit = queue_.front().isolate ? 1 : share;
-      while (!queue_.empty() && batch.size() < limit && queue_.front().scenario_hash == hash &&
-             (batch.empty() || !queue_.front().isolate)) {
-        ChildTask t{queue_.front().job_id, queue_.front().genes};
-        bytes += EvalChild::encoded_size(t);
-        if (!batch.empty() && bytes > EvalChild::kMaxPipeBytes) break;
-        batch.push_back(std::move(t));
-        s.running.push_back(std::move(queue_.front()));
-        queue_.pop_front();
-      }
-      s.child->submit(batch);
-      s.current_started = Clock::now();
-    }
-  }
-
-  const KnownScenario* scenario_of(const Task& t) const {
-    const auto it = scenarios_.find(t.scenario_hash);
-    return it == scenarios_.end() ? nullptr : &it->second;
-  }
-
-  void add_penalty(const Task& t, Reason reason, double wall_s) {
-    const KnownScenario* k = scenario_of(t);
-    const double fitness = k == nullptr                 ? 40.0
-                           : reason == Reason::kTimeout ? k->scenario.penalties.timeout
-                                                        : k->scenario.penalties.crashed;
-    EvalResult r = penalty_result(reason, fitness);
-    r.wall_time_s = wall_s;
-    outgoing_.push_back(JobResult{t.job_id, r});
-  }
-
-  void collect(Slot& s) {
-    if (!s.child) return;
-    std::vector<ChildOutput> outputs;
-    const bool open = s.child->read_available(outputs);
-    for (auto& o : outputs) {
-      const auto it = std::find_if(s.running.begin(), s.running.end(),
-                                   [&](const Task& t) { return t.job_id == o.job_id; });
-      if (it == s.running.end()) continue;  // a task dropped on reconnect
-      if (o.is_error) {
-        rejects_.push_back(RejectMsg{{o.job_id}, "bad_job", o.error});
-      } else {
-        outgoing_.push_back(JobResult{o.job_id, std::move(o.result)});
-      }
-      s.running.erase(it);
-      s.current_started = Clock::now();
-    }
-    if (!open) {
-      const std::string how = s.child->kill_and_reap();
-      if (s.running.size() == 1) {
-        const double wall = std::chrono::duration<double>(Clock::now() - s.current_started).count();
-        log("evaluation child " + std::to_string(s.child->pid()) + " died (" + how + ") on job " +
-            std::to_string(s.running.front().job_id) + "; reporting crashed");
-        add_penalty(s.running.front(), Reason::kCrashed, wall);
-        s.running.pop_front();
-      } else if (!s.running.empty()) {
-        log("evaluation child " + std::to_string(s.child->pid()) + " died (" + how + ") with " +
-            std::to_string(s.running.size()) + " jobs unanswered; running them one by one");
-        isolate_running(s);
-      }
-      requeue_running(s);
-      s.child.reset();
-      restart_child(s);
-    }
-  }
-
-  static void isolate_running(Slot& s) {
-    for (auto& t : s.running) t.isolate = true;
-  }
-
-  void requeue_running(Slot& s) {
-    while (!s.running.empty()) {
-      queue_.push_front(std::move(s.running.back()));
-      s.running.pop_back();
-    }
-  }
-
-  void restart_child(Slot& s) {
-    try {
-      s.child = std::make_unique<EvalChild>();
-    } catch (const std::exception& e) {
-      log(std::string("cannot start evaluation child: ") + e.what());
-    }
-  }
-
-  void check_deadlines() {
-    const auto now = Clock::now();
-    for (auto& s : slots_) {
-      if (s.running.empty() || !s.child) continue;
-      const Task& t = s.running.front();
-      if (now - s.current_started < limit_of(t)) continue;
-      // Collect what finished just before the limit, then kill the child's whole group.
-      collect(s);
-      if (s.running.empty() || !s.child || s.running.front().job_id != t.job_id) continue;
-      const double wall = std::chrono::duration<double>(now - s.current_started).count();
-      s.child->kill_and_reap();
-      if (s.running.size() == 1) {
-        log("job " + std::to_string(t.job_id) + " exceeded timeout_s; killed its child after " +
-            std::to_string(wall) + " s");
-        add_penalty(s.running.front(), Reason::kTimeout, wall);
-        s.running.pop_front();
-      } else {
-        // Quick results are sent back in bulk, so any unanswered task of the batch may be the one.
-        log("a batch of " + std::to_string(s.running.size()) +
-            " jobs exceeded timeout_s; killed its child, running them one by one");
-        isolate_running(s);
-      }
-      requeue_running(s);
-      s.child.reset();
-      restart_child(s);
-    }
-  }
-
   void flush_results() {
-    if (!outgoing_.empty()) {
-      PackedResults packed = pack_results(std::move(outgoing_), max_message_bytes_, run_id_);
+    SlotAnswers answers = slots_.take_answers();
+    if (!answers.results.empty()) {
+      PackedResults packed = pack_results(std::move(answers.results), max_message_bytes_, run_id_);
       for (auto& refused : packed.refused) {
         log("job " + std::to_string(refused.job_ids.front()) + ": " + refused.detail +
             "; answering it as an error");
-        rejects_.push_back(std::move(refused));
+        answers.rejects.push_back(std::move(refused));
       }
       for (const auto& payload : packed.payloads) send_payload(payload);
     }
-    outgoing_.clear();
-    for (auto& r : rejects_) send(r);
-    rejects_.clear();
+    for (auto& r : answers.rejects) send(r);
   }
 
-  /// Forgets every job of the current connection; busy children are killed and replaced.
-  void drop_all_work() {
-    queue_.clear();
-    outgoing_.clear();
-    rejects_.clear();
-    for (auto& s : slots_) {
-      if (s.running.empty()) continue;
-      s.running.clear();
-      s.child.reset();
-      restart_child(s);
-    }
-  }
+  void drop_all_work() { slots_.drop_all_work(); }
 
   WorkerOptions options_;
   const std::atomic<bool>& stop_;
   zmq::context_t context_{1};
   std::unique_ptr<zmq::socket_t> socket_;
-  std::vector<Slot> slots_;
-  std::deque<Task> queue_;
-  std::vector<JobResult> outgoing_;
-  std::vector<RejectMsg> rejects_;
-  std::map<std::string, KnownScenario> scenarios_;
+  EvaluationSlots slots_;
   std::chrono::milliseconds heartbeat_{1000};
   int liveness_{3};
   std::size_t max_message_bytes_{kDefaultMaxMessageBytes};
