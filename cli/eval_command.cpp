@@ -1,7 +1,6 @@
 // `gripfarm eval`: evaluates one design on a scenario and prints the result as one JSON object.
 
 #include <poll.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,7 +19,9 @@
 
 #include "cli/commands.hpp"
 #include "cli/report/gripper_drawing.hpp"
+#include "common/child_process.hpp"
 #include "common/extra_genes.hpp"
+#include "common/penalties.hpp"
 #include "common/robust_objective.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/run_record.hpp"
@@ -177,18 +178,6 @@ std::vector<double> analytic_genes(const EvalArgs& args, const Scenario& scenari
   return genes;
 }
 
-/// Writes all of `text` to `fd`; false when the reader has gone.
-bool write_all(int fd, const std::string& text) {
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    done += static_cast<std::size_t>(n);
-  }
-  return true;
-}
-
 /// How the forked evaluation ended.
 struct ChildEnd {
   enum Kind { kResult, kError, kTimedOut, kDied } kind{kDied};
@@ -202,18 +191,14 @@ struct ChildEnd {
 /// own. It answers on a pipe: 'R' + JSON, or 'E' + error message.
 template <class Evaluation>
 ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
-  int fds[2];
-  if (::pipe(fds) != 0) throw std::system_error(errno, std::generic_category(), "pipe");
   std::cout.flush();
   std::cerr.flush();
   const auto start = std::chrono::steady_clock::now();
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) throw std::system_error(errno, std::generic_category(), "fork");
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(1);  // the parent died before prctl
-    ::close(fds[0]);
+  ChildOptions options;
+  options.parent_death_signal = SIGKILL;
+  options.orphan_exit_status = 1;
+  options.pipe_from_child = true;
+  ChildProcess child(options, [&](const ChildEnds& ends) {
     std::string answer;
     try {
       answer = "R" + evaluation();
@@ -221,9 +206,8 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
       answer = std::string("E") + e.what();
     }
     std::cerr.flush();
-    ::_exit(write_all(fds[1], answer) ? 0 : 1);
-  }
-  ::close(fds[1]);
+    return write_all(ends.out, answer) ? 0 : 1;
+  });
   const auto deadline = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                     std::chrono::duration<double>(timeout_s));
   std::string answer;
@@ -235,22 +219,19 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
       timed_out = true;
       break;
     }
-    pollfd p{fds[0], POLLIN, 0};
+    pollfd p{child.from_child_fd(), POLLIN, 0};
     const int ready = ::poll(&p, 1, static_cast<int>(std::min<long long>(left.count() + 1, 1000)));
     if (ready < 0 && errno != EINTR)
       throw std::system_error(errno, std::generic_category(), "poll");
     if (ready <= 0) continue;
     char chunk[65536];
-    const ssize_t n = ::read(fds[0], chunk, sizeof chunk);
+    const ssize_t n = ::read(child.from_child_fd(), chunk, sizeof chunk);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // end of file: the child has answered or died
     answer.append(chunk, static_cast<std::size_t>(n));
   }
-  ::close(fds[0]);
-  if (timed_out) ::kill(pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  child.close_from_child();
+  const int status = timed_out ? child.kill_and_reap() : child.wait();
   ChildEnd end;
   end.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (timed_out) {
@@ -260,8 +241,7 @@ ChildEnd run_in_child(double timeout_s, Evaluation evaluation) {
     end.text = answer.substr(1);
   } else {
     end.kind = ChildEnd::kDied;
-    end.text = WIFSIGNALED(status) ? "killed by signal " + std::to_string(WTERMSIG(status))
-                                   : "exited with status " + std::to_string(WEXITSTATUS(status));
+    end.text = describe_wait_status(status, ExitWording::kPlain);
   }
   return end;
 }
@@ -325,8 +305,7 @@ int run_eval(const EvalArgs& args) {
     case ChildEnd::kDied: {
       // Scored as a worker scores them: the thesis' timer penalty, or the crash penalty.
       const bool timed_out = end.kind == ChildEnd::kTimedOut;
-      EvalResult r = timed_out ? penalty_result(Reason::kTimeout, scenario.penalties.timeout)
-                               : penalty_result(Reason::kCrashed, scenario.penalties.crashed);
+      EvalResult r = penalty_for(scenario, timed_out ? Reason::kTimeout : Reason::kCrashed);
       r.wall_time_s = end.wall_s;
       std::cerr << "gripfarm: "
                 << (timed_out ? "evaluation exceeded the timeout of " + format_seconds(timeout_s) +
