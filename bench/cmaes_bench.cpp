@@ -12,7 +12,6 @@
 //   build/bench/cmaes_bench            build/bench/cmaes_bench --gripper 500 10 box polygon
 // Without pagmo2 at configure time its rows are left out.
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -32,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "common/child_process.hpp"
 #include "common/objectives.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
@@ -459,10 +459,9 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
   std::printf("results in %s: %zu runs there, %zu to do\n", dir.c_str(), done.size(), tasks.size());
   std::fflush(stdout);
   constexpr int kProcesses = 2;
-  std::vector<pid_t> children;
+  std::vector<ChildProcess> children;
   for (int k = 0; k < kProcesses; ++k) {
-    const pid_t pid = fork();
-    if (pid == 0) {
+    children.emplace_back(ChildOptions{}, [&](const ChildEnds&) {
       std::ofstream out(dir / (std::to_string(getppid()) + "." + std::to_string(k)));
       for (std::size_t t = k; t < tasks.size(); t += kProcesses) {
         const Task& task = tasks[t];
@@ -474,11 +473,10 @@ int gripper(long long budget, int seeds, std::vector<std::string> names) {
             << f_hold << ' ' << std::dec << o.evaluations << '\n'
             << std::flush;
       }
-      std::_Exit(0);
-    }
-    children.push_back(pid);
+      return 0;
+    });
   }
-  for (pid_t pid : children) waitpid(pid, nullptr, 0);
+  for (ChildProcess& child : children) child.wait();
   std::map<std::pair<int, int>, Cell> cells;
   for (const Line& l : read_lines()) {
     if (l.a >= static_cast<int>(algos.size()) || l.p >= static_cast<int>(problems.size()) ||

@@ -26,10 +26,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/child_process.hpp"
+
 extern char** environ;
 
 namespace {
 
+using gripfarm::ChildEnds;
+using gripfarm::ChildOptions;
+using gripfarm::ChildProcess;
 using Clock = std::chrono::steady_clock;
 std::string g_binary = GRIPFARM_BINARY;
 
@@ -39,29 +44,26 @@ struct Outcome {
   double max_rss_mb{0};
 };
 
-pid_t spawn(std::vector<std::string> args, bool quiet_stderr,
-            const char* stderr_path = "/dev/null") {
+ChildProcess spawn(std::vector<std::string> args, bool quiet_stderr,
+                   const char* stderr_path = "/dev/null") {
   args.insert(args.begin(), g_binary);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  return ChildProcess(ChildOptions{}, [&](const ChildEnds&) {
     if (quiet_stderr) {
       std::FILE* sink = std::freopen(stderr_path, "w", stderr);
       (void)sink;
     }
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
     ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+    return 127;
+  });
 }
 
-Outcome wait_for(pid_t pid, Clock::time_point start) {
+Outcome wait_for(ChildProcess child, Clock::time_point start) {
   Outcome o;
-  int status = 0;
   rusage usage{};
-  ::wait4(pid, &status, 0, &usage);
+  const int status = child.wait(&usage);
   o.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   o.status = WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
   o.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
@@ -159,17 +161,17 @@ int main(int argc, char** argv) {
   killed_args.insert(killed_args.end(), {"--run-dir", (dir / "killed").string()});
   // Default checkpoint settings: the interval (30 s) or 32 MiB of journal, whichever comes first.
   const auto start = Clock::now();
-  const pid_t victim = spawn(killed_args, true);
+  ChildProcess victim = spawn(killed_args, true);
   std::this_thread::sleep_for(
       std::chrono::duration<double>(full.wall_s * 0.6));  // a bench: a fixed point in the run
-  ::kill(victim, SIGKILL);
-  (void)wait_for(victim, start);
+  victim.signal(SIGKILL);
+  (void)wait_for(std::move(victim), start);
   auto resume_args = std::vector<std::string>{"run",       "--resume", (dir / "killed").string(),
                                               "--workers", "2",        "--quiet"};
   // How long the resume takes to load (checkpoint + journal tail) until it listens for workers.
   const std::string log = (dir / "resume.log").string();
   const auto resume_start = Clock::now();
-  const pid_t resuming = spawn(resume_args, true, log.c_str());
+  ChildProcess resuming = spawn(resume_args, true, log.c_str());
   double load_s = -1;
   while (load_s < 0 && Clock::now() - resume_start < std::chrono::seconds(120)) {
     std::ifstream in(log);
@@ -181,7 +183,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));  // polling a log: a bench
     }
   }
-  const Outcome resumed = wait_for(resuming, resume_start);
+  const Outcome resumed = wait_for(std::move(resuming), resume_start);
   const auto after = read_json(dir / "killed" / "result.json");
   const bool identical = resumed.status == 0 &&
                          after.at("best_fitness") == result.at("best_fitness") &&

@@ -55,10 +55,10 @@
 #include <csignal>
 
 #include <sys/mman.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "common/child_process.hpp"
 #include "common/genes.hpp"
 #include "common/scenario.hpp"
 #include "coordinator/gene_key.hpp"
@@ -195,12 +195,12 @@ T* shared_array(std::size_t count) {
 template <typename Work>
 bool in_children(int processes, const char* what, const Work& work) {
   std::fflush(nullptr);
-  std::vector<pid_t> children;
+  ChildOptions options;
+  options.parent_death_signal = SIGTERM;  // do not outlive an interrupted bench
+  options.orphan_exit_status = 1;
+  std::vector<ChildProcess> children;
   for (int p = 0; p < processes; ++p) {
-    const pid_t pid = ::fork();
-    if (pid < 0) throw std::runtime_error("fork failed");
-    if (pid == 0) {
-      ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // do not outlive an interrupted bench
+    children.emplace_back(options, [&](const ChildEnds&) {
       int code = 0;
       try {
         work(p);
@@ -209,18 +209,16 @@ bool in_children(int processes, const char* what, const Work& work) {
         code = 1;
       }
       std::fflush(nullptr);
-      ::_exit(code);
-    }
-    children.push_back(pid);
+      return code;
+    });
   }
   bool ok = true;
-  for (const pid_t pid : children) {
-    int status = 0;
-    ::waitpid(pid, &status, 0);
+  for (ChildProcess& child : children) {
+    const int status = child.wait();
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) continue;
     ok = false;
     if (WIFSIGNALED(status))
-      std::fprintf(stderr, "%s: a child was killed by signal %d\n", what, WTERMSIG(status));
+      std::fprintf(stderr, "%s: a child was %s\n", what, describe_wait_status(status).c_str());
   }
   return ok;
 }
