@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "common/lift_verdict.hpp"
+#include "common/penalties.hpp"
 #include "common/object_shape.hpp"
 #include "common/objectives.hpp"
 
@@ -176,7 +177,7 @@ std::string analytic_rule(const Scenario& s, std::span<const double> genes, cons
   if (r.penalised) {
     if (r.reason != Reason::kTimeout && r.reason != Reason::kCrashed)
       return "reason " + reason_code(r.reason) + " does not exist for analytic objectives";
-    const double penalty = r.reason == Reason::kTimeout ? s.penalties.timeout : s.penalties.crashed;
+    const double penalty = penalty_for(s, r.reason).fitness;
     if (r.fitness != penalty) {
       return "fitness " + num(r.fitness) + " of a " + reason_code(r.reason) +
              " result is not the penalty " + num(penalty);

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "common/penalties.hpp"
 #include "common/robust_objective.hpp"
 #include "coordinator/broker/membership.hpp"
 #include "coordinator/broker/plausibility.hpp"
@@ -108,7 +109,7 @@ void ResultIntake::on_results(WorkerState& w, const ResultsMsg& msg) {
     }
     EvalResult result = r.result;
     if (crashed) {
-      result = penalty_result(Reason::kCrashed, scenario_.penalties.crashed);
+      result = penalty_for(scenario_, Reason::kCrashed);
       result.wall_time_s = r.result.wall_time_s;
     }
     finals.emplace_back(job, std::move(result));
@@ -147,7 +148,7 @@ void ResultIntake::on_reject(WorkerState& w, const RejectMsg& msg) {
       jobs_.enqueue(*job, /*front=*/true);
     } else {  // bad_job: the evaluation threw; counts like a crash
       hooks_.log("job " + std::to_string(id) + " rejected by " + w.name + ": " + msg.detail);
-      EvalResult crashed = penalty_result(Reason::kCrashed, scenario_.penalties.crashed);
+      EvalResult crashed = penalty_for(scenario_, Reason::kCrashed);
       ResultsMsg as_result;
       as_result.results.push_back(JobResult{id, crashed});
       on_results(w, as_result);
@@ -227,7 +228,7 @@ void ResultIntake::lose(JobState& job, const std::string& last_worker) {
     accept_held(job, 0);
     return;
   }
-  EvalResult result = penalty_result(Reason::kLost, scenario_.penalties.timeout);
+  EvalResult result = penalty_for(scenario_, Reason::kLost);
   hooks_.log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
              std::to_string(job.lease.requeues) + " times; scored lost (penalties.timeout " +
              six_digits(result.fitness) + ")");

@@ -49,7 +49,7 @@ TEST(Fold, TheFusedLengthIsWhereTheBeamsEdgeLeavesTheOtherBeamsGlue) {
   // 60°, both 4 mm wide: (2 + 2·cos 60°) / sin 60° = 3.4641 mm.
   EXPECT_NEAR(fused_length_mm(60, 4, 4), 3 / std::sin(60 * kDeg), 1e-12);
   for (const double corner : {10.0, 30.0, 45.0, 75.0, 89.0}) {
-    for (const auto [w, other] : {std::pair{5.0, 5.0}, {2.0, 5.0}, {5.0, 2.0}}) {
+    for (const auto& [w, other] : {std::pair{5.0, 5.0}, {2.0, 5.0}, {5.0, 2.0}}) {
       EXPECT_NEAR(fused_length_mm(corner, w, other), fused_by_walking(corner, w, other), 2e-4)
           << corner << " " << w << " " << other;
     }
