@@ -16,6 +16,7 @@ endif()
 file(GLOB GRIPFARM_PHYSICS_FILES CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/common/*.cpp ${PROJECT_SOURCE_DIR}/common/*.hpp
   ${PROJECT_SOURCE_DIR}/worker/*.cpp ${PROJECT_SOURCE_DIR}/worker/*.hpp
+  ${PROJECT_SOURCE_DIR}/worker/phases/*.cpp ${PROJECT_SOURCE_DIR}/worker/phases/*.hpp
   ${PROJECT_SOURCE_DIR}/worker/service/eval_child.*)
 list(FILTER GRIPFARM_PHYSICS_FILES EXCLUDE REGEX "/common/(protocol|build_info)\\.")
 string(REPLACE ";" "|" GRIPFARM_PHYSICS_LIST "${GRIPFARM_PHYSICS_FILES}")

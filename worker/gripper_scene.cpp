@@ -104,16 +104,15 @@ void GripperScene::step(double root_vy, double mu, bool table) {
   dJointGroupEmpty(world_.contacts());
 }
 
-bool GripperScene::settle(const SimulationSpec& sim, double h, double mu, long long& steps,
-                          double& time_s, const std::function<void()>& after_step) {
+bool GripperScene::settle(const SimulationSpec& sim, double h, double mu, SimClock& clock,
+                          const std::function<void()>& after_step) {
   const double h_settle = h * sim.settle_step_factor;
   set_time_step(h_settle);
   const double rest_speed = sim.rest_speed_mm_s * kMetresPerMm;
   const long long max_steps = static_cast<long long>(std::ceil(sim.settle_s / h_settle));
   for (long long k = 0; k < max_steps; ++k) {
     step(0.0, mu, true);
-    ++steps;
-    time_s += h_settle;
+    clock.tick(h_settle);
     if (!sane()) return false;
     if (after_step) after_step();
     if (max_speed() < rest_speed) break;

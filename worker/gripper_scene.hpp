@@ -15,7 +15,7 @@
 #include "worker/half_model.hpp"
 #include "worker/object_body.hpp"
 #include "worker/ode_world.hpp"
-#include "worker/simulate.hpp"
+#include "worker/trace.hpp"
 
 namespace gripfarm {
 
@@ -41,9 +41,9 @@ class GripperScene {
 
   /// Holds E still until at rest, stepped at time_step_s × settle_step_factor (the implicit
   /// springs allow it: a larger step only speeds up the approach to the same static equilibrium),
-  /// at most settle_s; then restores the step `h`. `after_step` is called after each step.
-  /// Returns false if the scene became insane. Adds to `steps` and `time_s`.
-  bool settle(const SimulationSpec& sim, double h, double mu, long long& steps, double& time_s,
+  /// at most settle_s; then restores the step `h`. Each step ticks `clock`; `after_step` is
+  /// called after each step. Returns false if the scene became insane.
+  bool settle(const SimulationSpec& sim, double h, double mu, SimClock& clock,
               const std::function<void()>& after_step);
 
   bool symmetric() const { return halves_.size() == 1; }

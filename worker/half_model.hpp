@@ -17,7 +17,7 @@
 #include "common/scenario.hpp"
 #include "worker/beam_chain.hpp"
 #include "worker/object_body.hpp"
-#include "worker/simulate.hpp"
+#include "worker/trace.hpp"
 
 namespace gripfarm {
 

@@ -8,13 +8,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <string_view>
 
 #include "common/gripper_geometry.hpp"
 #include "common/object_shape.hpp"
 #include "tests/worker/bundled_designs.hpp"
 #include "worker/gripper_scene.hpp"
-#include "worker/pullout.hpp"
+#include "worker/phases/lift.hpp"
+#include "worker/phases/pull.hpp"
+#include "worker/phases/trace_recorder.hpp"
+#include "worker/trace.hpp"
 
 namespace gripfarm {
 namespace {
@@ -36,9 +38,8 @@ struct HeldScene {
     const double h = s.simulation.time_step_s;
     scene.set_time_step(h);
     for (long long k = 0; k < descent_steps(s); ++k) scene.step(descent_vy(s), 0.0, true);
-    long long steps = 0;
-    double time_s = 0;
-    settled = scene.settle(s.simulation, h, 0.0, steps, time_s, [] {});
+    SimClock clock;
+    settled = scene.settle(s.simulation, h, 0.0, clock, [] {});
   }
   static long long descent_steps(const Scenario& s) {
     return static_cast<long long>(
@@ -61,8 +62,9 @@ TEST(FrictionCap, ThePulledLoadIsMuTimesThisStepsNormalForceAtMost) {
 
   int pull_steps = 0, saturated = 0, saturated_with_falling_normal = 0;
   double worst_excess = 0, previous_normal = 0;
-  const PulloutOutcome out = run_pullout(scene, s, [&](const char* phase, double) {
-    if (std::string_view(phase) != "pull") return;
+  // A frame of every step (trace_every 1) reads the scene after each step.
+  const TraceSink each_step = [&](const TraceFrame& frame) {
+    if (frame.phase != "pull") return;
     ++pull_steps;
     const double normal = scene.normal_force_on_object();
     // The upward load less what the normal forces hold up: friction's vertical part.
@@ -76,8 +78,14 @@ TEST(FrictionCap, ThePulledLoadIsMuTimesThisStepsNormalForceAtMost) {
       }
     }
     previous_normal = normal;
-  });
-  ASSERT_FALSE(out.unstable);
+  };
+  SimClock clock;
+  TraceRecorder trace(each_step, 1, 0.0, 0.0);
+  const LiftResult lift = run_lift(scene, s, clock, trace);
+  ASSERT_NE(lift.end, PhaseEnd::kUnstable);
+  const PullResult out =
+      lift.end == PhaseEnd::kCompleted ? run_pull(scene, s, clock, trace) : PullResult{};
+  ASSERT_NE(out.end, PhaseEnd::kUnstable);
   ASSERT_GT(pull_steps, 10);
   EXPECT_LE(worst_excess, 1e-9) << "friction counted beyond mu·F_n";
   // The other side of the bound: sliding along the side, friction is at it, not below.
