@@ -12,7 +12,7 @@
 #include "common/json_limits.hpp"
 #include "common/protocol.hpp"
 #include "coordinator/run/crc32c.hpp"
-#include "coordinator/broker/membership.hpp"
+#include "common/wall_time.hpp"
 
 namespace gripfarm {
 

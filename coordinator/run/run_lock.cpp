@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/broker/membership.hpp"
+#include "common/wall_time.hpp"
 
 namespace gripfarm {
 
