@@ -11,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <zmq.hpp>
+
 namespace gripfarm {
 
 namespace {

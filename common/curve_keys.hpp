@@ -8,7 +8,9 @@
 #include <string>
 #include <vector>
 
-#include <zmq.hpp>
+namespace zmq {
+class socket_t;  // <zmq.hpp>: only the two set-up functions below take a socket
+}
 
 namespace gripfarm {
 
