@@ -110,11 +110,18 @@ std::string ConfigReader::text(const std::string& key, std::optional<std::string
 
 std::string ConfigReader::choice(const std::string& key, std::optional<std::string> fallback,
                                  std::initializer_list<const char*> allowed) {
+  const std::vector<std::string_view> names(allowed.begin(), allowed.end());
+  return choice(key, std::move(fallback), names);
+}
+
+std::string ConfigReader::choice(const std::string& key, std::optional<std::string> fallback,
+                                 std::span<const std::string_view> allowed) {
   const std::string value = text(key, std::move(fallback));
   std::string options;
-  for (const char* a : allowed) {
+  for (const std::string_view a : allowed) {
     if (value == a) return value;
-    options += options.empty() ? a : std::string("|") + a;
+    if (!options.empty()) options += '|';
+    options += a;
   }
   fail(key, "must be one of " + options);
 }

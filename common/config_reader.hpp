@@ -5,8 +5,10 @@
 #include <initializer_list>
 #include <optional>
 #include <set>
+#include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +45,9 @@ class ConfigReader {
   std::string text(const std::string& key, std::optional<std::string> fallback);
   std::string choice(const std::string& key, std::optional<std::string> fallback,
                      std::initializer_list<const char*> allowed);
+  /// The same, for a list kept elsewhere (e.g. kAlgorithmNames).
+  std::string choice(const std::string& key, std::optional<std::string> fallback,
+                     std::span<const std::string_view> allowed);
   /// The raw JSON value (marks the key read); throws if missing.
   const nlohmann::json& raw(const std::string& key);
   /// A nested object; an absent key gives an empty object (all defaults).

@@ -25,8 +25,7 @@ std::vector<double> read_vector(ConfigReader& r, const std::string& key, std::si
 
 GaOptions read_ga_options(ConfigReader& r, std::size_t dimension) {
   GaOptions o;
-  o.algorithm =
-      r.choice("algorithm", o.algorithm, {"ga", "ivakpour", "random", "steady_state", "cmaes"});
+  o.algorithm = r.choice("algorithm", o.algorithm, kAlgorithmNames);
   o.population_size = static_cast<int>(r.integer("population_size", o.population_size, 2, 1000000));
   const long long five_percent = (o.population_size + 19) / 20;
   o.elite_count = static_cast<int>(r.integer("elite_count", five_percent, 0, 1000000));

@@ -2,18 +2,24 @@
 // Optimiser settings (scenario keys ga.*), modelled on MATLAB's gaoptimset where a counterpart
 // exists.
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace gripfarm {
 
 class ConfigReader;
 
+/// The optimisers ga.algorithm may name, in the order messages list them. What each one is and
+/// how it is built: the table in coordinator/optimizers/algorithms.cpp, which holds these names
+/// in this order (checked when it compiles); the scenario reader accepts exactly these.
+inline constexpr std::array<std::string_view, 5> kAlgorithmNames{"ga", "ivakpour", "random",
+                                                                 "steady_state", "cmaes"};
+
 struct GaOptions {
-  /// "ga" (generational, MATLAB-like), "ivakpour" (thesis' real-coded GA), "random" (baseline),
-  /// "steady_state" (asynchronous: breeds one child whenever a result returns), "cmaes"
-  /// (CMA-ES with IPOP restarts).
+  /// One of kAlgorithmNames.
   std::string algorithm{"ga"};
   int population_size{14};
   /// Scenario default: 5 % of population_size, rounded up (MATLAB's default).
@@ -63,6 +69,8 @@ struct GaOptions {
   int stagnation_generations{0};
   /// Individuals per job message when evaluations are quick (farm batching).
   int batch_size{1};
+
+  bool operator==(const GaOptions&) const = default;
 };
 
 /// Reads ga.* strictly (unknown keys rejected); `dimension` checks init ranges.

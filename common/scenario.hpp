@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/bounds.hpp"
 #include "common/ga_options.hpp"
 #include "common/genes.hpp"
 #include "common/physical_range.hpp"
@@ -171,11 +172,6 @@ struct BuildSpec {
   int layers{10};             ///< layers of glue laid on top of each other
   double temperature_c{145};  ///< glue temperature at the nozzle, deg C
   double speed_mm_s{0.5};     ///< travel speed of the glue gun while laying a layer
-};
-
-struct Bounds {
-  std::vector<double> lower;
-  std::vector<double> upper;
 };
 
 /// Deliberate faults for testing the farm (all off by default); decided per genes so they are

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "common/bounds.hpp"
 #include "common/ga_options.hpp"
-#include "common/scenario.hpp"
 
 namespace gripfarm {
 

@@ -14,6 +14,7 @@
 #include "common/build_info.hpp"
 #include "common/extra_genes.hpp"
 #include "common/robust_objective.hpp"
+#include "coordinator/optimizers/algorithms.hpp"
 #include "coordinator/run/run_record.hpp"
 
 namespace gripfarm::report {
@@ -91,7 +92,8 @@ std::string settings_html(const RunData& run, const BestDesign* best) {
   row("scenario", esc(s.name) + (s.is_gripper() ? " (object: " + object + ")"
                                                 : " (objective " + esc(s.objective) + ")"));
   row("seed", std::to_string(s.seed));
-  row("algorithm", esc(s.ga.algorithm));
+  row("algorithm", esc(s.ga.algorithm) + " — " +
+                       esc(algorithm_named(s.ga.algorithm).description));
   const long long budget = s.ga.max_evaluations > 0
                                ? s.ga.max_evaluations
                                : static_cast<long long>(s.ga.population_size) * s.ga.generations;

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "coordinator/optimizers/algorithms.hpp"
 #include "coordinator/optimizers/crossover.hpp"
 #include "coordinator/optimizers/mutation.hpp"
 
@@ -20,9 +21,7 @@ void require(bool ok, const char* key, T value, const std::string& rule) {
 }  // namespace
 
 void check_ga_options(const GaOptions& o) {
-  require(o.algorithm == "ga" || o.algorithm == "ivakpour" || o.algorithm == "random" ||
-              o.algorithm == "steady_state" || o.algorithm == "cmaes",
-          "algorithm", o.algorithm, "must be one of ga, ivakpour, random, steady_state, cmaes");
+  (void)algorithm_named(o.algorithm);  // throws for a name the table does not hold
   require(o.population_size >= 2, "population_size", o.population_size, "must be >= 2");
   require(o.elite_count >= 0 && o.elite_count < o.population_size, "elite_count", o.elite_count,
           "must be >= 0 and < ga.population_size (" + std::to_string(o.population_size) + ")");

@@ -1,7 +1,7 @@
 #pragma once
 // Keeping genes inside the search bounds, and drawing genes inside a range.
 
-#include "common/scenario.hpp"
+#include "common/bounds.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/optimizers/random_draws.hpp"
 

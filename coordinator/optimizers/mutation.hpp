@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "common/scenario.hpp"
+#include "common/bounds.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/optimizers/random_draws.hpp"
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "common/protocol.hpp"
+#include "coordinator/optimizers/algorithms.hpp"
 #include "coordinator/run/gene_key.hpp"
 
 namespace gripfarm {
@@ -18,7 +19,7 @@ DesignFeed::DesignFeed(const Scenario& scenario, std::unique_ptr<Optimizer>& opt
       replayed_crashes_(replayed_crashes) {}
 
 void DesignFeed::refill(std::size_t capacity) {
-  const bool steady = scenario_.ga.algorithm == "steady_state";
+  const bool steady = algorithm_named(scenario_.ga.algorithm).supply == Supply::kContinuous;
   while (!optimizer_->done()) {
     const std::size_t target =
         steady ? std::max<std::size_t>(capacity, 1)
