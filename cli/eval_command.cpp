@@ -17,6 +17,8 @@
 #include <string_view>
 #include <system_error>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/commands.hpp"
 #include "cli/report/gripper_drawing.hpp"
 #include "common/child_process.hpp"

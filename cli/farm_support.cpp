@@ -5,6 +5,8 @@
 #include <csignal>
 #include <stdexcept>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/commands.hpp"
 #include "cli/security_options.hpp"
 #include "coordinator/progress.hpp"

@@ -95,7 +95,7 @@ GeneVector best_design(const RunPaths& run, const Scenario& scenario, std::strin
 /// placed as chosen.
 nlohmann::json checked_source(const Scenario& run_scenario, const GeneVector& design,
                               std::size_t object = 0) {
-  nlohmann::json source = run_scenario.source;
+  nlohmann::json source = run_scenario.source_json();
   if (source.contains("objects") && source["objects"].is_array() &&
       object < source["objects"].size()) {
     source["object"] = source["objects"][object];

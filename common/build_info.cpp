@@ -1,5 +1,7 @@
 #include "common/build_info.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include "gripfarm_build_info_values.hpp"
 
 namespace gripfarm {

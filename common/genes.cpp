@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace gripfarm {
 
 std::array<double, kGeneCount> Genes::to_array() const {

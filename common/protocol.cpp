@@ -378,7 +378,7 @@ std::string fnv1a64_hex(std::string_view text, std::uint64_t basis) {
 
 std::string scenario_hash_for_protocol(const Scenario& scenario, int version) {
   check_version(version);
-  return version == 1 ? fnv1a64_hex(scenario.source.dump(), kProtocol1HashBasis)
+  return version == 1 ? fnv1a64_hex(scenario.source, kProtocol1HashBasis)
                       : scenario_hash(scenario);
 }
 
@@ -403,12 +403,12 @@ std::string genes_to_json_text(const std::vector<double>& genes) {
 }
 
 std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
-                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs,
+                        const std::string* scenario, const std::vector<PreparedJob>& jobs,
                         int version) {
   check_version(version);
   std::string out = R"({"type":"jobs","protocol":)" + std::to_string(version) + R"(,"run_id":)" +
                     json(run_id).dump() + R"(,"scenario_hash":)" + json(scenario_hash).dump();
-  if (scenario != nullptr) out += R"(,"scenario":)" + scenario->dump();
+  if (scenario != nullptr) out += R"(,"scenario":)" + *scenario;
   out += R"(,"jobs":[)";
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     check_job_id(jobs[i].job_id);

@@ -207,9 +207,10 @@ struct PreparedJob {
   std::uint64_t job_id{0};
   std::string_view genes_json;
 };
-/// The same wire text as encode(JobsMsg{...}) up to number formatting, built without a JSON tree.
+/// The same wire text as encode(JobsMsg{...}) up to number formatting, built without a JSON tree;
+/// `scenario` is the document's compact text (Scenario::source), or null to send only the hash.
 std::string encode_jobs(const std::string& run_id, const std::string& scenario_hash,
-                        const nlohmann::json* scenario, const std::vector<PreparedJob>& jobs,
+                        const std::string* scenario, const std::vector<PreparedJob>& jobs,
                         int version = kProtocolVersion);
 
 }  // namespace gripfarm

@@ -698,7 +698,7 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
   auto ga = r.child("ga");
   s.ga = read_ga_options(ga, static_cast<std::size_t>(s.dimension));
   r.reject_unknown();
-  s.source = doc;
+  s.source = doc.dump();
   return s;
 }
 
@@ -723,9 +723,11 @@ Scenario load_scenario(const std::string& path, const std::vector<std::string>& 
   }
 }
 
+nlohmann::json Scenario::source_json() const { return nlohmann::json::parse(source); }
+
 std::string scenario_hash(const Scenario& scenario) {
   std::uint64_t h = 14695981039346656037ULL;  // FNV-1a 64 offset basis (protocol version 2)
-  for (unsigned char c : scenario.source.dump()) {
+  for (unsigned char c : scenario.source) {
     h ^= c;
     h *= 1099511628211ULL;
   }

@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 #include "common/bounds.hpp"
 #include "common/ga_options.hpp"
@@ -273,8 +273,11 @@ struct Scenario {
   FaultSpec fault;
   SyntheticSpec synthetic;
 
-  /// The validated document (overrides applied), as written to a run's snapshot.
-  nlohmann::json source;
+  /// The validated document (overrides applied) as compact JSON text, keys sorted: the bytes
+  /// scenario_hash() hashes and a jobs message carries to the workers.
+  std::string source;
+  /// `source` as a JSON document (e.g. for a run's snapshot, or to derive another scenario).
+  nlohmann::json source_json() const;
 
   bool is_gripper() const { return objective == "gripper"; }
 };

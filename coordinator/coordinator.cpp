@@ -53,7 +53,7 @@ DispatchPolicy checked_policy(const Scenario& scenario, const CoordinatorOptions
   p.deadline_slack_s = options.deadline_slack_s;
   p.max_message_bytes = options.max_message_bytes;
   p.jobs_header_bytes = encode_jobs(std::string(16, '0'), scenario_hash(scenario), nullptr, {}).size();
-  p.scenario_bytes = scenario.source.dump().size() + std::string_view(R"(,"scenario":)").size();
+  p.scenario_bytes = scenario.source.size() + std::string_view(R"(,"scenario":)").size();
   p.max_requeues = options.max_requeues;
   p.drop_after_deadlines = options.drop_after_deadlines;
   return p;

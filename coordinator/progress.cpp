@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include <nlohmann/json.hpp>
+
 namespace gripfarm {
 
 namespace {

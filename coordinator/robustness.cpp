@@ -10,6 +10,8 @@
 #include <random>
 #include <stdexcept>
 
+#include <nlohmann/json.hpp>
+
 namespace gripfarm {
 
 namespace {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/report/svg.hpp"
 #include "common/gripper_geometry.hpp"
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <map>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/report/svg.hpp"
 #include "coordinator/run/run_record.hpp"
 

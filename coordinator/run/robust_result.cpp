@@ -1,5 +1,7 @@
 #include "coordinator/run/robust_result.hpp"
 
+#include <nlohmann/json.hpp>
+
 namespace gripfarm {
 
 /// result.json's account of the best design's cases (docs/robust.md): its variants, and with

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <system_error>
 
+#include <nlohmann/json.hpp>
+
 #include "common/config_reader.hpp"
 #include "common/extra_genes.hpp"
 #include "coordinator/run/crc32c.hpp"
@@ -81,7 +83,7 @@ void prepare_fresh_run_dir(const RunPaths& paths) {
 }
 
 std::string write_scenario_snapshot(const RunPaths& paths, const Scenario& scenario) {
-  const std::string text = scenario.source.dump(2) + "\n";
+  const std::string text = scenario.source_json().dump(2) + "\n";
   write_file_atomically(paths.scenario(), text);
   return crc32c_hex(crc32c(text));
 }

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <nlohmann/json.hpp>
+
 #include "common/buildability.hpp"
 #include "common/scenario.hpp"
 

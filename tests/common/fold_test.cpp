@@ -10,6 +10,8 @@
 #include <limits>
 #include <numbers>
 
+#include <nlohmann/json.hpp>
+
 #include "common/buildability.hpp"
 #include "common/scenario.hpp"
 
@@ -83,12 +85,12 @@ TEST(Fold, ATipFoldedBackOntoItsBeamFailsBeyondHalfItsLength) {
   EXPECT_EQ(failed->penalty, s.penalties.folded);
   EXPECT_NEAR(failed->grade, violation / (violation + 23.6), 1e-12);  // the cylinder's half-width
   // A larger share allows it; the thesis model has no such rule.
-  EXPECT_LT(fold_violation_mm(parse_scenario({{"object", s.source.at("object")},
+  EXPECT_LT(fold_violation_mm(parse_scenario({{"object", s.source_json().at("object")},
                                               {"build", {{"max_fold_share", 0.6}}}}),
                               g),
             0);
   const Scenario thesis = parse_scenario(
-      {{"object", s.source.at("object")}, {"contact", {{"model", "thesis"}}}});
+      {{"object", s.source_json().at("object")}, {"contact", {{"model", "thesis"}}}});
   failed = precheck(thesis, g);
   EXPECT_TRUE(!failed || failed->reason != Reason::kFolded);
 }

@@ -338,7 +338,7 @@ TEST(ScenarioHash, Fnv1a64MatchesThePublishedTestVectors) {
 TEST(ScenarioHash, Version2IsFnv1aOfTheCompactDumpAndVersion1KeepsTheOldBasis) {
   const Scenario s = parse_scenario(
       nlohmann::json{{"objective", "sphere"}, {"dimension", 3}, {"name", "h\xc3\xa9"}});
-  const std::string dump = s.source.dump();
+  const std::string dump = s.source_json().dump();
   EXPECT_EQ(scenario_hash(s), fnv1a64_hex(dump));
   EXPECT_EQ(scenario_hash_for_protocol(s, 2), fnv1a64_hex(dump));
   EXPECT_EQ(scenario_hash_for_protocol(s, 1), fnv1a64_hex(dump, 1469598103934665603ULL));

@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "common/scenario.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 
@@ -52,7 +54,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   gripfarm::Scenario again;
   try {
-    again = gripfarm::parse_scenario(scenario.source);
+    again = gripfarm::parse_scenario(scenario.source_json());
   } catch (const std::invalid_argument&) {
     check(false, "the validated document of an accepted scenario is refused");
   }

@@ -38,7 +38,7 @@ const std::vector<std::string> kQuick{"simulation.time_step_s=0.02", "pullout.tr
 void make_finished_run(const std::string& dir) {
   std::filesystem::create_directories(dir);
   const Scenario s = load_scenario(kCylinder, kQuick);
-  write_file(dir + "/scenario.json", s.source.dump(2) + "\n");
+  write_file(dir + "/scenario.json", s.source_json().dump(2) + "\n");
   write_file(dir + "/result.json",
              nlohmann::json{{"best_genes", genes_to_json(*s.example_genes)}}.dump());
 }

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "common/objectives.hpp"
 #include "common/lift_verdict.hpp"
 #include "coordinator/broker/plausibility.hpp"

@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
 #include "common/scenario.hpp"
 #include "tests/worker/bundled_designs.hpp"
 #include "worker/simulate.hpp"

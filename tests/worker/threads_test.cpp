@@ -6,6 +6,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "tests/worker/bundled_designs.hpp"
 
 namespace gripfarm {

@@ -68,7 +68,7 @@ void EvaluationSlots::accept(const JobsMsg& m) {
         return;
       }
       if (scenarios_.size() >= kMaxKnownScenarios) scenarios_.erase(scenarios_.begin());
-      std::string text = s.source.dump();
+      std::string text = s.source;
       scenarios_.emplace(m.scenario_hash, KnownScenario{std::move(s), std::move(text)});
     } catch (const std::exception& e) {
       send_now_(RejectMsg{ids, "bad_scenario", e.what()});

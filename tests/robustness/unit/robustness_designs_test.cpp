@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "coordinator/optimizers/fixed_designs.hpp"
 #include "coordinator/optimizers/state_io.hpp"
 #include "coordinator/robustness.hpp"
