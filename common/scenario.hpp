@@ -35,11 +35,13 @@ struct ObjectSpec {
   double height_mm{31};                          ///< prism, box
   double half_angle_deg{45};                     ///< prism: half the apex angle
   double width_mm{28};                           ///< box
-  double edge_radius_mm{3};                      ///< box
+  double edge_radius_mm{0};                      ///< box (the thesis' box: 3)
   std::vector<std::array<double, 2>> points_mm;  ///< polygon: closed contour, any orientation
   /// Where the object stands: its contour shifted by this along x, away from the gripper's axis
   /// (a placement error; the robust objective draws it). Not mirror-symmetric unless 0.
   double offset_mm{0};
+
+  bool operator==(const ObjectSpec&) const = default;
 };
 
 struct EnvironmentSpec {
@@ -51,6 +53,8 @@ struct EnvironmentSpec {
   /// fails with `push_limit`. 2 N in the solid contact model (docs/model.md: a small arm like the
   /// thesis'); infinity (the thesis' position-controlled drive) in the thesis model.
   double max_push_n{2.0};
+
+  bool operator==(const EnvironmentSpec&) const = default;
 };
 
 struct MaterialSpec {
@@ -61,12 +65,16 @@ struct MaterialSpec {
   /// Largest bending strain a joint may see while the gripper is placed and lifted (`overstrained`
   /// beyond; in the pull F_hold is the load held up to it). docs/model.md gives the source.
   double max_strain{0.02};
+
+  bool operator==(const MaterialSpec&) const = default;
 };
 
 struct ElementCounts {
   int upper{5};     ///< top beam (odd: the middle element carries E)
   int vertical{5};  ///< each vertical beam
   int tip{3};       ///< each tip
+
+  bool operator==(const ElementCounts&) const = default;
 };
 
 /// Which contact model the simulation uses (docs/model.md, "Contact").
@@ -90,6 +98,8 @@ struct ContactSpec {
   /// Solid model: friction between the glue and the object during the descent and the hold too
   /// (the thesis had it off there; docs/model.md).
   bool descent_friction{true};
+
+  bool operator==(const ContactSpec&) const = default;
 };
 
 struct SimulationSpec {
@@ -104,6 +114,8 @@ struct SimulationSpec {
   double approach_clearance_mm{3.0};
   /// Simulate one half and mirror it when design and object are mirror-symmetric.
   bool use_symmetry{true};
+
+  bool operator==(const SimulationSpec&) const = default;
 };
 
 /// What the optimiser minimises (docs/model.md, "Fitness").
@@ -126,6 +138,8 @@ struct PulloutSpec {
   double slip_mm{1};  ///< slipped out: pulled this far on without the gripper taking 1 % more load
   double travel_mm{60};     ///< longest pull; the test ends earlier once contact is lost
   double joint_damping{0};  ///< N·m·s/rad during lift and pull (quasi-static: see docs)
+
+  bool operator==(const PulloutSpec&) const = default;
 };
 
 /// Fitness given to designs that cannot be built or cannot work, each with its reason code.
@@ -159,6 +173,8 @@ struct PenaltySpec {
   double not_robust{60};      ///< robust objective: too few variants hold (docs/robust.md)
   double object_shift_mm{5};  ///< object_pushed: largest sideways shift of the object
   double object_tilt_deg{10};  ///< object_pushed: largest rotation of the object
+
+  bool operator==(const PenaltySpec&) const = default;
 };
 
 /// How the gripper is built (the build sheet, docs/report.md): the thesis' settings by default.
@@ -172,6 +188,8 @@ struct BuildSpec {
   int layers{10};             ///< layers of glue laid on top of each other
   double temperature_c{145};  ///< glue temperature at the nozzle, deg C
   double speed_mm_s{0.5};     ///< travel speed of the glue gun while laying a layer
+
+  bool operator==(const BuildSpec&) const = default;
 };
 
 /// Deliberate faults for testing the farm (all off by default); decided per genes so they are
@@ -179,6 +197,8 @@ struct BuildSpec {
 struct FaultSpec {
   double hang_probability{0};   ///< evaluation never returns (tests timeout handling)
   double crash_probability{0};  ///< evaluation aborts the process (tests crash handling)
+
+  bool operator==(const FaultSpec&) const = default;
 };
 
 /// Analytic objectives for exercising optimisers and the farm without the simulator.
@@ -187,6 +207,8 @@ struct SyntheticSpec {
   double mean_sleep_s{0.01};
   std::string distribution{"constant"};  ///< constant | exponential | pareto (heavy-tailed)
   double pareto_shape{1.5};
+
+  bool operator==(const SyntheticSpec&) const = default;
 };
 
 /// `gripfarm robustness` (docs/robustness.md): how far a built gripper's genes may be off (the
@@ -205,6 +227,8 @@ struct RobustnessSpec {
   }
   int samples{64};
   std::uint64_t seed{1};  ///< of the samples inside the box
+
+  bool operator==(const RobustnessSpec&) const = default;
 };
 
 /// The first-try objective (docs/robust.md): every design is simulated on `variants` variants
@@ -228,6 +252,8 @@ struct RobustSpec {
   double youngs_pct{20};   ///< the glue's Young's modulus ± this % (it depends on temperature)
   std::uint64_t seed{0};   ///< of the variants; 0: the scenario's seed
   bool enabled() const { return variants > 0; }
+
+  bool operator==(const RobustSpec&) const = default;
 };
 
 /// An environment value the optimiser chooses (common/extra_genes.hpp, docs/scenario.md): gene
@@ -236,6 +262,8 @@ struct ExtraGene {
   std::string key;  ///< "environment.pos_ground_mm", ...
   double lower{0};
   double upper{0};
+
+  bool operator==(const ExtraGene&) const = default;
 };
 
 /// The most objects one scenario may list.
