@@ -1,5 +1,5 @@
 # gripfarm_ga: the optimisers (coordinator/optimizers/*.cpp), testable without ZeroMQ or ODE.
-# gripfarm_coordinator: dispatch, journal and run control (coordinator/*.cpp), links ZeroMQ.
+# gripfarm_coordinator: the run record (run/), the broker (broker/) and their wiring (coordinator/*.cpp), links ZeroMQ.
 file(GLOB GRIPFARM_GA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/optimizers/*.cpp)
 add_library(gripfarm_ga STATIC ${GRIPFARM_GA_SOURCES})
 target_link_libraries(gripfarm_ga PUBLIC gripfarm_common PRIVATE gripfarm_warnings)

@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "coordinator/optimizers/algorithms.hpp"
+
 namespace gripfarm {
 
 namespace {
@@ -34,11 +36,10 @@ ProgressBudget progress_budget(const GaOptions& options) {
       options.max_evaluations > 0
           ? options.max_evaluations
           : static_cast<long long>(options.population_size) * options.generations;
-  if (options.algorithm == "ga" || options.algorithm == "ivakpour") {
-    return ProgressBudget{options.generations, 0};
-  }
-  if (options.algorithm == "cmaes") return ProgressBudget{0, evaluations};
-  // random, steady_state: one generation record per population_size results.
+  const Budget budget = algorithm_named(options.algorithm).budget;
+  if (budget == Budget::kGenerations) return ProgressBudget{options.generations, 0};
+  if (budget == Budget::kEvaluations) return ProgressBudget{0, evaluations};
+  // kPopulations: one generation record per population_size results.
   const long long pop = std::max(options.population_size, 1);
   return ProgressBudget{static_cast<int>((evaluations + pop - 1) / pop), evaluations};
 }

@@ -21,20 +21,20 @@ std::unique_ptr<Optimizer> build(const GaOptions& options, const Bounds& bounds,
 }
 
 constexpr Algorithm kAlgorithms[] = {
-    {"ga", Supply::kGenerations,
+    {"ga", Supply::kGenerations, Budget::kGenerations,
      "generational GA after MATLAB's ga: elites, scattered crossover, adaptive-feasible mutation",
      build<MatlabGa>},
-    {"ivakpour", Supply::kGenerations,
+    {"ivakpour", Supply::kGenerations, Budget::kGenerations,
      "the thesis' real-coded GA: elites, roulette-selected Gaussian mutants, blend crossover",
      build<IvakpourGa>},
-    {"random", Supply::kGenerations,
+    {"random", Supply::kGenerations, Budget::kPopulations,
      "random search, uniform in the initial range in batches of population_size: the baseline",
      build<RandomSearch>},
-    {"steady_state", Supply::kContinuous,
+    {"steady_state", Supply::kContinuous, Budget::kPopulations,
      "asynchronous GA: breeds one child whenever a result returns, so no worker waits",
      build<SteadyStateGa>},
-    {"cmaes", Supply::kGenerations, "CMA-ES with IPOP restarts (Hansen's tutorial parameters)",
-     build<Cmaes>},
+    {"cmaes", Supply::kGenerations, Budget::kEvaluations,
+     "CMA-ES with IPOP restarts (Hansen's tutorial parameters)", build<Cmaes>},
 };
 
 constexpr bool same_names_as_the_scenario_reader() {

@@ -25,9 +25,18 @@ enum class Supply {
   kContinuous,
 };
 
+/// What its run's budget counts, for the progress output's estimate (coordinator/progress.hpp).
+enum class Budget {
+  kGenerations,  ///< ga.generations generations, one history line each
+  kEvaluations,  ///< ga.max_evaluations (or population_size x generations) results; restarts
+                 ///< change the population, so generations are no measure
+  kPopulations,  ///< results in history lines of population_size each, up to the evaluations
+};
+
 struct Algorithm {
   std::string_view name;  ///< the ga.algorithm value
   Supply supply;
+  Budget budget;
   std::string_view description;  ///< one line, shown in the run report
   /// Builds it from checked options (check_ga_options) and bounds of the options' dimension.
   std::unique_ptr<Optimizer> (*make)(const GaOptions& options, const Bounds& bounds,

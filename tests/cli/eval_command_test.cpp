@@ -46,7 +46,10 @@ Outcome run(const std::string& args) {
 }
 
 std::string scenario(const std::string& name) {
-  return std::string(GRIPFARM_SOURCE_DIR) + "/scenarios/" + name + ".json";
+  // Appended piece by piece: GCC 12 warns (wrongly) about the same expression written with +.
+  std::string path = GRIPFARM_SOURCE_DIR;
+  path.append("/scenarios/").append(name).append(".json");
+  return path;
 }
 
 TEST(EvalCommand, PrintsOneJsonObjectWithEveryDocumentedField) {
