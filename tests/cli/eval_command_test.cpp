@@ -103,7 +103,8 @@ std::string example_csv() {
   for (double v : a) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.17g", v);
-    csv += (csv.empty() ? "" : ",") + std::string(buf);
+    if (!csv.empty()) csv += ',';
+    csv += buf;
   }
   return csv;
 }
