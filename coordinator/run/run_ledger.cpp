@@ -48,8 +48,9 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
     snapshot_crc_ = scenario_snapshot_crc(paths_);
     JournalReadOptions read_options;
     read_options.repair = options_.repair;
+    CheckpointState checkpointed;  // its figures and session fields, once restored
     try {
-      opened.restored = restore_checkpoint(*optimizer, cache, replay, read_options);
+      opened.restored = restore_checkpoint(*optimizer, cache, checkpointed, replay, read_options);
     } catch (const JournalError& e) {
       if (!options_.repair) throw;
       log_(std::string("--repair: ignoring the checkpoint: ") + e.what());
@@ -58,8 +59,7 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
       read_options.offset = 0;
       read_options.run_id.clear();
       figures_ = RunFigures{};
-      checkpointed_ = CheckpointState{};
-      restored_next_job_id_ = 1;
+      checkpointed = CheckpointState{};
       cache.clear();
       optimizer = fresh_optimizer();
     }
@@ -67,7 +67,7 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
     if (run_id_.empty()) run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
     figures_.unique_designs += replay.results;
     replay_crashes_ = std::move(replay.crash_attempts);
-    add_earlier_sessions(replay, opened.restored);
+    add_earlier_sessions(replay, opened.restored, checkpointed);
     log_("resuming run " + run_id_ + ": " +
          (opened.restored ? "checkpoint at journal byte " + std::to_string(read_options.offset) +
                                 " (" + std::to_string(optimizer->history().size()) +
@@ -81,7 +81,8 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
     snapshot_crc_ = write_scenario_snapshot(paths_, scenario_);
     run_id_ = random_run_id();
   }
-  opened.next_job_id = std::max(restored_next_job_id_, replay.max_job_id + 1);
+  // A restored checkpoint set max_job_id to its next id - 1; the journal only raises it.
+  opened.next_job_id = replay.max_job_id + 1;
   opened.repaired = replay.repaired_lines > 0 || checkpoint_ignored;
   valid_journal_bytes_ = replay.valid_bytes;
   return opened;
@@ -117,19 +118,20 @@ double RunLedger::session_s() const {
 /// Folds what the checkpoint and the journal tail say about earlier sessions into the run's
 /// figures: results simulated, and each session's wall time from its start line to its last
 /// line with a time (a session that ended normally checkpointed its whole time).
-void RunLedger::add_earlier_sessions(const JournalReplay& replay, bool restored) {
-  figures_.simulated_before = checkpointed_.figures.simulated_total() + replay.simulated;
+void RunLedger::add_earlier_sessions(const JournalReplay& replay, bool restored,
+                                     const CheckpointState& checkpointed) {
+  figures_.simulated_before = checkpointed.figures.simulated_total() + replay.simulated;
   const auto span = [](double from, double to) {
     return from >= 0 && to >= from ? to - from : 0.0;
   };
-  double checkpointed_session = restored ? checkpointed_.session_s : 0.0;
+  double checkpointed_session = restored ? checkpointed.session_s : 0.0;
   std::size_t i = 0;
   if (!replay.sessions.empty() && replay.sessions[0].start_t < 0) {  // continues the checkpoint's
     checkpointed_session = std::max(checkpointed_session,
-                                    span(checkpointed_.session_start_t, replay.sessions[0].last_t));
+                                    span(checkpointed.session_start_t, replay.sessions[0].last_t));
     i = 1;
   }
-  earlier_sessions_s_ = checkpointed_.earlier_sessions_s + checkpointed_session;
+  earlier_sessions_s_ = checkpointed.earlier_sessions_s + checkpointed_session;
   for (; i < replay.sessions.size(); ++i)
     earlier_sessions_s_ += span(replay.sessions[i].start_t, replay.sessions[i].last_t);
 }
@@ -138,9 +140,9 @@ void RunLedger::add_earlier_sessions(const JournalReplay& replay, bool restored)
 
 /// Restores the run dir's checkpoint, if any, and points `read_options` past what it covers.
 /// Throws JournalError for a damaged one or one that does not fit this run.
-bool RunLedger::restore_checkpoint(Optimizer& optimizer, ResultCache& cache, JournalReplay& replay,
+bool RunLedger::restore_checkpoint(Optimizer& optimizer, ResultCache& cache,
+                                   CheckpointState& state, JournalReplay& replay,
                                    JournalReadOptions& read_options) {
-  CheckpointState state;
   if (!read_checkpoint(paths_.checkpoint(), state, cache)) return false;
   const std::string where = paths_.checkpoint() + ": ";
   if (state.scenario_hash != hash_) {
@@ -171,8 +173,6 @@ bool RunLedger::restore_checkpoint(Optimizer& optimizer, ResultCache& cache, Jou
   }
   run_id_ = state.run_id;
   figures_ = state.figures;
-  checkpointed_ = state;
-  restored_next_job_id_ = state.next_job_id;
   replay.open_jobs = std::move(state.open_jobs);
   replay.crash_attempts = std::move(state.crash_attempts);
   replay.max_job_id = state.next_job_id - 1;

@@ -103,9 +103,11 @@ class RunLedger {
                                  const std::optional<std::vector<VariantOutcome>>& cases) const;
 
  private:
-  bool restore_checkpoint(Optimizer& optimizer, ResultCache& cache, JournalReplay& replay,
-                          JournalReadOptions& read_options);
-  void add_earlier_sessions(const JournalReplay& replay, bool restored);
+  /// Fills `state` from the checkpoint file (its jobs and crash attempts moved into `replay`).
+  bool restore_checkpoint(Optimizer& optimizer, ResultCache& cache, CheckpointState& state,
+                          JournalReplay& replay, JournalReadOptions& read_options);
+  void add_earlier_sessions(const JournalReplay& replay, bool restored,
+                            const CheckpointState& checkpointed);
   bool best_lifts(const CachedResult* hit, double fitness) const;
 
   /// Journal bytes after which a checkpoint is due whatever checkpoint_s says: bounds what a
@@ -127,9 +129,6 @@ class RunLedger {
   std::unique_ptr<HistoryWriter> history_;
   RunFigures figures_;
   std::unordered_map<GeneKey, int, GeneKeyHash> replay_crashes_;
-  /// A restored checkpoint: its figures, its session fields (the rest is moved out of it).
-  CheckpointState checkpointed_;
-  std::uint64_t restored_next_job_id_{1};
   double earlier_sessions_s_{0};
   Clock::time_point session_start_{Clock::now()};  ///< when this session's start line was written
   double session_start_t_{-1};
