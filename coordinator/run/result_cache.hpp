@@ -4,13 +4,20 @@
 // is evicted, so the content depends only on the order results were journaled, which a resume
 // reproduces (the checkpoint stores the entries in that order); an evicted design that comes
 // back is simulated again. Holds what the coordinator reads of a result, not its diagnostics.
+//
+// Laid out flat so that a resume of a million designs restores it in a fraction of a second
+// and about 150 bytes per 8-gene design (docs/journal.md, "The result cache and its bound"):
+// entries (result, key length, key bytes) follow each other in large blocks, oldest first, and
+// an open-addressing table of pointers to them is the index.
 
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
-#include <unordered_map>
+#include <vector>
 
 #include "common/eval_result.hpp"
 #include "coordinator/run/gene_key.hpp"
@@ -34,40 +41,56 @@ struct CachedResult {
 
 class ResultCache {
  public:
-  /// Default bound: one million designs, about 200 MB for 8 genes (docs/journal.md).
+  /// Default bound: one million designs, about 150 MB for 8 genes (docs/journal.md).
   static constexpr std::size_t kDefaultLimit = 1'000'000;
 
   /// limit >= 1.
   explicit ResultCache(std::size_t limit = kDefaultLimit);
+  ~ResultCache();
   ResultCache(const ResultCache&) = delete;
   ResultCache& operator=(const ResultCache&) = delete;
 
-  const CachedResult* find(const GeneKey& key) const;
+  /// The design's result, or nullptr; valid until the next insert() or clear().
+  const CachedResult* find(std::string_view key) const;
   /// Adds a design's result unless it is present (the first result wins); evicts the oldest
   /// entries beyond the limit. True when the design was not present.
-  bool insert(const GeneKey& key, const CachedResult& result);
+  bool insert(std::string_view key, const CachedResult& result);
 
   /// Empties the cache (the limit stays).
   void clear();
-  std::size_t size() const { return entries_.size(); }
+  std::size_t size() const { return size_; }
   std::size_t limit() const { return limit_; }
   long long evictions() const { return evictions_; }
 
-  /// Appends every entry, oldest first, in a binary form read() takes back.
+  /// Hands every entry, oldest first, in the checkpoint's binary form to `sink`, a piece at a
+  /// time (docs/journal.md, "Checkpoints").
+  void write(const std::function<void(std::string_view)>& sink) const;
+  /// Appends the same bytes to `out`.
   void write(std::string& out) const;
-  /// Replaces the content by what write() produced at `in`, advancing it. Throws
-  /// std::runtime_error for malformed data.
+  /// Replaces the content by what write() produced, pulled through `next(into, bytes)`, which
+  /// fills `into` with the next `bytes` bytes or throws. Throws std::runtime_error for malformed
+  /// data.
+  void read(const std::function<void(char* into, std::size_t bytes)>& next);
+  /// The same from `in`, advancing it.
   void read(std::string_view& in);
 
  private:
-  struct Entry {
-    GeneKey key;
-    CachedResult value;
+  struct Entry;  ///< a result, its key's length and the key bytes, in a block
+  struct Block;
+  struct Slot {
+    const Entry* entry{nullptr};
+    std::size_t hash{0};
   };
+
+  std::size_t slot_of(const Entry* entry, std::size_t hash) const;
+  void evict_oldest();
+  void grow_index();
+
   std::size_t limit_;
+  std::size_t size_{0};
   long long evictions_{0};
-  std::deque<Entry> entries_;  ///< insertion order; deque keeps addresses stable
-  std::unordered_map<std::string_view, const Entry*> index_;
+  std::deque<Block> blocks_;  ///< oldest first; the back one takes new entries
+  std::vector<Slot> slots_;   ///< linear probing, a power of two, at most half full
 };
 
 }  // namespace gripfarm
