@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <system_error>
@@ -66,8 +67,10 @@ FirstLine peek_first_line(const std::string& path, std::string_view line) {
     const char* older = version == 1 ? "without checksums" : "whose lines are not bound to the run id";
     throw JournalError(path + ": journal format " + std::to_string(version) +
                        " (written by an older gripfarm " + older +
-                       "); this gripfarm reads journal format " + std::to_string(kJournalFormat) +
-                       " only: finish that run with the version that started it");
+                       "); this gripfarm reads journal formats " +
+                       std::to_string(kJournalFormatRead) + " and " +
+                       std::to_string(kJournalFormat) +
+                       ": finish that run with the version that started it");
   }
   out.is_start = true;
   const auto id = j.find("run_id");
@@ -91,23 +94,65 @@ struct ResultEntry {
   double wall_time_s{0};
 };
 
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+/// The thesis figure an entry without figures stands for: a penalty's is the penalty, an
+/// analytic objective has none.
+double default_thesis_fitness(bool penalised, double fitness) { return penalised ? fitness : 0.0; }
+
+/// True when a result carries more than its fitness and reason for the cache: the holding
+/// figures of a simulated gripper design (docs/journal.md, "Result entries").
+bool has_holding_figures(const EvalResult& e) {
+  return e.simulated || e.holds_2d ||
+         !same_bits(e.thesis_fitness, default_thesis_fitness(e.penalised, e.fitness)) ||
+         !same_bits(e.f_hold_n, 0.0) || !same_bits(e.safety_factor, 0.0);
+}
+
+double number_at(const nlohmann::json& a, std::size_t i, const char* what) {
+  const nlohmann::json& v = a.at(i);
+  if (!v.is_number()) throw std::invalid_argument(std::string("result entry: ") + what + ": not a number");
+  return v.get<double>();
+}
+
+bool flag_at(const nlohmann::json& a, std::size_t i, const char* what) {
+  const nlohmann::json& v = a.at(i);
+  if (!v.is_number_unsigned() || v.get<std::uint64_t>() > 1)
+    throw std::invalid_argument(std::string("result entry: ") + what + ": must be 0 or 1");
+  return v.get<std::uint64_t>() == 1;
+}
+
 ResultEntry result_entry(const nlohmann::json& e) {
   ResultEntry out;
-  if (e.is_array()) {  // [id, fitness, wall_time_s] or [id, fitness, wall_time_s, reason(, final)]
-    if (e.size() < 3 || e.size() > 5) throw std::invalid_argument("result entry: 3 to 5 elements");
+  // [id, fitness, wall_time_s(, reason(, final(, figures)))] with figures
+  // [thesis_fitness, f_hold_n, safety_factor, simulated, holds_2d]; the reason is null (ok) only
+  // when figures follow.
+  if (e.is_array()) {
+    if (e.size() < 3 || e.size() > 6) throw std::invalid_argument("result entry: 3 to 6 elements");
     out.job_id = e.at(0).get<std::uint64_t>();
-    out.result.fitness = e.at(1).get<double>();
+    out.result.fitness = number_at(e, 1, "fitness");
     if (e.at(2).is_number()) out.wall_time_s = e.at(2).get<double>();  // for observers only
-    if (e.size() >= 4) {
+    if (e.size() >= 4 && !(e.size() == 6 && e.at(3).is_null())) {
       const auto reason = reason_from_code(e.at(3).get<std::string>());
       if (!reason || *reason == Reason::kNone)
         throw std::invalid_argument("result entry: unknown reason");
       out.result.reason = *reason;
       out.result.penalised = true;
     }
-    if (e.size() == 5) out.final = e.at(4).get<bool>();
+    if (e.size() >= 5) out.final = e.at(4).get<bool>();
+    out.result.thesis_fitness = default_thesis_fitness(out.result.penalised, out.result.fitness);
+    if (e.size() == 6) {
+      const nlohmann::json& f = e.at(5);
+      if (!f.is_array() || f.size() != 5)
+        throw std::invalid_argument("result entry: figures: 5 elements");
+      out.result.thesis_fitness = number_at(f, 0, "thesis_fitness");
+      out.result.f_hold_n = number_at(f, 1, "f_hold_n");
+      out.result.safety_factor = number_at(f, 2, "safety_factor");
+      out.result.simulated = flag_at(f, 3, "simulated");
+      out.result.holds_2d = flag_at(f, 4, "holds_2d");
+    }
     return out;
   }
+  // Format 3: the wire result object with its diagnostics (read for the runs it wrote).
   nlohmann::json wire = e;
   out.final = wire.at("final").get<bool>();
   wire.erase("final");
@@ -213,9 +258,10 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
       }
       if (type == "start") {
         const int format = j.at("format").get<int>();
-        if (format != kJournalFormat) {
+        if (format != kJournalFormat && format != kJournalFormatRead) {
           refuse(where, "journal format " + std::to_string(format) +
-                            "; this gripfarm reads journal format " +
+                            "; this gripfarm reads journal formats " +
+                            std::to_string(kJournalFormatRead) + " and " +
                             std::to_string(kJournalFormat));
         }
         if (const std::string id = j.at("run_id").get<std::string>(); id != run_id) {
@@ -431,24 +477,35 @@ std::string Journal::result_line(const std::string& run_id, const std::string& w
     if (!first) line += ',';
     first = false;
     const EvalResult& e = *r.result;
-    if (has_diagnostics(e)) {
-      nlohmann::json wire = job_result_to_json(JobResult{r.job_id, e});
-      wire["final"] = r.final;
-      line += wire.dump();
-      continue;
-    }
-    // The common case, formatted directly: [id, fitness, wall_time_s(, reason(, false))].
+    // Formatted directly: [id, fitness, wall_time_s(, reason(, false))], and for a result with
+    // holding figures [id, fitness, wall_time_s, reason|null, final, [thesis_fitness, f_hold_n,
+    // safety_factor, simulated, holds_2d]]: what the cache keeps, never the diagnostics.
     line += '[';
     line += std::to_string(r.job_id);
     line += ',';
     line += json_number_text(e.fitness);
     line += ',';
     line += json_number_text(e.wall_time_s);
-    if (e.penalised || !r.final) {
+    const bool figures = has_holding_figures(e);
+    if (e.penalised || !r.final || figures) {
       line += ',';
-      line += nlohmann::json(reason_code(e.penalised ? e.reason : Reason::kCrashed)).dump();
+      if (e.penalised || !r.final)
+        line += nlohmann::json(reason_code(e.penalised ? e.reason : Reason::kCrashed)).dump();
+      else
+        line += "null";
     }
-    if (!r.final) line += ",false";
+    if (figures) {
+      line += r.final ? ",true,[" : ",false,[";
+      line += json_number_text(e.thesis_fitness);
+      line += ',';
+      line += json_number_text(e.f_hold_n);
+      line += ',';
+      line += json_number_text(e.safety_factor);
+      line += e.simulated ? ",1" : ",0";
+      line += e.holds_2d ? ",1]" : ",0]";
+    } else if (!r.final) {
+      line += ",false";
+    }
     line += ']';
   }
   line += ']';

@@ -1,5 +1,5 @@
 #pragma once
-// The run journal (run-dir/journal.jsonl), format 3 (docs/journal.md): one JSON object per line,
+// The run journal (run-dir/journal.jsonl), format 4 (docs/journal.md): one JSON object per line,
 // append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`) over the run id and
 // the line, so a line copied from another run's journal is refused like a damaged one. A dispatch line lists
 // the jobs one message sent (a job's genes appear once, in its first dispatch); a result line
@@ -22,8 +22,12 @@
 
 namespace gripfarm {
 
-/// 3: checksums bound to the run id (2: checksums of the line alone, 1: none; both refused).
-inline constexpr int kJournalFormat = 3;
+/// 4: a result entry holds what the cache keeps, never the diagnostics. 3 (checksums bound to
+/// the run id, results with their diagnostics) is still read: a run it began resumes, and its
+/// new sessions write format 4. 2 (checksums of the line alone) and 1 (none) are refused.
+inline constexpr int kJournalFormat = 4;
+/// The oldest format read.
+inline constexpr int kJournalFormatRead = 3;
 
 /// A damaged or unreadable journal, checkpoint or snapshot: the CLI refuses to continue (exit 2).
 class JournalError : public std::runtime_error {

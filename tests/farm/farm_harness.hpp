@@ -241,8 +241,9 @@ inline std::vector<nlohmann::json> read_journal_lines(const std::string& path) {
         if (r.is_array()) {
           e["job_id"] = r[0];
           e["final"] = r.size() < 5 || r[4].get<bool>();
-          e["result"] = {{"status", r.size() > 3 ? "penalty" : "ok"},
-                         {"reason", r.size() > 3 ? r[3] : nlohmann::json(nullptr)},
+          const bool penalty = r.size() > 3 && r[3].is_string();  // null: ok, with figures
+          e["result"] = {{"status", penalty ? "penalty" : "ok"},
+                         {"reason", penalty ? r[3] : nlohmann::json(nullptr)},
                          {"fitness", r[1]},
                          {"wall_time_s", r[2]}};
         } else {
