@@ -486,7 +486,7 @@ std::string Journal::result_line(const std::string& run_id, const std::string& w
     line += json_number_text(e.fitness);
     line += ',';
     line += json_number_text(e.wall_time_s);
-    const bool figures = has_holding_figures(e);
+    const bool figures = r.final && has_holding_figures(e);  // a retry never enters the cache
     if (e.penalised || !r.final || figures) {
       line += ',';
       if (e.penalised || !r.final)
@@ -495,7 +495,7 @@ std::string Journal::result_line(const std::string& run_id, const std::string& w
         line += "null";
     }
     if (figures) {
-      line += r.final ? ",true,[" : ",false,[";
+      line += ",true,[";
       line += json_number_text(e.thesis_fitness);
       line += ',';
       line += json_number_text(e.f_hold_n);

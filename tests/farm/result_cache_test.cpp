@@ -88,8 +88,8 @@ TEST(ResultCacheLayout, KeysOfEveryLengthAndSignOfZeroAreDesignsOfTheirOwn) {
 }
 
 TEST(ResultCacheLayout, StreamsOutAndBackInPiecesToTheSameEntriesInTheSameOrder) {
-  ResultCache cache(5'000);
-  for (int i = 0; i < 12'000; ++i) cache.insert(key_of(i, 8 + i % 3), result_of(i));
+  ResultCache cache(15'000);  // about 1.5 MB in the checkpoint's form: more than one piece
+  for (int i = 0; i < 40'000; ++i) cache.insert(key_of(i, 8 + i % 3), result_of(i));
   std::string whole;
   cache.write(whole);
   std::string pieces;
@@ -101,7 +101,7 @@ TEST(ResultCacheLayout, StreamsOutAndBackInPiecesToTheSameEntriesInTheSameOrder)
   EXPECT_EQ(pieces, whole);
   EXPECT_GT(calls, 1) << "the cache is handed out a block at a time, not built whole";
 
-  ResultCache copy(5'000);
+  ResultCache copy(15'000);
   std::size_t at = 0;
   copy.read([&](char* into, std::size_t bytes) {
     ASSERT_LE(at + bytes, whole.size());
@@ -114,10 +114,10 @@ TEST(ResultCacheLayout, StreamsOutAndBackInPiecesToTheSameEntriesInTheSameOrder)
   std::string again;
   copy.write(again);
   EXPECT_EQ(again, whole) << "same entries, same order";
-  // Both evict the same design next: the oldest kept, 12,000 - 5,000 = 7,000.
+  // Both evict the same design next: the oldest kept, 40,000 - 15,000 = 25,000.
   copy.insert(key_of(-1), result_of(1));
-  EXPECT_EQ(copy.find(key_of(7'000, 8 + 7'000 % 3)), nullptr);
-  EXPECT_NE(copy.find(key_of(7'001, 8 + 7'001 % 3)), nullptr);
+  EXPECT_EQ(copy.find(key_of(25'000, 8 + 25'000 % 3)), nullptr);
+  EXPECT_NE(copy.find(key_of(25'001, 8 + 25'001 % 3)), nullptr);
 }
 
 TEST(ResultCacheLayout, ADamagedKeyLengthIsRefusedBeforeAnythingIsAllocatedForIt) {

@@ -178,7 +178,7 @@ TEST(FarmForeignJournal, AJournalOfFormat2IsRefusedNamingItsFormat) {
   // Its start line as gripfarm before format 3 wrote it: format 2, the checksum of the line alone.
   auto lines = lines_of(read_file(dir.path("run/journal.jsonl")));
   std::string body = lines[0].substr(0, lines[0].size() - 18);
-  body = std::regex_replace(body, std::regex(R"("format":3)"), R"("format":2)");
+  body = std::regex_replace(body, std::regex(R"("format":[0-9]+)"), R"("format":2)");
   lines[0] = body + R"(,"crc":")" + crc32c_hex(crc32c(body)) + "\"}";
   std::string text;
   for (const auto& l : lines) text += l + "\n";
