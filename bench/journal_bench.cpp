@@ -2,12 +2,15 @@
 // (local workers), then
 //  1. journal bytes per unique design;
 //  2. `--resume` of the finished run (everything answered from the journal / checkpoint):
-//     wall time and peak resident memory (getrusage of the child), median of 3;
+//     wall time and peak resident memory (getrusage of the child), median of 3, by this binary
+//     and by every --resume-with binary on the same run directory, side by side;
 //  3. a run SIGKILLed at 60 % of its time (default checkpoint settings), resumed to the end:
 //     how long the resume takes to load (until it listens), its wall time to the end and peak
 //     memory, and whether its result is bit-identical to the uninterrupted run's.
-// Usage: journal_bench [GRIPFARM_BINARY] (default: this build's; give an older build's binary
-// for before/after figures).
+// Usage: journal_bench [--generations N] [--no-kill] [--resume-with BINARY]... [GRIPFARM_BINARY]
+// (default: this build's binary, 9,600 generations: about 500,000 unique designs; 19,000 make
+// about a million). The run is made by GRIPFARM_BINARY: give an older build's binary for
+// before/after figures, and this build's as --resume-with to resume that run with both.
 
 #include <signal.h>
 #include <sys/resource.h>
@@ -95,10 +98,47 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// Resumes the finished run in `dir` with `binary` three times: median wall time and peak RSS.
+struct ResumeFigures {
+  std::vector<double> walls, rss;
+  bool same{true};
+};
+
+ResumeFigures resume_finished(const std::string& binary, const std::filesystem::path& dir,
+                              const nlohmann::json& result) {
+  const std::string saved = g_binary;
+  g_binary = binary;
+  ResumeFigures f;
+  for (int i = 0; i < 3; ++i) {
+    const Outcome r = run({"run", "--resume", dir.string(), "--workers", "2", "--quiet"});
+    f.walls.push_back(r.wall_s);
+    f.rss.push_back(r.max_rss_mb);
+    const auto again = read_json(dir / "result.json");
+    f.same = f.same && r.status == 0 && again.at("best_fitness") == result.at("best_fitness") &&
+             again.at("best_genes") == result.at("best_genes");
+  }
+  g_binary = saved;
+  return f;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc > 1) g_binary = argv[1];
+  int generations = 9600;
+  bool kill_part = true;
+  std::vector<std::string> resume_with;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--generations" && i + 1 < argc) {
+      generations = std::stoi(argv[++i]);
+    } else if (a == "--no-kill") {
+      kill_part = false;
+    } else if (a == "--resume-with" && i + 1 < argc) {
+      resume_with.emplace_back(argv[++i]);
+    } else {
+      g_binary = a;
+    }
+  }
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("journal_bench_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -109,7 +149,7 @@ int main(int argc, char** argv) {
                                 {"timeout_s", 5},
                                 {"ga",
                                  {{"population_size", 100},
-                                  {"generations", 9600},
+                                  {"generations", generations},
                                   {"fitness_limit", -1},
                                   {"stall_generations", 100000}}}};
   std::ofstream(dir / "s.json") << scenario.dump();
@@ -139,22 +179,25 @@ int main(int argc, char** argv) {
   }
   std::printf("\n");
 
-  std::vector<double> walls, rss;
-  bool same = true;
-  for (int i = 0; i < 3; ++i) {
-    const Outcome r =
-        run({"run", "--resume", (dir / "full").string(), "--workers", "2", "--quiet"});
-    walls.push_back(r.wall_s);
-    rss.push_back(r.max_rss_mb);
-    const auto again = read_json(dir / "full" / "result.json");
-    same = same && r.status == 0 && again.at("best_fitness") == result.at("best_fitness") &&
-           again.at("best_genes") == result.at("best_genes");
+  std::vector<std::pair<std::string, ResumeFigures>> resumes{
+      {g_binary, resume_finished(g_binary, dir / "full", result)}};
+  for (const std::string& b : resume_with)
+    resumes.emplace_back(b, resume_finished(b, dir / "full", result));
+  const ResumeFigures& first = resumes.front().second;
+  for (const auto& [binary, f] : resumes) {
+    std::printf(
+        "resume of the finished run by %s: median %.2f s (%.2f .. %.2f), peak RSS median %.0f MB "
+        "(%.0f .. %.0f); x%.2f time, x%.2f memory of the first; result %s\n",
+        binary.c_str(), median(f.walls), *std::min_element(f.walls.begin(), f.walls.end()),
+        *std::max_element(f.walls.begin(), f.walls.end()), median(f.rss),
+        *std::min_element(f.rss.begin(), f.rss.end()), *std::max_element(f.rss.begin(), f.rss.end()),
+        median(f.walls) / median(first.walls), median(f.rss) / median(first.rss),
+        f.same ? "identical" : "DIFFERS");
   }
-  std::printf(
-      "resume of the finished run: median %.2f s (%.2f .. %.2f), peak RSS median %.0f MB; result "
-      "%s\n",
-      median(walls), *std::min_element(walls.begin(), walls.end()),
-      *std::max_element(walls.begin(), walls.end()), median(rss), same ? "identical" : "DIFFERS");
+  if (!kill_part) {
+    fs::remove_all(dir);
+    return 0;
+  }
 
   // Killed mid-way, resumed to the end.
   auto killed_args = base;
