@@ -25,11 +25,10 @@ std::size_t Dispatcher::limit_of(const WorkerState& w) const {
 }
 
 std::size_t Dispatcher::total_capacity(const WorkerPool& pool) const {
-  std::size_t c = 0;
-  for (const auto& [id, w] : pool.all()) {
-    if (!w.disabled) c += limit_of(w);
-  }
-  return c;
+  // limit_of() is linear in the slots: the usable workers' slots times one slot's limit.
+  const std::size_t slots = pool.usable(false).slots + pool.usable(true).slots;
+  const std::size_t per_message = static_cast<std::size_t>(std::max(policy_.batch_size, auto_batch()));
+  return slots * per_message * (quick_evaluations() ? 2 : 1);
 }
 
 bool Dispatcher::someone_else_can_take(const WorkerPool& pool, const JobState& job,
@@ -44,54 +43,57 @@ void Dispatcher::dispatch(WorkerPool& pool, JobTable& table, Clock::time_point n
                           const Deliver& deliver) {
   if (table.queue_empty() || pool.empty()) return;
   // Workers dropped for unanswered deadlines before get jobs only when no other worker can.
-  const bool regular = std::any_of(pool.all().begin(), pool.all().end(), [](const auto& e) {
-    return !e.second.disabled && !e.second.last_resort;
-  });
-  const auto skipped = [regular](const WorkerState& w) {
-    return w.disabled || (w.last_resort && regular);
-  };
-  std::size_t total_slots = 0, in_flight = 0;
-  for (const auto& [id, w] : pool.all()) {
-    if (skipped(w)) continue;
-    total_slots += static_cast<std::size_t>(w.slots);
-    in_flight += w.in_flight.size();
-  }
+  const bool last_resort = pool.usable(false).workers == 0;
+  // Fair shares count the slots there when dispatch began, and what was sent since.
+  const std::size_t total_slots = pool.usable(last_resort).slots;
+  std::size_t in_flight = pool.usable(last_resort).in_flight;
   if (total_slots == 0) return;
-  bool progress = true;
-  while (!table.queue_empty() && progress) {
-    progress = false;
-    // Least recently served first, one message each per round, so the queue spreads evenly.
-    for (std::size_t i = 0, n = pool.turn_size();
-         i < n && !table.queue_empty() && pool.turn_size() > 0; ++i) {
-      const std::string identity = pool.next_in_turn();
-      WorkerState& w = pool.at(identity);
-      if (skipped(w)) continue;
-      const std::size_t limit = limit_of(w);
-      if (w.in_flight.size() >= limit) continue;
-      const std::size_t outstanding = table.queue_size() + in_flight;
-      const std::size_t fair_total =
-          (outstanding * static_cast<std::size_t>(w.slots) + total_slots - 1) / total_slots;
-      const std::size_t fair = fair_total > w.in_flight.size() ? fair_total - w.in_flight.size() : 1;
-      const std::size_t free = limit - w.in_flight.size();
-      // Slow evaluations: one job per free slot, but all of them in one message (the worker
-      // starts each on its own idle child), instead of one message per job.
-      const std::size_t per_message = quick_evaluations() ? static_cast<std::size_t>(auto_batch()) : free;
-      std::size_t count = std::min(per_message, fair);
-      count = std::max(count, static_cast<std::size_t>(policy_.batch_size));
-      count = std::min(count, free);
-      const std::vector<JobState*> jobs =
-          plan_message(pool, w, table, std::max<std::size_t>(count, 1), now);
-      if (jobs.empty() || !deliver(w, jobs)) continue;
-      in_flight += jobs.size();
-      progress = true;
+  // Served in ready order, one message each, back of the queue while room is left: each call
+  // costs what it hands out, not the number of workers.
+  std::vector<WorkerState*>& stalled = stalled_;  // got nothing now: ready again afterwards
+  stalled.clear();
+  while (!table.queue_empty()) {
+    WorkerState* w = pool.next_ready(last_resort);
+    if (w == nullptr) break;
+    if (w->disabled) continue;
+    const std::size_t limit = limit_of(*w);
+    // Full: ready again once one of its jobs is released (an answer, a deadline).
+    if (w->in_flight.size() >= limit) continue;
+    const std::size_t outstanding = table.queue_size() + in_flight;
+    const std::size_t fair_total =
+        (outstanding * static_cast<std::size_t>(w->slots) + total_slots - 1) / total_slots;
+    const std::size_t fair = fair_total > w->in_flight.size() ? fair_total - w->in_flight.size() : 1;
+    const std::size_t free = limit - w->in_flight.size();
+    // Quick evaluations: one auto batch (about 2 ms of work) per slot in one message, half
+    // the worker's room, so it holds a second message's worth while it works on the first.
+    // Slow ones: one job per free slot, all in one message (the worker starts each on its own
+    // idle child). Either way one message where one job a message would take many.
+    const std::size_t per_message =
+        quick_evaluations() ? static_cast<std::size_t>(auto_batch()) * static_cast<std::size_t>(w->slots)
+                            : free;
+    std::size_t count = std::min(per_message, fair);
+    count = std::max(count, static_cast<std::size_t>(policy_.batch_size));
+    count = std::min(count, free);
+    const std::vector<JobState*>& jobs =
+        plan_message(pool, *w, table, std::max<std::size_t>(count, 1), now);
+    if (jobs.empty()) {
+      stalled.push_back(w);
+      continue;
     }
+    if (!deliver(*w, jobs)) continue;  // w is gone
+    in_flight += jobs.size();
+    if (w->in_flight.size() < limit) pool.make_ready(*w);
   }
+  for (WorkerState* w : stalled) pool.make_ready(*w);
 }
 
-std::vector<JobState*> Dispatcher::plan_message(WorkerPool& pool, WorkerState& w, JobTable& table,
-                                                std::size_t count, Clock::time_point now) const {
-  std::vector<JobState*> jobs;
-  std::vector<JobState*> kept;  // jobs that crashed on w wait for another worker
+const std::vector<JobState*>& Dispatcher::plan_message(WorkerPool& pool, WorkerState& w,
+                                                       JobTable& table, std::size_t count,
+                                                       Clock::time_point now) {
+  std::vector<JobState*>& jobs = planned_;
+  std::vector<JobState*>& kept = kept_;  // jobs that crashed on w wait for another worker
+  jobs.clear();
+  kept.clear();
   // Exact size of the message so far: it must fit max_message_bytes with the scenario in it.
   std::size_t bytes = policy_.jobs_header_bytes + (w.knows_scenario ? 0 : policy_.scenario_bytes);
   const auto deadline_step = std::chrono::duration<double>(policy_.timeout_s);
@@ -114,7 +116,7 @@ std::vector<JobState*> Dispatcher::plan_message(WorkerPool& pool, WorkerState& w
     job->lease.deadline = now + std::chrono::duration_cast<Clock::duration>(
                                     deadline_step * static_cast<double>(ahead + 1) +
                                     std::chrono::duration<double>(policy_.deadline_slack_s));
-    WorkerPool::lease(w, *job);
+    pool.lease(w, *job);
     ++job->dispatches;
     jobs.push_back(job);
   }

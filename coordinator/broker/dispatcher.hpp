@@ -49,8 +49,10 @@ class Dispatcher {
   /// Sends one planned message: the jobs already leased to `w`. Returns false when the peer is
   /// gone (the caller then removed it, re-queueing what it held).
   using Deliver = std::function<bool(WorkerState& w, const std::vector<JobState*>& jobs)>;
-  /// Hands queued jobs out, least recently served worker first, one message each per round,
-  /// until the queue is empty or every worker is full.
+  /// Hands queued jobs out from the pool's ready queue (workers in the order they got room),
+  /// one message each, a worker served with room left going to the back, until the queue is
+  /// empty or no ready worker can take a job. Costs what it hands out, not the number of
+  /// workers. The Deliver's vector is valid only during the call.
   void dispatch(WorkerPool& pool, JobTable& table, Clock::time_point now, const Deliver& deliver);
 
   struct Expired {
@@ -67,13 +69,17 @@ class Dispatcher {
   Expiries expire(WorkerPool& pool, JobTable& table, Clock::time_point now) const;
 
  private:
-  /// Leases up to `count` queued jobs to `w` for one message that fits max_message_bytes.
-  std::vector<JobState*> plan_message(WorkerPool& pool, WorkerState& w, JobTable& table,
-                                      std::size_t count, Clock::time_point now) const;
+  /// Leases up to `count` queued jobs to `w` for one message that fits max_message_bytes
+  /// (planned_, reused from message to message).
+  const std::vector<JobState*>& plan_message(WorkerPool& pool, WorkerState& w, JobTable& table,
+                                             std::size_t count, Clock::time_point now);
   static bool someone_else_can_take(const WorkerPool& pool, const JobState& job,
                                     const std::string& identity);
 
   DispatchPolicy policy_;
+  // Kept between calls so dispatching allocates nothing once they have grown.
+  std::vector<JobState*> planned_, kept_;
+  std::vector<WorkerState*> stalled_;
   double eval_time_s_{-1};  ///< running mean of recent evaluation times; negative before any
 };
 

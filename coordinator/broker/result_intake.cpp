@@ -143,7 +143,7 @@ void ResultIntake::on_reject(WorkerState& w, const RejectMsg& msg) {
     } else if (msg.error == "bad_scenario") {
       if (!w.disabled)
         hooks_.log(w.name + " cannot use the scenario (" + msg.detail + "); no more jobs for it");
-      w.disabled = true;
+      pool_.disable(w);
       pool_.release(*job);
       jobs_.enqueue(*job, /*front=*/true);
     } else {  // bad_job: the evaluation threw; counts like a crash

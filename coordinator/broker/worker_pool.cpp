@@ -60,7 +60,11 @@ WorkerState& WorkerPool::join(const std::string& identity, const HelloMsg& hello
   w.member = std::move(member);
   log_->join(w.member);
   WorkerState& joined = workers_.emplace(identity, std::move(w)).first->second;
-  lru_.push_front(identity);
+  Usable& usable = usable_[joined.last_resort ? 1 : 0];
+  ++usable.workers;
+  usable.slots += static_cast<std::size_t>(joined.slots);
+  joined.ready = true;  // a new worker is served first
+  ready_[joined.last_resort ? 1 : 0].push_front(&joined);
   return joined;
 }
 
@@ -77,30 +81,60 @@ std::vector<std::uint64_t> WorkerPool::leave(const std::string& identity, const 
   if (departed_.size() > 256) departed_.pop_front();
   std::vector<std::uint64_t> held(it->second.in_flight.begin(), it->second.in_flight.end());
   std::sort(held.rbegin(), held.rend());
+  disable(it->second);  // out of the ready queue and the sums
   workers_.erase(it);
-  lru_.erase(std::remove(lru_.begin(), lru_.end(), identity), lru_.end());
   return held;
 }
 
-std::string WorkerPool::next_in_turn() {
-  std::string identity = lru_.front();
-  lru_.pop_front();
-  lru_.push_back(identity);
-  return identity;
+WorkerState* WorkerPool::next_ready(bool last_resort) {
+  std::deque<WorkerState*>& queue = ready_[last_resort ? 1 : 0];
+  if (queue.empty()) return nullptr;
+  WorkerState* w = queue.front();
+  queue.pop_front();
+  w->ready = false;
+  return w;
+}
+
+void WorkerPool::make_ready(WorkerState& w) {
+  if (w.ready || w.disabled) return;
+  w.ready = true;
+  ready_[w.last_resort ? 1 : 0].push_back(&w);
+}
+
+void WorkerPool::unready(WorkerState& w) {
+  if (!w.ready) return;
+  std::deque<WorkerState*>& queue = ready_[w.last_resort ? 1 : 0];
+  queue.erase(std::find(queue.begin(), queue.end(), &w));  // rare: a leave or a disable
+  w.ready = false;
 }
 
 void WorkerPool::lease(WorkerState& w, JobState& job) {
   job.lease.holder = w.identity;
   job.lease.holder_incarnation = w.incarnation;
   job.lease.assignees.insert(w.identity);
-  w.in_flight.insert(job.id);
+  if (w.in_flight.insert(job.id).second && !w.disabled) ++usable_[w.last_resort ? 1 : 0].in_flight;
 }
 
 void WorkerPool::release(JobState& job) {
   if (job.lease.holder.empty()) return;
-  if (WorkerState* w = find(job.lease.holder)) w->in_flight.erase(job.id);
+  if (WorkerState* w = find(job.lease.holder)) {
+    if (w->in_flight.erase(job.id) > 0 && !w->disabled) {
+      --usable_[w->last_resort ? 1 : 0].in_flight;
+      make_ready(*w);
+    }
+  }
   job.lease.holder.clear();
   job.lease.holder_incarnation = 0;
+}
+
+void WorkerPool::disable(WorkerState& w) {
+  if (w.disabled) return;
+  unready(w);
+  Usable& usable = usable_[w.last_resort ? 1 : 0];
+  --usable.workers;
+  usable.slots -= static_cast<std::size_t>(w.slots);
+  usable.in_flight -= w.in_flight.size();
+  w.disabled = true;
 }
 
 std::vector<MemberRecord> WorkerPool::connected() const {

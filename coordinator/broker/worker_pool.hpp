@@ -1,7 +1,7 @@
 #pragma once
 // The workers connected now (one per hello on a connection), their capacity and what each holds,
-// the order they are served in, and the record of who joined and left (workers.jsonl, the status
-// document's departed list). No socket: the router delivers, the pool remembers.
+// the ready queue they are served from, and the record of who joined and left (workers.jsonl, the
+// status document's departed list). No socket: the router delivers, the pool remembers.
 
 #include <chrono>
 #include <cstdint>
@@ -30,7 +30,8 @@ struct WorkerState {
   bool last_resort{false};  ///< dropped for missed deadlines before: jobs only if no one else
   Clock::time_point last_heard, last_sent;
   bool knows_scenario{false};
-  bool disabled{false};
+  bool disabled{false};     ///< set by WorkerPool::disable(): no more jobs, for good
+  bool ready{false};        ///< in the pool's ready queue
   std::unordered_set<std::uint64_t> in_flight;
   MemberRecord member;  ///< what status.json and workers.jsonl show of it
 };
@@ -68,14 +69,27 @@ class WorkerPool {
   std::vector<std::uint64_t> leave(const std::string& identity, const char* reason,
                                    const std::string& detail);
 
-  /// The worker to serve next (least recently served), moved to the back of the turn.
-  std::string next_in_turn();
-  std::size_t turn_size() const { return lru_.size(); }
+  /// What the usable (not disabled) workers of one kind, regular or last resort, add up to.
+  struct Usable {
+    std::size_t workers{0};
+    std::size_t slots{0};
+    std::size_t in_flight{0};  ///< jobs they hold
+  };
+  const Usable& usable(bool last_resort) const { return usable_[last_resort ? 1 : 0]; }
+
+  /// The load-balancing broker's ready queue (ZeroMQ Guide, ch. 3), one per kind: workers that
+  /// may have room, in the order they got it (a join, a released job, or served with room
+  /// left). The front one, taken out of the queue; nullptr when the queue is empty.
+  WorkerState* next_ready(bool last_resort);
+  /// Puts `w` at the back of its ready queue, unless it is there already or disabled.
+  void make_ready(WorkerState& w);
 
   /// Gives `job` to `w` (its capacity holds it until release()).
-  static void lease(WorkerState& w, JobState& job);
-  /// Frees the capacity a job occupies on its current worker.
+  void lease(WorkerState& w, JobState& job);
+  /// Frees the capacity a job occupies on its current worker, which becomes ready.
   void release(JobState& job);
+  /// No more jobs for `w` (it cannot use the scenario): out of the ready queue and the sums.
+  void disable(WorkerState& w);
 
   /// Workers dropped for missed deadlines, by host:pid: jobs only when no one else can take them.
   void mark_dropped(const std::string& name) { dropped_names_.insert(name); }
@@ -93,8 +107,11 @@ class WorkerPool {
 
  private:
   std::unique_ptr<WorkersLog> log_;
+  void unready(WorkerState& w);
+
   std::map<std::string, WorkerState> workers_;
-  std::deque<std::string> lru_;
+  std::deque<WorkerState*> ready_[2];  ///< regular, last resort (map nodes do not move)
+  Usable usable_[2];
   std::deque<MemberRecord> departed_;  ///< the last 256 workers that left, oldest first
   std::set<std::string> dropped_names_;
   std::uint64_t incarnations_{0};

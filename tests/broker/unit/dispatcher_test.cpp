@@ -211,11 +211,100 @@ TEST_F(DispatcherTest, APassedDeadlineRequeuesTheJobThenScoresItLost) {
 TEST_F(DispatcherTest, ADisabledOrLastResortWorkerIsSkipped) {
   join("a", 1);
   WorkerState& b = join("b", 1);
-  b.disabled = true;
+  pool.disable(b);
   add_jobs(2);
   Dispatcher d(policy);
   EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {1}}}));
   EXPECT_EQ(d.total_capacity(pool), 1u);  // a disabled worker adds none
+  pool.release(jobs.at(1));  // a's room again; b stays out, even after a job of it is released
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {2}}}));
+}
+
+TEST_F(DispatcherTest, ALastResortWorkerGetsJobsOnlyOnceNoRegularWorkerIsLeft) {
+  pool.mark_dropped("c:1");  // c let its deadlines pass before
+  join("a", 1);
+  join("c", 1);  // joined last, but a last resort: not served while a is there
+  add_jobs(3);
+  Dispatcher d(policy);
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {1}}}));
+  EXPECT_EQ(d.total_capacity(pool), 2u);  // it still counts as capacity
+  for (std::uint64_t id : pool.leave("a", "dead", "")) {
+    jobs.at(id).lease.holder.clear();
+    jobs.enqueue(jobs.at(id), /*front=*/true);
+  }
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"c", {1}}}));
+}
+
+TEST_F(DispatcherTest, AWorkerIsServedAgainInTheOrderItsRoomCameBack) {
+  join("a", 1);
+  join("b", 1);
+  join("c", 1);  // served first: c, b, a
+  add_jobs(5);
+  Dispatcher d(policy);
+  ASSERT_EQ(dispatch(d, kT0), (std::vector<Message>{{"c", {1}}, {"b", {2}}, {"a", {3}}}));
+  // Everyone is full: nobody is left in the ready queue, so a dispatch visits no worker.
+  EXPECT_EQ(pool.next_ready(false), nullptr);
+  pool.release(jobs.at(3));  // a answered first, then c
+  pool.release(jobs.at(1));
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {4}}, {"c", {5}}}));
+}
+
+TEST_F(DispatcherTest, AWorkerServedWithRoomLeftGoesToTheBackOfTheQueue) {
+  join("a", 3);
+  join("b", 1);  // served first
+  add_jobs(20);
+  Dispatcher d(policy);
+  d.observe_evaluation(0.001);  // quick: auto batch 2; messages of 2 x slots, rooms b 4, a 12
+  // 4 slots, 20 outstanding: fair shares b 5, a 15, less what each holds. Each is served one
+  // message at a time and goes to the back while it has room; full, it leaves the queue.
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"b", {1, 2}},
+                                                    {"a", {3, 4, 5, 6, 7, 8}},
+                                                    {"b", {9, 10}},
+                                                    {"a", {11, 12, 13, 14, 15, 16}}}));
+  EXPECT_EQ(jobs.queue_size(), 4u);
+  pool.release(jobs.at(1));  // b has room for one again
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"b", {17}}}));
+}
+
+TEST_F(DispatcherTest, QuickEvaluationsGoOneAutoBatchPerSlotInOneMessage) {
+  join("a", 3);
+  add_jobs(30);
+  Dispatcher d(policy);
+  d.observe_evaluation(0.00049);  // auto batch 4: 12 jobs a message, room 3 x 4 x 2 = 24
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}},
+                                                    {"a", {13, 14, 15, 16, 17, 18, 19, 20, 21,
+                                                           22, 23, 24}}}));
+}
+
+TEST_F(DispatcherTest, AWorkerThatCanTakeNoQueuedJobStaysReadyForLaterOnes) {
+  join("a", 1);
+  join("b", 2);  // served first
+  add_jobs(1);
+  jobs.at(1).lease.excluded.insert("b");
+  Dispatcher d(policy);
+  ASSERT_EQ(dispatch(d, kT0), (std::vector<Message>{{"a", {1}}}));
+  add_jobs(1);  // a is full: only b can take it, and b is still in the ready queue
+  EXPECT_EQ(dispatch(d, kT0), (std::vector<Message>{{"b", {2}}}));
+}
+
+TEST_F(DispatcherTest, TheCapacitySumsFollowJoinsLeasesReleasesAndLeaves) {
+  join("a", 2);
+  join("b", 3);
+  add_jobs(4);
+  Dispatcher d(policy);
+  dispatch(d, kT0);
+  EXPECT_EQ(pool.usable(false).workers, 2u);
+  EXPECT_EQ(pool.usable(false).slots, 5u);
+  EXPECT_EQ(pool.usable(false).in_flight, 4u);
+  EXPECT_EQ(d.total_capacity(pool), 5u);
+  pool.release(jobs.at(1));
+  EXPECT_EQ(pool.usable(false).in_flight, 3u);
+  const std::size_t held_by_b = pool.at("b").in_flight.size();
+  pool.leave("b", "dead", "");
+  EXPECT_EQ(pool.usable(false).workers, 1u);
+  EXPECT_EQ(pool.usable(false).slots, 2u);
+  EXPECT_EQ(pool.usable(false).in_flight, 3u - held_by_b);
+  EXPECT_EQ(d.total_capacity(pool), 2u);
 }
 
 }  // namespace
