@@ -2,6 +2,7 @@
 // runs the optimiser and serves its jobs to whichever workers connect.
 
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -86,6 +87,14 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
   cmd->add_option("--checkpoint-s", options.checkpoint_s, "Seconds between checkpoints (0: none)")
       ->check(CLI::Range(0.0, 1e9))
       ->capture_default_str();
+  std::map<std::string, JournalSync> sync_names;
+  for (const auto& n : kJournalSyncNames) sync_names.emplace(n.name, n.policy);
+  cmd->add_option("--sync", options.journal_sync,
+                  "When the journal is made durable (fdatasync): generation (at every "
+                  "generation's end), checkpoint (before each checkpoint), none (when the run "
+                  "ends); what a power cut may cost: docs/journal.md")
+      ->transform(CLI::CheckedTransformer(sync_names, CLI::ignore_case))
+      ->default_str("generation");
   cmd->add_option("--cache-designs", options.cache_designs,
                   "Designs the result cache holds at most")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40))

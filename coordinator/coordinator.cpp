@@ -69,6 +69,7 @@ class Coordinator::Impl {
       return;
     }
     ledger_.start_session();
+    ledger_.journal().set_policy(options_.journal_sync);
     pool_.open_log(ledger_.paths().dir + "/workers.jsonl");
     // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
     if (opened.repaired) ledger_.write_checkpoint(*optimizer_, jobs_, cache_);
@@ -102,6 +103,7 @@ class Coordinator::Impl {
       // on the next generation while the journal is being synced (the history line for a
       // generation is still written only after its journal lines are durable).
       if (!optimizer_->done()) dispatcher_.dispatch(pool_, jobs_, Clock::now(), deliver);
+      send_planned();  // the turn's one journal write, then the jobs it names
       write_new_generations();
       if (optimizer_->done()) break;
       router_.poll(
@@ -200,23 +202,32 @@ class Coordinator::Impl {
 
   // ---- messaging ------------------------------------------------------------------------
 
-  /// One planned jobs message: journaled (on disk before the worker can answer), then sent.
+  /// One planned jobs message: journaled, encoded and kept for send_planned(), which writes the
+  /// turn's journal lines before it sends any of them.
   bool deliver_jobs(WorkerState& w, const std::vector<JobState*>& jobs) {
-    std::vector<Journal::Dispatch> journaled;
-    std::vector<PreparedJob> message;
+    journaled_.clear();
+    message_.clear();
     for (JobState* job : jobs) {
-      journaled.push_back(Journal::Dispatch{job->id, job->genes_json, job->dispatches, !job->journaled});
+      journaled_.push_back(Journal::Dispatch{job->id, job->genes_json, job->dispatches, !job->journaled});
       job->journaled = true;
-      message.push_back(PreparedJob{job->id, job->genes_json});
+      message_.push_back(PreparedJob{job->id, job->genes_json});
     }
     const std::string& run_id = ledger_.run_id();
-    ledger_.journal().append(Journal::dispatch_line(run_id, w.name, journaled));
-    const std::string payload =
-        encode_jobs(run_id, w.protocol == 1 ? hash_v1_ : ledger_.scenario_hash(),
-                    w.knows_scenario ? nullptr : &scenario_.source, message, w.protocol);
-    if (!send_payload(w.identity, payload)) return false;  // w is gone
-    w.knows_scenario = true;
+    ledger_.journal().append(Journal::dispatch_line(run_id, w.name, journaled_));
+    planned_.push_back(PlannedSend{
+        w.identity, encode_jobs(run_id, w.protocol == 1 ? hash_v1_ : ledger_.scenario_hash(),
+                                w.knows_scenario ? nullptr : &scenario_.source, message_, w.protocol)});
+    w.knows_scenario = true;  // a failed send removes the worker, and with it this flag
     return true;
+  }
+
+  /// Group commit: one write() of every line journaled since the last turn (results told,
+  /// dispatches planned), so a job is in the kernel before its worker can answer it; then the
+  /// planned messages go out. A send that fails removes its worker and re-queues its jobs.
+  void send_planned() {
+    ledger_.journal().flush();
+    for (PlannedSend& p : planned_) send_payload(p.identity, p.payload);
+    planned_.clear();
   }
 
   /// False (and the worker removed) when the peer is gone.
@@ -434,6 +445,12 @@ class Coordinator::Impl {
   std::string endpoint_;
 
   RunView view_;
+  struct PlannedSend {
+    std::string identity, payload;
+  };
+  std::vector<PlannedSend> planned_;  ///< this turn's jobs messages, sent after the journal write
+  std::vector<Journal::Dispatch> journaled_;  ///< deliver_jobs()'s, kept to reuse their memory
+  std::vector<PreparedJob> message_;
   std::string peer_address_, peer_key_id_;  ///< of the message being handled
   Clock::time_point last_deadline_check_{};
   bool already_finished_{false};

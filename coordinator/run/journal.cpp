@@ -22,9 +22,29 @@ constexpr std::string_view kCrcField = R"(,"crc":")";
 constexpr std::size_t kSealLength = kCrcField.size() + 8 + 2;  // ,"crc":"xxxxxxxx"}
 
 /// A line's checksum: CRC-32C over the run id, then the body (format 3), so a line copied from
-/// another run's journal fails it.
+/// another run's journal fails it. The run id's part is the same for every line of a run.
 std::string line_crc(std::string_view run_id, std::string_view body) {
-  return crc32c_hex(crc32c(body, crc32c(run_id)));
+  thread_local std::string last_run_id;
+  thread_local std::uint32_t run_id_crc = crc32c(std::string_view());
+  if (run_id != last_run_id) {
+    last_run_id = run_id;
+    run_id_crc = crc32c(run_id);
+  }
+  return crc32c_hex(crc32c(body, run_id_crc));
+}
+
+/// The `t` of a line written now: unix seconds with three decimals, "%.3f" of the clock's
+/// seconds. Made once per millisecond: a loop turn writes many lines within one.
+const std::string& line_time_text() {
+  thread_local long long last_ms = -1;
+  thread_local std::string text;
+  const double now = unix_seconds_now();
+  const long long ms = std::llround(now * 1000.0);  // the millisecond "%.3f" rounds to
+  if (ms != last_ms) {
+    last_ms = ms;
+    text = unix_seconds_text(now);
+  }
+  return text;
 }
 
 /// The body of a line sealed for `run_id` (without the checksum field and closing brace), or an
@@ -338,27 +358,45 @@ Journal::Journal(const std::string& path, std::uint64_t valid_bytes)
 
 Journal::~Journal() {
   if (fd_ >= 0) {
+    try {
+      flush();
+    } catch (const std::exception& e) {  // a destructor must not throw: say what was lost
+      std::cerr << "gripfarm: " << e.what() << "\n";
+    }
     ::fdatasync(fd_);
     ::close(fd_);
   }
 }
 
-void Journal::append(const std::string& lines) {
-  const char* p = lines.data();
-  std::size_t left = lines.size();
+void Journal::append(std::string_view lines) { pending_ += lines; }
+
+void Journal::flush() {
+  const char* p = pending_.data();
+  std::size_t left = pending_.size();
   while (left > 0) {
     const ssize_t n = ::write(fd_, p, left);
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw std::system_error(errno, std::generic_category(), path_ + ": journal write failed");
+      const int err = errno;
+      pending_.erase(0, pending_.size() - left);  // what was written is not written twice
+      throw std::system_error(err, std::generic_category(), path_ + ": journal write failed");
     }
     p += n;
     left -= static_cast<std::size_t>(n);
     size_ += static_cast<std::uint64_t>(n);
   }
+  pending_.clear();  // keeps its capacity: the next turn's lines need no allocation
 }
 
-void Journal::sync() { ::fdatasync(fd_); }
+void Journal::sync() {
+  flush();
+  ::fdatasync(fd_);
+}
+
+void Journal::sync_at(SyncPoint point) {
+  flush();
+  if (syncs_at(policy_, point)) ::fdatasync(fd_);
+}
 
 std::string Journal::seal(const std::string& run_id, std::string body) {
   const std::string crc = line_crc(run_id, body);
@@ -394,7 +432,7 @@ std::string Journal::dispatch_line(const std::string& run_id, const std::string&
   std::string line = R"({"type":"dispatch","worker":)";
   line += nlohmann::json(worker).dump();
   line += R"(,"t":)";
-  line += unix_seconds_text(unix_seconds_now());
+  line += line_time_text();
   // Written by hand: this runs for every evaluation. "jobs": [id, genes(, attempt)] for a job's
   // first dispatch, "again": [id, attempt] for a later one.
   for (const bool with_genes : {true, false}) {
@@ -424,7 +462,7 @@ std::string Journal::result_line(const std::string& run_id, const std::string& w
   std::string line = R"({"type":"result","worker":)";
   line += nlohmann::json(worker).dump();
   line += R"(,"t":)";
-  line += unix_seconds_text(unix_seconds_now());
+  line += line_time_text();
   line += R"(,"results":[)";
   bool first = true;
   for (const Result& r : results) {

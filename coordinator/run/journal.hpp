@@ -3,10 +3,13 @@
 // append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`) over the run id and
 // the line, so a line copied from another run's journal is refused like a damaged one. A dispatch line lists
 // the jobs one message sent (a job's genes appear once, in its first dispatch); a result line
-// lists the results one message brought, by job id. Each group of lines reaches the kernel
-// before the coordinator acts on it, so a SIGKILL loses nothing; sync() makes it durable (once
-// per generation). Reading tolerates a torn last line and cuts it off before appending resumes;
-// any other damaged line is refused (JournalError) unless the reader is told to repair.
+// lists the results one message brought, by job id. Lines are appended to a buffer that the
+// coordinator's loop writes with one write() per turn (flush()), before it sends the jobs the
+// lines name and before anything outside the process depends on them, so a SIGKILL loses only
+// what the coordinator had not acted on yet; sync_at() makes them durable as the durability
+// policy says (journal_sync.hpp). Reading tolerates a torn last line and cuts it off before
+// appending resumes; any other damaged line is refused (JournalError) unless the reader is
+// told to repair.
 
 #include <cstdint>
 #include <functional>
@@ -18,6 +21,7 @@
 
 #include "common/eval_result.hpp"
 #include "coordinator/run/gene_key.hpp"
+#include "coordinator/run/journal_sync.hpp"
 #include "coordinator/run/result_cache.hpp"
 
 namespace gripfarm {
@@ -108,12 +112,19 @@ class Journal {
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
 
-  /// Appends complete lines (each ending in '\n') with one write.
-  void append(const std::string& lines);
-  /// fdatasync: everything appended so far survives a power cut.
+  /// Appends complete lines (each ending in '\n') to the buffer the next flush() writes.
+  void append(std::string_view lines);
+  /// Writes the buffer with one write() (group commit): from here a SIGKILL loses none of it.
+  /// Throws std::system_error.
+  void flush();
+  /// flush(), then fdatasync: everything appended so far survives a power cut.
   void sync();
-  /// Bytes in the file (what a checkpoint covers).
-  std::uint64_t size() const { return size_; }
+  /// flush(), then sync() if the durability policy syncs at `point`.
+  void sync_at(SyncPoint point);
+  void set_policy(JournalSync policy) { policy_ = policy; }
+  JournalSync policy() const { return policy_; }
+  /// Bytes appended, buffered ones included (a checkpoint takes it after sync()).
+  std::uint64_t size() const { return size_ + pending_.size(); }
 
   static std::string start_line(const std::string& run_id, const std::string& scenario_hash,
                                 const std::string& scenario_crc, std::uint64_t seed, bool resumed);
@@ -154,7 +165,9 @@ class Journal {
  private:
   int fd_{-1};
   std::string path_;
-  std::uint64_t size_{0};
+  std::uint64_t size_{0};  ///< bytes written to the file
+  std::string pending_;    ///< appended, not written yet
+  JournalSync policy_{JournalSync::kGeneration};
 };
 
 }  // namespace gripfarm

@@ -196,7 +196,8 @@ void RunLedger::maybe_checkpoint(const Optimizer& optimizer, const JobTable& job
 
 void RunLedger::write_checkpoint(const Optimizer& optimizer, const JobTable& jobs,
                                  const ResultCache& cache) {
-  journal_->sync();  // the checkpoint never covers journal bytes a power cut could lose
+  // The checkpoint never covers journal bytes a power cut could lose (unless --sync none).
+  journal_->sync_at(SyncPoint::kCheckpoint);
   CheckpointState state;
   state.run_id = run_id_;
   state.scenario_hash = hash_;
@@ -232,7 +233,7 @@ void RunLedger::write_new_generations(const Optimizer& optimizer, double elapsed
                                       const std::function<void(std::size_t)>& on_generation) {
   const auto& history = optimizer.history();
   if (history.size() <= generations_written_) return;
-  journal_->sync();  // durable at least once per generation
+  journal_->sync_at(SyncPoint::kGenerationEnd);  // durable once per generation (--sync)
   for (; generations_written_ < history.size(); ++generations_written_) {
     const GenerationRecord& r = history[generations_written_];
     history_->write(r, figures_.timeouts, figures_.crashes, elapsed_s, figures_.simulated);
