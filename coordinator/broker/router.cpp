@@ -49,16 +49,17 @@ std::string Router::bind(const std::string& endpoint) {
 }
 
 void Router::poll(std::chrono::milliseconds timeout) {
-  std::vector<zmq::pollitem_t> items{{static_cast<void*>(socket_), 0, ZMQ_POLLIN, 0}};
+  zmq::pollitem_t items[1]{{static_cast<void*>(socket_), 0, ZMQ_POLLIN, 0}};
   try {
-    zmq::poll(items, timeout);
+    zmq::poll(items, 1, timeout);
   } catch (const zmq::error_t& e) {
     if (e.num() != EINTR) throw;
   }
 }
 
 std::optional<Incoming> Router::receive() {
-  std::vector<zmq::message_t> frames;
+  std::vector<zmq::message_t>& frames = frames_;  // kept: no allocation per message
+  frames.clear();
   try {
     zmq::message_t first;
     if (!socket_.recv(first, zmq::recv_flags::dontwait)) return std::nullopt;

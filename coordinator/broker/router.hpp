@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <zmq.hpp>
 
@@ -67,6 +68,7 @@ class Router {
   zmq::context_t context_{1};
   zmq::socket_t socket_{context_, zmq::socket_type::router};
   std::unique_ptr<ZapAuthenticator> zap_;
+  std::vector<zmq::message_t> frames_;  ///< receive()'s, reused
 };
 
 }  // namespace gripfarm
