@@ -21,3 +21,6 @@ endforeach()
 if(TARGET report_bench)
   target_link_libraries(report_bench PRIVATE gripfarm_report)  # the run report (docs/report.md)
 endif()
+if(TARGET coordinator_ceiling_bench)
+  target_link_libraries(coordinator_ceiling_bench PRIVATE gripfarm_coordinator)  # cppzmq: fake workers
+endif()
