@@ -110,8 +110,9 @@ TEST_F(FarmPowerCut, AJournalCutBeforeTheCheckpointIsRefusedAndRepairedToTheUnin
   const std::string run = cut_copy("before", offset - 1);  // one byte short of the bound
   FarmProcess refused({"run", "--resume", run, "--workers", "2"});
   EXPECT_EQ(refused.wait_exit(60s), std::optional<int>(2)) << refused.all_output();
-  EXPECT_EQ(refused.count_lines("shorter than the " + std::to_string(offset) +
-                                " bytes the checkpoint covers"),
+  EXPECT_EQ(refused.count_lines("checkpoint.bin: covers " + std::to_string(offset) +
+                                " journal bytes but .*journal.jsonl has " +
+                                std::to_string(offset - 1)),
             1u)
       << refused.all_output();
   FarmProcess repaired({"run", "--resume", run, "--workers", "2", "--repair"});
