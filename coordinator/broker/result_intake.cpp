@@ -183,11 +183,28 @@ bool ResultIntake::verification_takes(WorkerState& w, JobState& job, const EvalR
     pool_.release(job);
     job.lease.excluded.insert(w.identity);
     jobs_.enqueue(job, /*front=*/true);
+    log_if_no_verifier(job);
     return true;
   }
   for (const std::size_t i : d.liars) liars.push_back({held[i], job.id, held[d.accepted].result.fitness});
   accept_held(job, d.accepted);
+  told_no_verifier_ = false;
   return true;
+}
+
+void ResultIntake::log_if_no_verifier(const JobState& job) {
+  if (told_no_verifier_) return;
+  for (const auto& [id, other] : pool_.all()) {
+    if (!other.disabled && !job.lease.excluded.contains(id) && !answered_by(job, other)) return;
+  }
+  // Without this line a run whose workers share one key waits silently for ever.
+  std::string answered;
+  for (const auto& h : job.lease.held) answered += (answered.empty() ? "" : ", ") + h.name;
+  hooks_.log("--verify-share: job " + std::to_string(job.id) + " waits for a worker other than " +
+             answered + ", and every connected worker is one of them (same connection, host:pid " +
+             "or CURVE key: workers sharing a key count as one); connect a worker with its own " +
+             "key (docs/security.md). Logged once until a design is verified");
+  told_no_verifier_ = true;
 }
 
 void ResultIntake::accept_held(JobState& job, std::size_t index) {

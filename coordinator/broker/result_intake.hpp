@@ -63,6 +63,9 @@ class ResultIntake {
   bool verification_takes(WorkerState& w, JobState& job, const EvalResult& r,
                           std::vector<Liar>& liars);
   void accept_held(JobState& job, std::size_t index);
+  /// Logs (once, until a design is verified again) that no connected worker may re-evaluate
+  /// `job`: all of them answered it or share a connection, host:pid or key with one that did.
+  void log_if_no_verifier(const JobState& job);
   /// Bans the workers caught lying; true when `sender` is one of them.
   bool drop_liars(const std::vector<Liar>& liars, const std::string& sender);
   /// A final result: the worker's capacity freed, the result told.
@@ -78,6 +81,7 @@ class ResultIntake {
   const Bans& bans_;
   IntakeHooks hooks_;
   std::uint64_t message_serial_{0};
+  bool told_no_verifier_{false};
 };
 
 }  // namespace gripfarm
