@@ -10,7 +10,10 @@
 # i.e. ../../build/cli/gripfarm in a source tree or ../../../bin/gripfarm when installed, else
 # gripfarm on PATH), GRIPFARM_BIND (default tcp://127.0.0.1:* on one node, tcp://*:* on several:
 # the kernel picks a free port, so jobs sharing a node never clash), GRIPFARM_COORDINATOR_ARGS and
-# GRIPFARM_WORKER_ARGS (extra options, e.g. the key files of deploy/README.md; split on spaces).
+# GRIPFARM_WORKER_ARGS (extra options; split on spaces), GRIPFARM_KEYS (a directory on the shared
+# filesystem, mode 0700: the coordinator's and each node's CURVE keys, coordinator.key and
+# NODENAME.key, made there with `gripfarm keygen` when missing; each node's worker uses its own,
+# the coordinator admits the allocation's nodes' keys).
 # Re-submitting with the same RUN_DIR resumes the run; a finished one is left as it is ("already
 # finished", exit 0). deploy/README.md walks through it; tests/deploy/slurm_test.sh runs it.
 #SBATCH --job-name=gripfarm
@@ -66,8 +69,13 @@ if [[ -z $GRIPFARM || ! -x $GRIPFARM ]]; then
   exit 2
 fi
 
-HEAD=$(scontrol show hostnames "$SLURM_JOB_NODELIST" | head -n 1)
+mapfile -t NODE_NAMES < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
+HEAD=${NODE_NAMES[0]}
 NODES=${SLURM_JOB_NUM_NODES:-1}
+# Workers on other nodes reach the coordinator where slurmctld reaches its node (NodeAddr, which
+# is the node name unless slurm.conf sets another).
+HEAD_ADDR=$(scontrol show node "$HEAD" 2>/dev/null | sed -n 's/.*NodeAddr=\([^ ]*\).*/\1/p' | head -n 1)
+HEAD_ADDR=${HEAD_ADDR:-$HEAD}
 if ((NODES == 1)); then BIND=${GRIPFARM_BIND:-tcp://127.0.0.1:*}; else BIND=${GRIPFARM_BIND:-tcp://*:*}; fi
 RESUME=()
 if [[ -s $RUN_DIR/journal.jsonl ]]; then RESUME=(--resume); fi
@@ -81,9 +89,34 @@ trap cleanup EXIT
 # stops resumable (checkpoint) and the workers say bye. The script only waits for them.
 trap 'if [[ -n $COORDINATOR ]]; then kill -TERM "$COORDINATOR" 2>/dev/null || true; fi' TERM INT
 
+# A key per node: a worker's identity includes its key, and --verify-share waits for an answer
+# from a worker with another one, so nodes sharing one key count as one worker.
+KEY_COORDINATOR_ARGS=()
+if [[ -n ${GRIPFARM_KEYS:-} ]]; then
+  [[ -d $GRIPFARM_KEYS ]] || mkdir -m 0700 "$GRIPFARM_KEYS"
+  GRIPFARM_KEYS=$(cd "$GRIPFARM_KEYS" && pwd)
+  for name in coordinator "${NODE_NAMES[@]}"; do
+    if [[ ! -e $GRIPFARM_KEYS/$name.key ]]; then
+      # Two jobs making the same key at once: keygen refuses to overwrite, one of them wins.
+      "$GRIPFARM" keygen "$name" --out "$GRIPFARM_KEYS" >/dev/null 2>"$WORK/keygen.err" ||
+        [[ -e $GRIPFARM_KEYS/$name.pub ]] || { cat "$WORK/keygen.err" >&2; exit 2; }
+      echo "gripfarm.sbatch: made the key $GRIPFARM_KEYS/$name.key"
+    fi
+  done
+  for name in "${NODE_NAMES[@]}"; do
+    [[ -s $GRIPFARM_KEYS/$name.pub ]] || { echo "gripfarm.sbatch: $GRIPFARM_KEYS/$name.pub missing" >&2; exit 2; }
+    cat "$GRIPFARM_KEYS/$name.pub"
+  done >"$WORK/workers.allow"
+  KEY_COORDINATOR_ARGS=(--key "$GRIPFARM_KEYS/coordinator.key" --allow "$WORK/workers.allow")
+elif ((NODES > 1)) && [[ " ${GRIPFARM_WORKER_ARGS:-} " == *" --key "* ]]; then
+  echo "gripfarm.sbatch: GRIPFARM_WORKER_ARGS gives every node the same --key: they count as one" \
+    "worker for --verify-share; GRIPFARM_KEYS=DIR gives each node its own (deploy/README.md)" >&2
+fi
+
 # shellcheck disable=SC2086  # the extra options are split on purpose
 "$GRIPFARM" coordinator --scenario "$SCENARIO" --run-dir "$RUN_DIR" "${RESUME[@]}" --bind "$BIND" \
-  --endpoint-file "$WORK/endpoint" "${COORDINATOR_ARGS[@]}" ${GRIPFARM_COORDINATOR_ARGS:-} &
+  --endpoint-file "$WORK/endpoint" "${KEY_COORDINATOR_ARGS[@]}" "${COORDINATOR_ARGS[@]}" \
+  ${GRIPFARM_COORDINATOR_ARGS:-} &
 COORDINATOR=$!
 
 # Returns the coordinator's exit status once it ended (a wait interrupted by a signal is resumed).
@@ -109,8 +142,8 @@ while [[ ! -s $WORK/endpoint ]]; do
   sleep 0.1
 done
 ENDPOINT=$(<"$WORK/endpoint")
-ENDPOINT=${ENDPOINT/\/\/0.0.0.0:/\/\/$HEAD:}
-ENDPOINT=${ENDPOINT/\/\/\[::\]:/\/\/$HEAD:}
+ENDPOINT=${ENDPOINT/\/\/0.0.0.0:/\/\/$HEAD_ADDR:}
+ENDPOINT=${ENDPOINT/\/\/\[::\]:/\/\/$HEAD_ADDR:}
 
 # One worker per node with every CPU the job has there (--whole); they retry until the
 # coordinator answers and reconnect if it restarts. A gripfarm whose worker can exit when told
@@ -119,11 +152,13 @@ WORKER_EXIT=()
 if "$GRIPFARM" worker --help 2>/dev/null | grep -q -- --exit-when-finished; then
   WORKER_EXIT=(--exit-when-finished)
 fi
+# Each task picks its node's key ($3: the key directory, empty without GRIPFARM_KEYS).
 # shellcheck disable=SC2016,SC2086
 srun --overlap --whole --nodes="$NODES" --ntasks-per-node=1 --kill-on-bad-exit=0 \
   --job-name=gripfarm-workers \
-  bash -c 'exec "$0" worker --connect "$1" --slots "${2:-$SLURM_CPUS_ON_NODE}" "${@:3}"' \
-  "$GRIPFARM" "$ENDPOINT" "$SLOTS" "${WORKER_EXIT[@]}" ${GRIPFARM_WORKER_ARGS:-} &
+  bash -c 'keys=(); if [[ -n $3 ]]; then keys=(--key "$3/$SLURMD_NODENAME.key" --server-key "$3/coordinator.pub"); fi
+    exec "$0" worker --connect "$1" --slots "${2:-$SLURM_CPUS_ON_NODE}" "${keys[@]}" "${@:4}"' \
+  "$GRIPFARM" "$ENDPOINT" "$SLOTS" "${GRIPFARM_KEYS:-}" "${WORKER_EXIT[@]}" ${GRIPFARM_WORKER_ARGS:-} &
 WORKERS=$!
 
 STATUS=0
