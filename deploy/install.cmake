@@ -5,9 +5,12 @@
 #   P/share/gripfarm/scenarios/*.json
 #   P/share/gripfarm/slurm/gripfarm.sbatch           (finds ../../../bin/gripfarm)
 #   P/share/gripfarm/systemd/{worker,coordinator}.env (templates for /etc/gripfarm)
+#   P/share/gripfarm/systemd/lab-network.conf        (the drop-in for public-address labs)
+#   P/share/gripfarm/nftables/gripfarm-coordinator.nft (the coordinator port's firewall rules)
 #   P/lib/systemd/system/gripfarm-{worker,coordinator}@.service
 #   P/share/doc/gripfarm/{README.md,docs/*.md,deploy/README.md,runtime-packages.txt}
-# deploy/install.sh runs this and also sets up /etc/gripfarm.
+# deploy/install.sh runs this and also sets up /etc/gripfarm and the uninstaller
+# (P/share/gripfarm/uninstall.sh, installed-files.txt).
 set(CMAKE_INSTALL_DOCDIR share/doc/gripfarm)  # not share/doc/GripFarm
 include(GNUInstallDirs)
 set(GRIPFARM_DEPLOY ${PROJECT_SOURCE_DIR}/deploy)
@@ -16,7 +19,9 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/scenarios/ DESTINATION ${CMAKE_INSTALL_D
         FILES_MATCHING PATTERN "*.json")
 install(PROGRAMS ${GRIPFARM_DEPLOY}/slurm/gripfarm.sbatch DESTINATION ${CMAKE_INSTALL_DATADIR}/gripfarm/slurm)
 install(FILES ${GRIPFARM_DEPLOY}/systemd/worker.env ${GRIPFARM_DEPLOY}/systemd/coordinator.env
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/gripfarm/systemd)
+        ${GRIPFARM_DEPLOY}/systemd/lab-network.conf DESTINATION ${CMAKE_INSTALL_DATADIR}/gripfarm/systemd)
+install(FILES ${GRIPFARM_DEPLOY}/nftables/gripfarm-coordinator.nft
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/gripfarm/nftables)
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${GRIPFARM_DEPLOY}/runtime-packages.txt
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 file(GLOB GRIPFARM_DOCS ${PROJECT_SOURCE_DIR}/docs/*.md)

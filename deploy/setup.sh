@@ -6,7 +6,8 @@ packages=(
   build-essential cmake pkg-config git
   libode-dev libeigen3-dev libzmq3-dev cppzmq-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libpagmo-dev
-  python3-zmq iproute2  # iproute2: the network-namespace test (tests/security)
+  python3-zmq iproute2  # iproute2: the network-namespace tests (tests/security, tests/deploy)
+  nftables  # tests/deploy/firewall_test.sh loads deploy/nftables/ in a network namespace
   # tests/deploy: a real single-node SLURM, systemd-analyze for the units, strace for their
   # system call filter
   slurmctld slurmd slurm-client systemd strace

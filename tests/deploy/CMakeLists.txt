@@ -14,3 +14,5 @@ add_test(NAME deploy_install COMMAND bash ${dir}/install_test.sh $<TARGET_FILE:g
 set_tests_properties(deploy_install PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 120)
 add_test(NAME deploy_slurm_two_nodes COMMAND bash ${dir}/slurm_two_nodes_test.sh $<TARGET_FILE:gripfarm> ${PROJECT_SOURCE_DIR})
 set_tests_properties(deploy_slurm_two_nodes PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 420)
+add_test(NAME deploy_firewall COMMAND bash ${dir}/firewall_test.sh $<TARGET_FILE:gripfarm> ${PROJECT_SOURCE_DIR})
+set_tests_properties(deploy_firewall PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 120)
