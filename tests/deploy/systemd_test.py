@@ -134,6 +134,31 @@ def checks(tmp):
         check(level is not None and level > THRESHOLD,
               f"{name} without its confinement: exposure {level} > {THRESHOLD}")
 
+    # 1b. The drop-in for public-address labs (deploy/systemd/lab-network.conf) is read as a
+    # drop-in of both templates, and systemd accepts every line of it.
+    dropin = os.path.join(UNITS, "lab-network.conf")
+
+    def dropin_complaints(name, text):
+        unit_dir = tempfile.mkdtemp(dir=tmp)
+        os.makedirs(os.path.join(unit_dir, name + ".d"))
+        shutil.copy(os.path.join(UNITS, name), unit_dir)
+        open(os.path.join(unit_dir, name + ".d", "lab-network.conf"), "w", encoding="utf-8").write(text)
+        r = run(["systemd-analyze", "verify", "--man=no", os.path.join(unit_dir, name.replace("@.", "@lab."))],
+                env=dict(os.environ, SYSTEMD_UNIT_PATH=unit_dir + ":"))
+        return [l for l in (r.stdout + r.stderr).splitlines() if "lab-network.conf" in l]
+
+    text = open(dropin, encoding="utf-8").read()
+    for name in units.values():
+        complaints = dropin_complaints(name, text)
+        check(not complaints, f"{name}: systemd accepts lab-network.conf as its drop-in" +
+              "".join("\n  " + l for l in complaints))
+        # The same file with a broken address is complained about: the drop-in is really read.
+        check(dropin_complaints(name, text + "IPAddressAllow=not-an-address\n") != [],
+              f"{name}: a broken line in the drop-in is reported (the check can fail)")
+    allow = [v for k, v in unit_settings(dropin) if k == "IPAddressAllow"]
+    check(allow[:2] == ["", "localhost"] and len(allow) > 2,
+          f"lab-network.conf resets IPAddressAllow, keeps localhost and adds ranges: {allow}")
+
     # 2. The command lines with the templates' values.
     settings = {role: unit_settings(os.path.join(UNITS, name)) for role, name in units.items()}
     templates = {role: env_file(os.path.join(UNITS, role + ".env")) for role in units}
