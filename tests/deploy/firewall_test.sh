@@ -11,38 +11,27 @@ G=$(realpath "${1:?usage: firewall_test.sh GRIPFARM_BINARY SOURCE_DIR}")
 SOURCE_DIR=$(realpath "${2:?usage: firewall_test.sh GRIPFARM_BINARY SOURCE_DIR}")
 RULES=$SOURCE_DIR/deploy/nftables/gripfarm-coordinator.nft
 skip() { echo "SKIPPED: $*"; exit 77; }
+# shellcheck source=tests/deploy/netns_hosts.sh
+source "$(dirname "$0")/netns_hosts.sh"
 [[ $(id -u) -eq 0 ]] || skip "needs root for ip netns and nft"
 command -v ip >/dev/null || skip "no ip command (iproute2)"
 command -v nft >/dev/null || skip "no nft (apt-get install nftables)"
 
 tag="gffw$$"
-hosts=(c lab x)
-declare -A ADDR=([c]=10.215.0.1 [lab]=10.215.0.2 [x]=10.215.0.3)
+hosts=(c lab x)  # 10.215.0.1, .2, .3
 T=$(mktemp -d /tmp/gripfarm-firewall-test.XXXXXX)
 pids=()
 cleanup() {
   exec 2>/dev/null
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  for h in "${hosts[@]}" br; do ip netns del "$tag$h" 2>/dev/null || true; done
+  netns_remove "$tag" "${hosts[@]}"
   rm -rf "$T"
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; for f in "$T"/*.log; do [[ -f $f ]] && { echo "--- $f"; tail -n 20 "$f"; }; done; exit 1; }
 
-ip netns add "${tag}br" 2>/dev/null || skip "cannot create network namespaces here"
-ip -n "${tag}br" link add br0 type bridge 2>/dev/null || skip "no bridge support in this kernel"
-ip -n "${tag}br" link set br0 up
-for h in "${hosts[@]}"; do
-  ip netns add "$tag$h"
-  ip -n "$tag$h" link set lo up
-  ip link add veth0 netns "$tag$h" type veth peer name "p$h" netns "${tag}br" 2>/dev/null ||
-    skip "no veth support in this kernel"
-  ip -n "$tag$h" addr add "${ADDR[$h]}/24" dev veth0
-  ip -n "$tag$h" link set veth0 up
-  ip -n "${tag}br" link set "p$h" master br0
-  ip -n "${tag}br" link set "p$h" up
-done
+netns_hosts "$tag" 10.215.0 "${hosts[@]}"
 # `ip netns exec` execs without forking: $! is the command's own pid.
 spawn_in() { local h=$1; shift; exec ip netns exec "$tag$h" "$@"; }
 

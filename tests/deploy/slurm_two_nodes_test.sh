@@ -19,6 +19,8 @@ SOURCE_DIR=$(realpath "${2:?usage: slurm_two_nodes_test.sh GRIPFARM_BINARY SOURC
 SCRIPT=$SOURCE_DIR/deploy/slurm/gripfarm.sbatch
 
 skip() { echo "SKIPPED: $*"; exit 77; }
+# shellcheck source=tests/deploy/netns_hosts.sh
+source "$(dirname "$0")/netns_hosts.sh"
 [[ $(id -u) -eq 0 ]] || skip "needs root (slurmd, ip netns)"
 for tool in slurmctld slurmd sbatch scontrol squeue scancel sinfo; do
   command -v "$tool" >/dev/null || skip "$tool not installed (apt-get install slurmctld slurmd slurm-client)"
@@ -33,7 +35,7 @@ command -v ip >/dev/null || skip "no ip command (iproute2)"
 for tool in unshare nsenter; do command -v "$tool" >/dev/null || skip "no $tool (util-linux)"; done
 
 tag="gfsl$$"
-hosts=(ctl nodea nodeb)
+hosts=(nodea nodeb ctl)  # 10.214.0.1, .2, .3
 declare -A ADDR=([nodea]=10.214.0.1 [nodeb]=10.214.0.2 [ctl]=10.214.0.3)
 T=$(mktemp -d /tmp/gripfarm-slurm2-test.XXXXXX)
 chmod 0755 "$T"
@@ -57,7 +59,7 @@ cleanup() {
   for h in "${hosts[@]}"; do
     for pid in $(ip netns pids "$tag$h" 2>/dev/null); do kill -KILL "$pid" 2>/dev/null || true; done
   done
-  for h in "${hosts[@]}" br; do ip netns del "$tag$h" 2>/dev/null || true; done
+  netns_remove "$tag" "${hosts[@]}"
   rm -rf "$T"
 }
 trap cleanup EXIT
@@ -77,19 +79,7 @@ wait_until() {
   done
 }
 
-ip netns add "${tag}br" 2>/dev/null || skip "cannot create network namespaces here"
-ip -n "${tag}br" link add br0 type bridge 2>/dev/null || skip "no bridge support in this kernel"
-ip -n "${tag}br" link set br0 up
-for h in "${hosts[@]}"; do
-  ip netns add "$tag$h"
-  ip -n "$tag$h" link set lo up
-  ip link add veth0 netns "$tag$h" type veth peer name "p$h" netns "${tag}br" 2>/dev/null ||
-    skip "no veth support in this kernel"
-  ip -n "$tag$h" addr add "${ADDR[$h]}/24" dev veth0
-  ip -n "$tag$h" link set veth0 up
-  ip -n "${tag}br" link set "p$h" master br0
-  ip -n "${tag}br" link set "p$h" up
-done
+netns_hosts "$tag" 10.214.0 "${hosts[@]}"
 # A host: its network namespace and its own host name (a worker's identity is host:pid and its
 # key). nsenter, not `ip netns exec`: that mounts a fresh /sys, without the cgroup filesystem
 # slurmd needs.
