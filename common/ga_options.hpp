@@ -15,8 +15,8 @@ class ConfigReader;
 /// The optimisers ga.algorithm may name, in the order messages list them. What each one is and
 /// how it is built: the table in coordinator/optimizers/algorithms.cpp, which holds these names
 /// in this order (checked when it compiles); the scenario reader accepts exactly these.
-inline constexpr std::array<std::string_view, 5> kAlgorithmNames{"ga", "ivakpour", "random",
-                                                                 "steady_state", "cmaes"};
+inline constexpr std::array<std::string_view, 6> kAlgorithmNames{
+    "ga", "ivakpour", "random", "steady_state", "cmaes", "cmaes_overlap"};
 
 struct GaOptions {
   /// One of kAlgorithmNames.

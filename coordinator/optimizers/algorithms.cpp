@@ -35,6 +35,12 @@ constexpr Algorithm kAlgorithms[] = {
      build<SteadyStateGa>},
     {"cmaes", Supply::kGenerations, Budget::kEvaluations,
      "CMA-ES with IPOP restarts (Hansen's tutorial parameters)", build<Cmaes>},
+    {"cmaes_overlap", Supply::kOverlapping, Budget::kEvaluations,
+     "cmaes with two generations out at a time, each sampled one update behind: no slot waits",
+     [](const GaOptions& options, const Bounds& bounds,
+        std::uint64_t seed) -> std::unique_ptr<Optimizer> {
+       return std::make_unique<Cmaes>(options, bounds, seed, Cmaes::Overlap::kLagOne);
+     }},
 };
 
 constexpr bool same_names_as_the_scenario_reader() {

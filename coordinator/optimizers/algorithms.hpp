@@ -21,6 +21,9 @@ enum class Supply {
   /// A whole generation, then nothing until all of its results are told: the coordinator keeps
   /// at least population_size outstanding.
   kGenerations,
+  /// Generations as above, but the next one is handed out while the last results of the one
+  /// before are still out (two generations out at a time): fed like kGenerations, no slot waits.
+  kOverlapping,
   /// One new individual whenever a result returns (steady state): as many as the workers hold.
   kContinuous,
 };
@@ -47,7 +50,7 @@ struct Algorithm {
 std::span<const Algorithm> algorithms();
 
 /// The row of `name`. Throws std::invalid_argument "ga.algorithm = NAME: must be one of ga,
-/// ivakpour, random, steady_state, cmaes" for a name not in the table.
+/// ivakpour, random, steady_state, cmaes, cmaes_overlap" for a name not in the table.
 const Algorithm& algorithm_named(std::string_view name);
 
 }  // namespace gripfarm

@@ -68,14 +68,16 @@ int default_cmaes_lambda(int n, long long budget) {
   return static_cast<int>(std::clamp<long long>(budget / kBudgetGenerations, tutorial, kLargest));
 }
 
-Cmaes::Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed)
+Cmaes::Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed,
+             Overlap overlap)
     : options_(options),
       bounds_(bounds),
       budget_(options.max_evaluations > 0
                   ? options.max_evaluations
                   : static_cast<long long>(options.population_size) * options.generations),
       engine_(seed),
-      n_(static_cast<int>(bounds.lower.size())) {
+      n_(static_cast<int>(bounds.lower.size())),
+      overlap_(overlap) {
   check_ga_options(options);
   check_bounds(bounds);
   const Bounds range = initial_range(options_, bounds);
@@ -120,13 +122,20 @@ void Cmaes::start_run(int lambda) {
   recent_best_.clear();
   run_best_ = std::numeric_limits<double>::infinity();
   run_best_generation_ = 0;
-  sample_generation();
+  sample_ahead();
 }
 
-void Cmaes::sample_generation() {
-  const long long size = std::min<long long>(p_.lambda, budget_ - evaluations());
-  samples_.clear();
-  clipped_.clear();
+void Cmaes::sample_ahead() {
+  const std::size_t depth = overlap_ == Overlap::kLagOne ? 2 : 1;
+  do {
+    if (!sample_generation()) return;
+  } while (sampled_.size() < depth);
+}
+
+bool Cmaes::sample_generation() {
+  const long long size = std::min<long long>(p_.lambda, budget_ - evaluations() - untold());
+  if (size <= 0) return false;  // the budget is out with the generations still out
+  Sampled sampled;
   std::vector<GeneVector> fresh;
   Eigen::VectorXd z(n_);
   for (long long k = 0; k < size; ++k) {
@@ -138,30 +147,38 @@ void Cmaes::sample_generation() {
     }
     const Eigen::VectorXd drawn = u;
     u = u.cwiseMax(lower_).cwiseMin(upper_);  // repair after kResamples redraws: clip onto them
-    clipped_.push_back(u != drawn);
+    sampled.clipped.push_back(u != drawn);
     fresh.push_back(to_genes(u));
-    samples_.push_back(std::move(u));
+    sampled.points.push_back(std::move(u));
   }
+  sampled_.push_back(std::move(sampled));
   begin_generation({}, std::move(fresh));
+  return true;
 }
 
-void Cmaes::update(const std::vector<Scored>& population) {
+void Cmaes::update(const std::vector<Scored>& population, const Sampled& sampled) {
   const int lambda = static_cast<int>(population.size());
   std::vector<int> order(lambda);
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
                    [&](int a, int b) { return population[a].fitness < population[b].fitness; });
 
+  const Eigen::MatrixXd c_inv_sqrt = b_ * d_.cwiseInverse().asDiagonal() * b_.transpose();
+  // Injected solutions' longest step in C's metric (Hansen 2011, eq. 4).
+  const double injection_limit = std::sqrt(double(n_)) + 2.0 * n_ / (n_ + 2);
   std::vector<Eigen::VectorXd> y(p_.mu);
   Eigen::VectorXd y_w = Eigen::VectorXd::Zero(n_);
   for (int i = 0; i < p_.mu; ++i) {
-    y[i] = (samples_[order[i]] - mean_) / sigma_;
+    y[i] = (sampled.points[order[i]] - mean_) / sigma_;
+    if (overlap_ == Overlap::kLagOne) {
+      const double length = (c_inv_sqrt * y[i]).norm();
+      if (length > injection_limit) y[i] *= injection_limit / length;
+    }
     y_w += p_.weights[i] * y[i];
   }
   const Eigen::VectorXd mean_old = mean_;
   mean_ += sigma_ * y_w;  // c_m = 1
 
-  const Eigen::MatrixXd c_inv_sqrt = b_ * d_.cwiseInverse().asDiagonal() * b_.transpose();
   p_sigma_ = (1 - p_.c_sigma) * p_sigma_ +
              std::sqrt(p_.c_sigma * (2 - p_.c_sigma) * p_.mu_eff) * (c_inv_sqrt * y_w);
   const double ps_norm = p_sigma_.norm();
@@ -183,8 +200,8 @@ void Cmaes::update(const std::vector<Scored>& population) {
   for (std::size_t j = 0; j < p_.negative_weights.size(); ++j) {
     const int rank = p_.mu + static_cast<int>(j);
     if (rank >= lambda) break;
-    if (clipped_[order[rank]]) continue;
-    const Eigen::VectorXd y_neg = (samples_[order[rank]] - mean_old) / sigma_;
+    if (sampled.clipped[order[rank]]) continue;
+    const Eigen::VectorXd y_neg = (sampled.points[order[rank]] - mean_old) / sigma_;
     const double norm_sq = (c_inv_sqrt * y_neg).squaredNorm();
     if (norm_sq > 0) rank_mu += p_.negative_weights[j] * (n / norm_sq) * y_neg * y_neg.transpose();
   }
@@ -230,7 +247,10 @@ void Cmaes::complete_generation(std::vector<Scored> population) {
   if (history().back().best_so_far <= options_.fitness_limit) return stop("fitness_limit");
   if (evaluations() >= budget_) return stop("max_evaluations");
 
-  update(population);
+  const Sampled completed = std::move(sampled_.front());
+  sampled_.pop_front();
+  if (completed.stale) return sample_ahead();  // the ended run's: nothing to learn from
+  update(population, completed);
   ++generation_;
   const double best = history().back().best_fitness;
   recent_best_.push_back(best);
@@ -242,9 +262,10 @@ void Cmaes::complete_generation(std::vector<Scored> population) {
     last_restart_reason_ = reason;
     if (restarts_done_ >= options_.restarts) return stop("stall");
     ++restarts_done_;
+    for (Sampled& out : sampled_) out.stale = true;
     return start_run(2 * p_.lambda);
   }
-  sample_generation();
+  sample_ahead();
 }
 
 namespace {
@@ -277,6 +298,21 @@ Eigen::VectorXd get_vector(StateReader& in, int n) {
 
 }  // namespace
 
+void Cmaes::put_sampled(StateWriter& out, const Sampled& sampled) const {
+  out.put_uint(sampled.points.size());
+  for (const auto& u : sampled.points) put_vector(out, u);
+  for (const bool clipped : sampled.clipped) out.put_uint(clipped ? 1 : 0);
+}
+
+Cmaes::Sampled Cmaes::get_sampled(StateReader& in) const {
+  Sampled sampled;
+  sampled.points.resize(in.get_size());
+  for (auto& u : sampled.points) u = get_vector(in, n_);
+  sampled.clipped.assign(sampled.points.size(), false);
+  for (std::size_t k = 0; k < sampled.clipped.size(); ++k) sampled.clipped[k] = in.get_uint() != 0;
+  return sampled;
+}
+
 void Cmaes::checkpoint_state(StateWriter& out) const {
   out.tag("cmaes");
   out.put(engine_);
@@ -289,14 +325,16 @@ void Cmaes::checkpoint_state(StateWriter& out) const {
   put_matrix(out, b_);
   put_vector(out, d_);
   out.put_int(generation_);
-  out.put_uint(samples_.size());
-  for (const auto& u : samples_) put_vector(out, u);
-  for (const bool clipped : clipped_) out.put_uint(clipped ? 1 : 0);
+  put_sampled(out, sampled_.empty() ? Sampled{} : sampled_.front());
   out.put(recent_best_);
   out.put(run_best_);
   out.put_int(run_best_generation_);
   out.put_int(restarts_done_);
   out.put_string(last_restart_reason_);
+  if (overlap_ == Overlap::kNone) return;
+  out.put_uint(sampled_.size());
+  for (std::size_t k = 1; k < sampled_.size(); ++k) put_sampled(out, sampled_[k]);
+  for (const Sampled& sampled : sampled_) out.put_bool(sampled.stale);
 }
 
 void Cmaes::restore_state(StateReader& in) {
@@ -314,15 +352,19 @@ void Cmaes::restore_state(StateReader& in) {
   b_ = get_matrix(in, n_);
   d_ = get_vector(in, n_);
   generation_ = static_cast<int>(in.get_int());
-  samples_.resize(in.get_size());
-  for (auto& u : samples_) u = get_vector(in, n_);
-  clipped_.assign(samples_.size(), false);
-  for (std::size_t k = 0; k < clipped_.size(); ++k) clipped_[k] = in.get_uint() != 0;
+  sampled_.clear();
+  if (Sampled oldest = get_sampled(in); !oldest.points.empty()) sampled_.push_back(oldest);
   recent_best_ = in.get_vector();
   run_best_ = in.get_double();
   run_best_generation_ = static_cast<int>(in.get_int());
   restarts_done_ = static_cast<int>(in.get_int());
   last_restart_reason_ = in.get_string();
+  if (overlap_ == Overlap::kNone) return;
+  const std::size_t out = in.get_size();
+  if (out > 2 || out != sampled_.size() + (out > 1 ? 1 : 0))
+    throw std::runtime_error("optimiser state: cmaes_overlap generations out of range");
+  if (out > 1) sampled_.push_back(get_sampled(in));
+  for (Sampled& sampled : sampled_) sampled.stale = in.get_bool();
 }
 
 }  // namespace gripfarm

@@ -4,8 +4,14 @@
 // each restart doubles lambda). Works in coordinates scaled by the bounds' widths (u = x / width,
 // so every gene spans 1; not shifted, so that points near x = 0 keep their full floating-point
 // precision); docs/optimizers.md describes every choice.
+//
+// "cmaes_overlap" is the same strategy with two generations out at a time, so that no slot idles
+// while a generation's last results come in: generation g + 1 is sampled from the distribution
+// updated with generations up to g - 1 ("lag 1"). Updates still happen in generation order, one
+// per generation, so its run is the same for any number of workers and any arrival order.
 
 #include <Eigen/Dense>
+#include <deque>
 #include <vector>
 
 #include "coordinator/optimizers/generational_optimizer.hpp"
@@ -42,12 +48,25 @@ inline constexpr long long kBudgetGenerations = 125;
 /// sample); a sample leaving the (scaled) bounds is redrawn up to kResamples times, then clipped
 /// onto the bounds (the clipped point is what is evaluated and what enters the update). Budget:
 /// max_evaluations, or population_size * generations when 0 (the last generation cut to it).
+///
+/// With Overlap::kLagOne two generations are out at once: each completed generation is used for
+/// one update (in generation order) and the next generation is sampled from the result, behind
+/// the one still out. Its samples, drawn from the distribution before the latest update, enter
+/// it as injected solutions (N. Hansen, "Injecting External Solutions Into CMA-ES", 2011): each
+/// y = (x - m) / sigma is shortened to at most sqrt(n) + 2n / (n + 2) in C's metric. A generation
+/// out when a restart begins (sampled by the ended run) is evaluated and recorded but updates
+/// nothing; the restarted run samples its second generation when it completes.
 class Cmaes final : public GenerationalOptimizer {
  public:
   static constexpr int kResamples = 10;
+  enum class Overlap {
+    kNone,    ///< "cmaes": one generation out at a time
+    kLagOne,  ///< "cmaes_overlap": two out, sampled one update behind
+  };
 
   /// Throws std::invalid_argument for invalid options or bounds.
-  Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed);
+  Cmaes(const GaOptions& options, const Bounds& bounds, std::uint64_t seed,
+        Overlap overlap = Overlap::kNone);
 
   // The state, for tests: mean in genes; sigma, covariance and paths in scaled coordinates.
   GeneVector mean() const;
@@ -61,12 +80,25 @@ class Cmaes final : public GenerationalOptimizer {
   const std::string& last_restart_reason() const { return last_restart_reason_; }
 
  private:
+  /// One generation's points as sampled, normalised, in id order.
+  struct Sampled {
+    std::vector<Eigen::VectorXd> points;
+    std::vector<bool> clipped;  ///< points[k] was clipped onto the bounds
+    bool stale{false};          ///< sampled by a run a restart has ended since
+  };
+
+  bool asks_ahead() const override { return overlap_ == Overlap::kLagOne; }
   void complete_generation(std::vector<Scored> population) override;
   void checkpoint_state(StateWriter& out) const override;
   void restore_state(StateReader& in) override;
   void start_run(int lambda);
-  void sample_generation();
-  void update(const std::vector<Scored>& population);
+  /// Samples generations until as many are out as the overlap keeps (at least one).
+  void sample_ahead();
+  /// Samples one generation behind those out, cut to the budget left; false if none is left.
+  bool sample_generation();
+  void update(const std::vector<Scored>& population, const Sampled& sampled);
+  void put_sampled(StateWriter& out, const Sampled& sampled) const;
+  Sampled get_sampled(StateReader& in) const;
   std::string restart_criterion(const std::vector<Scored>& population) const;
   GeneVector to_genes(const Eigen::VectorXd& u) const;
 
@@ -78,6 +110,7 @@ class Cmaes final : public GenerationalOptimizer {
   long long budget_;
   Engine engine_;
   int n_;
+  Overlap overlap_;
 
   CmaesParameters p_;
   Eigen::VectorXd mean_, p_sigma_, p_c_;
@@ -85,8 +118,7 @@ class Cmaes final : public GenerationalOptimizer {
   Eigen::MatrixXd c_, b_;  ///< covariance and its eigenvectors (columns)
   Eigen::VectorXd d_;      ///< square roots of C's eigenvalues
   int generation_{0};
-  std::vector<Eigen::VectorXd> samples_;  ///< this generation's points, normalised, in id order
-  std::vector<bool> clipped_;             ///< samples_[k] was clipped onto the bounds
+  std::deque<Sampled> sampled_;  ///< the generations out, oldest first
   std::vector<double> recent_best_;       ///< best fitness per generation of this run
   double run_best_{0};
   int run_best_generation_{0};

@@ -65,22 +65,27 @@ TEST(Algorithms, EveryOneDescribesItselfInOneLine) {
   }
 }
 
-// A generational optimiser hands out its generation and then waits for its results; a
-// continuous one hands out another individual whenever asked (until its budget is out).
+// A generational optimiser hands out its generation and then waits for its results; an
+// overlapping one hands out the next generation too, then waits; a continuous one hands out
+// another individual whenever asked (until its budget is out).
 TEST(Algorithms, TheSupplyIsHowTheOptimizerHandsOutIndividuals) {
   for (const Algorithm& a : algorithms()) {
     const std::unique_ptr<Optimizer> optimizer = make_optimizer(options_for(a.name), kCube, 1);
     const std::vector<Individual> first = optimizer->ask(6);
     ASSERT_FALSE(first.empty()) << a.name;
     const bool more_before_any_result = !optimizer->ask(1).empty();
-    EXPECT_EQ(more_before_any_result, a.supply == Supply::kContinuous) << a.name;
+    EXPECT_EQ(more_before_any_result, a.supply != Supply::kGenerations) << a.name;
+    (void)optimizer->ask(first.size() - 1);  // the rest of a second generation
+    const bool a_third_before_any_result = !optimizer->ask(1).empty();
+    EXPECT_EQ(a_third_before_any_result, a.supply == Supply::kContinuous) << a.name;
   }
   EXPECT_EQ(algorithm_named("steady_state").supply, Supply::kContinuous);
 }
 
 TEST(Algorithms, AnUnknownNameIsRefusedWithTheListOfNames) {
   const std::string expected =
-      "ga.algorithm = nsga2: must be one of ga, ivakpour, random, steady_state, cmaes";
+      "ga.algorithm = nsga2: must be one of ga, ivakpour, random, steady_state, cmaes, "
+      "cmaes_overlap";
   EXPECT_EQ(invalid_argument_of([] { (void)algorithm_named("nsga2"); }), expected);
   EXPECT_EQ(invalid_argument_of([] { check_ga_options(options_for("nsga2")); }), expected);
   EXPECT_EQ(invalid_argument_of([] { (void)make_optimizer(options_for("nsga2"), kCube, 1); }),
@@ -88,7 +93,8 @@ TEST(Algorithms, AnUnknownNameIsRefusedWithTheListOfNames) {
   EXPECT_EQ(invalid_argument_of([] {
               (void)parse_scenario({{"objective", "sphere"}, {"ga", {{"algorithm", "nsga2"}}}});
             }),
-            "ga.algorithm = \"nsga2\": must be one of ga|ivakpour|random|steady_state|cmaes");
+            "ga.algorithm = \"nsga2\": must be one of ga|ivakpour|random|steady_state|cmaes|"
+            "cmaes_overlap");
 }
 
 }  // namespace

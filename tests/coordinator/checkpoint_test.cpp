@@ -168,7 +168,7 @@ TEST_P(Checkpoint, ATruncatedOrAnotherAlgorithmsStateIsRefused) {
 
 INSTANTIATE_TEST_SUITE_P(EveryAlgorithm, Checkpoint,
                          ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes",
-                                           "cmaes_active"));
+                                           "cmaes_active", "cmaes_overlap"));
 
 TEST(StateIo, DoublesRoundTripExactlyIncludingSignedZeroAndInfinities) {
   const GeneVector values{0.1,

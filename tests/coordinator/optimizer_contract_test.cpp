@@ -76,7 +76,7 @@ TEST_P(OptimizerContract, EveryGeneStaysInsideTheBoundsEvenWithAnInitRangeReachi
       ASSERT_GE(all[k].genes[i], -1.0) << "individual " << all[k].id;
       ASSERT_LE(all[k].genes[i], 5.12) << "individual " << all[k].id;
       // The first population comes from the clipped init range [-1, 2] (cmaes: only its mean).
-      if (k < 12 && GetParam() != "cmaes") {
+      if (k < 12 && GetParam().rfind("cmaes", 0) != 0) {
         ASSERT_LE(all[k].genes[i], 2.0);
       }
     }
@@ -145,7 +145,8 @@ TEST_P(OptimizerContract, ARunningOptimiserReportsNoStopReason) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllAlgorithms, OptimizerContract,
-                         ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes"));
+                         ::testing::Values("ga", "ivakpour", "random", "steady_state", "cmaes",
+                                           "cmaes_overlap"));
 
 // Generational runs breed only once a whole generation is told, by id: the order results
 // arrive in cannot matter.
@@ -180,6 +181,22 @@ TEST_P(GenerationalContract, NothingNewIsHandedOutUntilTheWholeGenerationIsTold)
 
 INSTANTIATE_TEST_SUITE_P(GenerationalAlgorithms, GenerationalContract,
                          ::testing::Values("ga", "ivakpour", "random", "cmaes"));
+
+// An overlapping optimiser also uses its generations whole and in order, so the order results
+// arrive in cannot matter either (cmaes_overlap_test.cpp checks any number of slots).
+TEST(OverlappingContract, TellingInShuffledOrderAcrossBothGenerationsGivesTheIdenticalRun) {
+  auto in_order = make_optimizer(small_run("cmaes_overlap"), kCube, 11);
+  auto shuffled = make_optimizer(small_run("cmaes_overlap"), kCube, 11);
+  const auto a = run(*in_order, std::numeric_limits<std::size_t>::max(), 0);
+  const auto b = run(*shuffled, 17, 99);  // asks spanning both generations, shuffled tells
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(a[k].id, b[k].id);
+    ASSERT_EQ(a[k].genes, b[k].genes);
+  }
+  EXPECT_EQ(in_order->best_genes(), shuffled->best_genes());
+  EXPECT_EQ(in_order->history().size(), shuffled->history().size());
+}
 
 }  // namespace
 }  // namespace gripfarm
