@@ -19,6 +19,7 @@
 #include "coordinator/optimizers/drive.hpp"
 #include "coordinator/optimizers/random_draws.hpp"
 #include "coordinator/optimizers/state_io.hpp"
+#include "tests/coordinator/cmaes_theory.hpp"
 #include "tests/coordinator/optimizer_test_support.hpp"
 
 namespace gripfarm {
@@ -295,6 +296,72 @@ TEST(CmaesOverlap, StopsAtTheEvaluationBudgetCuttingTheLastGeneration) {
   EXPECT_EQ(cmaes.stop_reason(), "max_evaluations");
   ASSERT_EQ(cmaes.history().size(), 10u);
   EXPECT_EQ(cmaes.history()[8].evaluations, 90);
+}
+
+// The lag's theory: with c_m = 1 the new mean is the recombination of the generation just used,
+// which was sampled around the mean before the latest update. So the even and the odd
+// generations' means form two chains, each advancing one (mu/mu_w, lambda)-ES step per two
+// generations: ln f falls at most by half the plain progress-rate bound per generation. The plain
+// cmaes reaches 40 % of its bound; asked here: a line (R^2 > 0.98) with a slope between a sixth
+// (half the plain test's third) and half of the bound (measured 0.12 of 0.44: 27 %).
+TEST(CmaesOverlap, ConvergesLinearlyOnTheSphereAtMostAtHalfTheOptimalRate) {
+  const double bound = test::sphere_log_f_rate_bound(CmaesParameters::make(8, 10), 8);
+  double mean_slope = 0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    GaOptions o = overlap_options(10 * 400, 10);
+    o.restarts = 0;
+    o.tol_x = 0;
+    o.tol_fun = 0;
+    Cmaes cmaes = make_overlap(o, seed);
+    std::vector<double> log_f;
+    while (cmaes.history().size() < 380) {
+      for (const Individual& ind : cmaes.ask(kAll)) {
+        const std::size_t before = cmaes.history().size();
+        cmaes.tell(ind.id, sphere(ind.genes));
+        if (cmaes.history().size() > before && before >= 60 && log_f.size() < 300)
+          log_f.push_back(std::log(sphere(cmaes.mean())));
+      }
+    }
+    const auto [slope, r2] = test::fit_line(log_f);
+    EXPECT_GT(r2, 0.98) << "seed " << seed;
+    mean_slope += -slope / 5;
+  }
+  EXPECT_GT(mean_slope, bound / 6);
+  EXPECT_LT(mean_slope, bound / 2);
+}
+
+// Evaluations until the best is below 1e-10, summed over seeds 1-5, lambda 10.
+long long evaluations_to_reach(const std::string& algorithm, double (*f)(std::span<const double>)) {
+  long long total = 0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    GaOptions o = overlap_options(200000, 10);
+    o.algorithm = algorithm;
+    const auto optimizer = make_optimizer(o, kCube, seed);
+    while (optimizer->best_fitness() > 1e-10 && !optimizer->done()) {
+      for (const Individual& ind : optimizer->ask(kAll)) {
+        optimizer->tell(ind.id, f(ind.genes));
+        ++total;
+      }
+    }
+    EXPECT_FALSE(optimizer->done()) << algorithm << " seed " << seed;
+  }
+  return total;
+}
+
+// The sphere and Rosenbrock's valley (optimum at (1, ..., 1)) are reached. The lag costs at most
+// the two chains' factor 2 over the plain cmaes where progress is steady, and the same results
+// told one update later cannot be cheaper: asked, more than the plain cmaes's evaluations and
+// less than 2.5 times them (measured: 1.39 on the sphere, 2.11 on Rosenbrock, whose valley needs
+// the covariance learnt, which the lag slows too).
+TEST(CmaesOverlap, ReachesTheSphereAndRosenbrockOptimaInAtMostAboutTwiceThePlainEvaluations) {
+  for (const auto& [name, f] : {std::pair{"sphere", &sphere}, std::pair{"rosenbrock", &rosenbrock}}) {
+    const long long plain = evaluations_to_reach("cmaes", f);
+    const long long overlap = evaluations_to_reach("cmaes_overlap", f);
+    std::printf("%s: plain %lld, overlap %lld evaluations (%.2f)\n", name, plain, overlap,
+                static_cast<double>(overlap) / static_cast<double>(plain));
+    EXPECT_GT(overlap, plain) << name;
+    EXPECT_LT(overlap, 2.5 * static_cast<double>(plain)) << name;
+  }
 }
 
 }  // namespace

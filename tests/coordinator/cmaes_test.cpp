@@ -15,6 +15,7 @@
 #include "coordinator/optimizers/cmaes.hpp"
 #include "coordinator/optimizers/drive.hpp"
 #include "coordinator/optimizers/random_draws.hpp"
+#include "tests/coordinator/cmaes_theory.hpp"
 #include "tests/coordinator/optimizer_test_support.hpp"
 
 namespace gripfarm {
@@ -147,50 +148,12 @@ TEST(Cmaes, FirstActiveGenerationUpdateMatchesTheFormulasByHand) {
   check_first_generation_by_hand(true);
 }
 
-// E[z_(i:lambda)], the i-th largest of lambda standard normals, by quadrature.
-double order_statistic_mean(int i, int lambda) {
-  const double coef = std::tgamma(lambda + 1.0) / (std::tgamma(i) * std::tgamma(lambda - i + 1.0));
-  double s = 0;
-  const double dz = 1e-3;
-  for (double z = -10; z <= 10; z += dz) {
-    const double phi = std::exp(-z * z / 2) / std::sqrt(2 * std::numbers::pi);
-    const double cdf = 0.5 * std::erfc(-z / std::sqrt(2.0));
-    s += z * coef * std::pow(cdf, lambda - i) * std::pow(1 - cdf, i - 1) * phi * dz;
-  }
-  return s;
-}
-
-// Least-squares slope and R^2 of y against 0, 1, 2, ...
-std::pair<double, double> fit_line(const std::vector<double>& y) {
-  const double n = static_cast<double>(y.size());
-  double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    const double x = static_cast<double>(i);
-    sx += x, sy += y[i], sxx += x * x, sxy += x * y[i], syy += y[i] * y[i];
-  }
-  const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
-  const double r = (n * sxy - sx * sy) / std::sqrt((n * sxx - sx * sx) * (n * syy - sy * sy));
-  return {slope, r * r};
-}
-
-// On the sphere ln f(mean) falls linearly in generations. Theory of the (mu/mu_w, lambda)-ES on
-// the sphere in n dimensions (Beyer's progress rate with mu_eff for mu): normalised progress
-//   phi*(s) = c s / sqrt(1 + s^2 / (2 mu_eff n)) - n (sqrt(1 + s^2 / (mu_eff n)) - 1),
-// c = sum w_i E[z_(i:lambda)], s the normalised step size; ln ||m|| falls by phi*/n and ln f by
-// 2 phi*/n per generation. At the best s that is 0.44 for n = 8, lambda = 10: an upper bound.
+// On the sphere ln f(mean) falls linearly in generations, at most by the progress-rate bound
+// (cmaes_theory.hpp). At the best s that is 0.44 for n = 8, lambda = 10: an upper bound.
 // Cumulative step-size adaptation keeps s below the optimum (we measure 0.18-0.19, 40 %), so
 // the slope is asked to lie within a factor 3 below the bound, on a line (R^2 > 0.98).
 TEST(Cmaes, ConvergesLinearlyOnTheSphereWithinAFactor3OfTheOptimalRate) {
-  const CmaesParameters p = CmaesParameters::make(8, 0);
-  double c = 0;
-  for (int i = 0; i < p.mu; ++i) c += p.weights[i] * order_statistic_mean(i + 1, p.lambda);
-  const double n = 8;
-  double phi_max = 0;
-  for (double s = 0.01; s < 20; s += 0.01) {
-    phi_max = std::max(phi_max, c * s / std::sqrt(1 + s * s / (2 * p.mu_eff * n)) -
-                                    n * (std::sqrt(1 + s * s / (p.mu_eff * n)) - 1));
-  }
-  const double bound = 2 * phi_max / n;
+  const double bound = test::sphere_log_f_rate_bound(CmaesParameters::make(8, 0), 8);
   EXPECT_NEAR(bound, 0.44, 0.01);
 
   double mean_slope = 0;
@@ -206,7 +169,7 @@ TEST(Cmaes, ConvergesLinearlyOnTheSphereWithinAFactor3OfTheOptimalRate) {
       one_generation(cmaes, &sphere);
       if (g >= 30) log_f.push_back(std::log(sphere(cmaes.mean())));  // past the adaptation
     }
-    const auto [slope, r2] = fit_line(log_f);
+    const auto [slope, r2] = test::fit_line(log_f);
     EXPECT_GT(r2, 0.98) << "seed " << seed;
     mean_slope += -slope / 5;
   }
