@@ -134,6 +134,19 @@ const std::string& worker_of(const nlohmann::json& line) {
   return w != line.end() && w->is_string() ? w->get_ref<const std::string&>() : kNone;
 }
 
+constexpr std::string_view kWithdrawalStart = R"({"type":"withdrawal",)";
+
+JournalWithdrawal withdrawal_of(const nlohmann::json& j) {
+  JournalWithdrawal w;
+  w.worker = j.at("worker").get<std::string>();
+  w.key = j.at("key").get<std::string>();
+  w.connection = j.at("connection").get<std::string>();
+  w.reason = j.at("reason").get<std::string>();
+  w.t = line_time(j);
+  w.job_ids = j.at("job_ids").get<std::vector<std::uint64_t>>();
+  return w;
+}
+
 [[noreturn]] void refuse(const std::string& where, const std::string& what) {
   throw JournalError(where + ": " + what);
 }
@@ -253,6 +266,7 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                                            &j.at("results")[entry_index], e.final, e.result,
                                            e.wall_time_s});
           ++entry_index;
+          if (options.withdrawn.contains(e.job_id)) continue;  // a caught liar's
           const auto open = replay.open_jobs.find(e.job_id);
           if (open == replay.open_jobs.end()) {
             if (!options.repair) {
@@ -276,6 +290,8 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
             ++replay.crash_attempts[open->second];
           }
         }
+      } else if (type == "withdrawal") {
+        replay.withdrawals.push_back(withdrawal_of(j));
       } else if (type == "implausible") {
         // A refused result (docs/security.md): evidence only, nothing to replay.
       } else {
@@ -298,6 +314,29 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
                   << ")\n";
     }
   }
+}
+
+std::vector<JournalWithdrawal> read_withdrawals(const std::string& path, const std::string& run_id,
+                                                std::uint64_t end_offset) {
+  std::vector<JournalWithdrawal> out;
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::uint64_t offset = 0;
+  long long line_number = 0;
+  while (offset < end_offset && std::getline(in, line)) {
+    offset += line.size() + 1;
+    ++line_number;
+    if (!line.starts_with(kWithdrawalStart)) continue;  // rare: only these lines are parsed
+    std::string_view body;
+    std::string error;
+    try {
+      if (!unseal(line, run_id, body, error)) throw std::invalid_argument(error);
+      out.push_back(withdrawal_of(nlohmann::json::parse(std::string(body) + "}")));
+    } catch (const std::exception& e) {
+      refuse(path + ":" + std::to_string(line_number), std::string("damaged line (") + e.what() + ")");
+    }
+  }
+  return out;
 }
 
 JournalHead journal_head(const std::string& path) {
@@ -359,6 +398,17 @@ void Journal::append(const std::string& lines) {
 }
 
 void Journal::sync() { ::fdatasync(fd_); }
+
+std::string Journal::withdrawal_line(const std::string& run_id, const JournalWithdrawal& w) {
+  // "type" first: read_withdrawals() finds these lines by their start.
+  std::string text = std::string(kWithdrawalStart) + R"("worker":)" + nlohmann::json(w.worker).dump() +
+                     R"(,"key":)" + nlohmann::json(w.key).dump() + R"(,"connection":)" +
+                     nlohmann::json(w.connection).dump() + R"(,"reason":)" +
+                     nlohmann::json(w.reason).dump() + R"(,"results":)" +
+                     std::to_string(w.job_ids.size()) + R"(,"job_ids":)" +
+                     nlohmann::json(w.job_ids).dump() + R"(,"t":)" + unix_seconds_text(w.t);
+  return seal(run_id, std::move(text));
+}
 
 std::string Journal::seal(const std::string& run_id, std::string body) {
   const std::string crc = line_crc(run_id, body);

@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "common/eval_result.hpp"
@@ -44,6 +45,17 @@ struct JournalJobSeen {
   double wall_time_s{0};
 };
 
+/// A caught liar's results taken back (docs/security.md, "Re-evaluation"): who it was (its CURVE
+/// key, or without keys its connection), why, when, and the jobs whose results no longer count.
+struct JournalWithdrawal {
+  std::string worker;      ///< host:pid it announced
+  std::string key;         ///< its CURVE key ("" without)
+  std::string connection;  ///< its ROUTER routing id, hex
+  std::string reason;      ///< the rule it broke
+  double t{-1};            ///< unix seconds
+  std::vector<std::uint64_t> job_ids;
+};
+
 struct JournalReadOptions {
   std::uint64_t offset{0};  ///< start here: a checkpoint covers the lines before
   /// The run id every line's checksum is bound to: the checkpoint's (required with an offset);
@@ -54,6 +66,8 @@ struct JournalReadOptions {
   bool quiet{false};  ///< no messages on stderr for a torn or (under repair) skipped line
   /// Called for each first dispatch of a job and each result entry of a line read whole.
   std::function<void(const JournalJobSeen&)> observe;
+  /// Jobs whose results are left out (withdrawn from a caught liar): their designs have no result.
+  std::unordered_set<std::uint64_t> withdrawn;
 };
 
 /// What reading a journal adds to a resume.
@@ -81,6 +95,9 @@ struct JournalReplay {
   std::vector<Session> sessions;
   bool torn_last_line{false};
   std::uint64_t valid_bytes{0};  ///< length up to the last complete line
+  /// Withdrawal lines read, in journal order (their jobs' results are left out only if they were
+  /// in options.withdrawn: a reader meeting new ones reads again with them).
+  std::vector<JournalWithdrawal> withdrawals;
 };
 
 /// Reads `path` from options.offset, entering final results into `cache` in journal order.
@@ -89,6 +106,11 @@ struct JournalReplay {
 /// than the offset.
 void read_journal(const std::string& path, const JournalReadOptions& options, ResultCache& cache,
                   JournalReplay& replay);
+
+/// The withdrawal lines among the journal's first `end_offset` bytes (those a checkpoint covers),
+/// checked against `run_id`; other lines are not parsed. Throws JournalError for a damaged one.
+std::vector<JournalWithdrawal> read_withdrawals(const std::string& path, const std::string& run_id,
+                                                std::uint64_t end_offset);
 
 /// What the journal's first (start) line records.
 struct JournalHead {
@@ -143,6 +165,9 @@ class Journal {
                                       const std::string& worker_key,
                                       std::uint64_t job_id, double fitness,
                                       const std::string& problem);
+
+  /// A caught liar's results withdrawn (docs/journal.md): replay leaves its jobs' results out.
+  static std::string withdrawal_line(const std::string& run_id, const JournalWithdrawal& w);
 
   /// `body` (a JSON object without its closing brace) with its checksum field (CRC-32C over
   /// `run_id` then `body`) and "}\n".
