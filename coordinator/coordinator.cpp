@@ -95,6 +95,7 @@ class Coordinator::Impl {
       return deliver_jobs(w, jobs);
     };
     while (!optimizer_->done() && !stop && !no_usable_worker_) {
+      if (withdrawal_pending_) undo_withdrawn_results();
       jobs_.forget_finished();  // at the top of the loop, where no JobState& is held
       ledger_.maybe_checkpoint(*optimizer_, jobs_, cache_);
       feed_.refill(dispatcher_.total_capacity(pool_));
@@ -162,7 +163,29 @@ class Coordinator::Impl {
                           const std::string& problem) {
       gatekeeper_.ban_forger(identity, name, key, job_id, fitness, problem);
     };
+    h.withdraw = [this](JournalWithdrawal w) {
+      log("withdrawing the " + std::to_string(w.job_ids.size()) + " result(s) " + w.worker +
+          (w.key.empty() ? "" : " (key " + w.key + ")") +
+          " gave; the run is rebuilt without them and their designs go to other workers");
+      pool_.log().withdrawal(w.worker, w.key, w.job_ids.size(), w.reason);
+      ledger_.withdraw(std::move(w));
+      withdrawal_pending_ = true;
+    };
     return h;
+  }
+
+  /// A caught liar's results are out of the journal's replay: the run is rebuilt from it as a
+  /// resume would be (a fresh optimiser seeded the same, the cache re-read), so it continues
+  /// exactly as an honest run; the designs whose results were withdrawn are simulated again.
+  /// At the top of the loop, where no JobState& is held.
+  void undo_withdrawn_results() {
+    withdrawal_pending_ = false;
+    for (auto& [id, job] : jobs_.all())
+      if (!job.done) pool_.release(job);  // answers still under way are ignored as late
+    feed_.restart();
+    ledger_.replay_without_withdrawn(optimizer_, cache_, [this] {
+      return make_optimizer(scenario_.ga, scenario_.bounds, scenario_.seed);
+    });
   }
 
   GatekeeperHooks gatekeeper_hooks() {
@@ -441,6 +464,7 @@ class Coordinator::Impl {
   bool finished_{false};     ///< the run finished: every message is answered with `finished`
   std::string ended_state_;  ///< "finished" or "stopped" once the loop ended
   bool no_usable_worker_{false};  ///< the give-up rule stopped the run
+  bool withdrawal_pending_{false};  ///< a liar's results were withdrawn: rebuild the run
 };
 
 Coordinator::Coordinator(Scenario scenario, CoordinatorOptions options, std::unique_ptr<Optimizer> optimizer)

@@ -117,6 +117,12 @@ void WorkersLog::refused(const MemberRecord& hello, const std::string& reason) {
   write(std::move(j));
 }
 
+void WorkersLog::withdrawal(const std::string& name, const std::string& key, std::size_t results,
+                            const std::string& reason) {
+  write({{"event", "withdrawal"}, {"worker", name}, {"key", key}, {"results", results},
+         {"reason", reason}});
+}
+
 nlohmann::json status_document(const RunStatus& run, const std::vector<MemberRecord>& connected,
                                const std::deque<MemberRecord>& departed) {
   const double now = unix_seconds_now();

@@ -71,6 +71,9 @@ class WorkersLog {
   void leave(const MemberRecord& m);
   /// A hello answered with `refused`; `hello` holds whatever of it could be read.
   void refused(const MemberRecord& hello, const std::string& reason);
+  /// A caught liar's `results` accepted results withdrawn (docs/security.md).
+  void withdrawal(const std::string& name, const std::string& key, std::size_t results,
+                  const std::string& reason);
 
  private:
   void write(nlohmann::json line);

@@ -93,8 +93,9 @@ void ResultIntake::on_results(WorkerState& w, const ResultsMsg& msg) {
     }
     job->lease.answered_in_message = message_serial_;
     if (std::string problem = implausibility_of(*job, r.result); !problem.empty()) {
-      // Nothing of this message counts; the worker goes, its jobs go to others.
-      hooks_.ban_forger(w.identity, w.name, w.key, job->id, r.result.fitness, problem);
+      // Nothing of this message counts; the worker goes, its jobs go to others, and what it
+      // gave before is withdrawn.
+      ban_and_withdraw(w.identity, w.name, w.key, job->id, r.result.fitness, problem);
       return;
     }
     if (verification_takes(w, *job, r.result, liars)) continue;
@@ -126,8 +127,10 @@ void ResultIntake::on_results(WorkerState& w, const ResultsMsg& msg) {
                "; retrying once elsewhere");
     jobs_.enqueue(*job, /*front=*/true);
   }
+  std::vector<std::uint64_t>& given = results_given_[giver(w.identity, w.key)];
   for (auto& [job, result] : finals) {
     ++ledger_.figures().simulated;
+    given.push_back(job->id);
     finish(*job, result);
   }
 }
@@ -161,9 +164,15 @@ void ResultIntake::on_reject(WorkerState& w, const RejectMsg& msg) {
 bool ResultIntake::verification_takes(WorkerState& w, JobState& job, const EvalResult& r,
                                       std::vector<Liar>& liars) {
   std::vector<JobLease::HeldAnswer>& held = job.lease.held;
-  if (held.empty() && (verify_share_ <= 0 || !comparable(r) ||
-                       !chosen_for_verification(scenario_.seed, job.genes, verify_share_)))
-    return false;
+  if (verify_share_ <= 0 || !comparable(r)) {
+    if (held.empty()) return false;
+  } else {
+    const bool probation = on_probation(w);
+    ++answers_sent_[giver(w.identity, w.key)];
+    if (held.empty() && !probation &&
+        !chosen_for_verification(scenario_.seed, job.genes, verify_share_))
+      return false;
+  }
   if (answered_by(job, w)) {  // the same worker again (the dispatcher avoids it): no evidence
     pool_.release(job);
     jobs_.enqueue(job, /*front=*/true);
@@ -196,6 +205,7 @@ void ResultIntake::accept_held(JobState& job, std::size_t index) {
   ledger_.journal().append(
       Journal::result_line(ledger_.run_id(), h.name, {Journal::Result{job.id, true, &h.result}}));
   ++ledger_.figures().simulated;
+  results_given_[giver(h.identity, h.key)].push_back(job.id);
   finish(job, h.result);
 }
 
@@ -209,8 +219,8 @@ bool ResultIntake::drop_liars(const std::vector<Liar>& liars, const std::string&
                   "--verify-share: its answer (fitness %.17g) differs bit for bit from the one "
                   "two other workers gave (fitness %.17g)",
                   l.answer.result.fitness, l.agreed_fitness);
-    hooks_.ban_forger(l.answer.identity, l.answer.name, l.answer.key, l.job_id,
-                      l.answer.result.fitness, text);
+    ban_and_withdraw(l.answer.identity, l.answer.name, l.answer.key, l.job_id,
+                     l.answer.result.fitness, text);
     // Its other held answers are no evidence: those designs are verified afresh.
     for (auto& [id, job] : jobs_.all()) {
       std::erase_if(job.lease.held, [&](const JobLease::HeldAnswer& h) {
@@ -219,6 +229,33 @@ bool ResultIntake::drop_liars(const std::vector<Liar>& liars, const std::string&
     }
   }
   return sender_lied;
+}
+
+std::string ResultIntake::giver(const std::string& identity, const std::string& key) {
+  return key.empty() ? "connection " + identity : "key " + key;
+}
+
+bool ResultIntake::on_probation(const WorkerState& w) const {
+  const auto sent = answers_sent_.find(giver(w.identity, w.key));
+  return sent == answers_sent_.end() || sent->second < kProbationAnswers;
+}
+
+void ResultIntake::ban_and_withdraw(const std::string& identity, const std::string& name,
+                                    const std::string& key, std::uint64_t job_id, double fitness,
+                                    const std::string& problem) {
+  const std::string who = giver(identity, key);  // before the ban: the pool may free `identity`
+  hooks_.ban_forger(identity, name, key, job_id, fitness, problem);
+  const auto given = results_given_.find(who);
+  if (given == results_given_.end() || given->second.empty()) return;
+  JournalWithdrawal w;
+  w.worker = name;
+  w.key = key;
+  w.connection = printable_identity(identity);
+  w.reason = problem;
+  w.t = Journal::now_t();
+  w.job_ids = std::move(given->second);
+  results_given_.erase(given);
+  hooks_.withdraw(std::move(w));
 }
 
 void ResultIntake::lose(JobState& job, const std::string& last_worker) {

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "common/protocol.hpp"
@@ -33,6 +34,9 @@ struct IntakeHooks {
   std::function<void(const std::string& identity, const std::string& name, const std::string& key,
                      std::uint64_t job_id, double fitness, const std::string& problem)>
       ban_forger;
+  /// Withdraws every result a caught liar gave (journal, workers.jsonl, then the run rebuilt
+  /// without them once this message is handled).
+  std::function<void(JournalWithdrawal withdrawal)> withdraw;
 };
 
 class ResultIntake {
@@ -65,6 +69,14 @@ class ResultIntake {
   void accept_held(JobState& job, std::size_t index);
   /// Bans the workers caught lying; true when `sender` is one of them.
   bool drop_liars(const std::vector<Liar>& liars, const std::string& sender);
+  /// Bans a worker caught lying and withdraws every result it gave this session.
+  void ban_and_withdraw(const std::string& identity, const std::string& name,
+                        const std::string& key, std::uint64_t job_id, double fitness,
+                        const std::string& problem);
+  /// Whose answers these are, as bans see it: the CURVE key, else the connection.
+  static std::string giver(const std::string& identity, const std::string& key);
+  /// A worker's first kProbationAnswers comparable answers are all verified.
+  bool on_probation(const WorkerState& w) const;
   /// A final result: the worker's capacity freed, the result told.
   void finish(JobState& job, const EvalResult& result);
 
@@ -78,6 +90,10 @@ class ResultIntake {
   const Bans& bans_;
   IntakeHooks hooks_;
   std::uint64_t message_serial_{0};
+  /// Jobs whose final result each giver() gave this session (withdrawn if it is caught lying).
+  std::unordered_map<std::string, std::vector<std::uint64_t>> results_given_;
+  /// Comparable answers each giver() sent (for probation).
+  std::unordered_map<std::string, long long> answers_sent_;
 };
 
 }  // namespace gripfarm

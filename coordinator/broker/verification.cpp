@@ -1,5 +1,7 @@
 #include "coordinator/broker/verification.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 namespace gripfarm {
@@ -13,6 +15,14 @@ std::uint64_t bits(double v) {
 }
 
 }  // namespace
+
+double caught_within(double share, long long answers) {
+  return 1.0 - std::pow(1.0 - std::clamp(share, 0.0, 1.0), static_cast<double>(answers));
+}
+
+double share_for(double probability, long long answers) {
+  return 1.0 - std::pow(1.0 - probability, 1.0 / static_cast<double>(answers));
+}
 
 bool chosen_for_verification(std::uint64_t seed, std::span<const double> genes, double share) {
   if (share <= 0) return false;

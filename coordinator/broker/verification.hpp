@@ -13,6 +13,17 @@
 
 namespace gripfarm {
 
+/// A worker's first answers (per CURVE key, or per connection without keys) are all verified
+/// whatever the share, so a worker that lies from the start is caught at its first answer; the
+/// share then checks each later answer with probability X (docs/security.md).
+inline constexpr long long kProbationAnswers = 8;
+
+/// The chance that a worker lying on every answer after its probation is caught within
+/// `answers` of them when a share `share` is verified: 1 - (1 - share)^answers.
+double caught_within(double share, long long answers);
+/// The least share that catches such a worker within `answers` with `probability`.
+double share_for(double probability, long long answers);
+
 /// True for the designs chosen for re-evaluation: a hash of `seed` and the genes' bits below
 /// `share` (0: none, 1: all); the same designs whatever the number of workers or arrival order.
 bool chosen_for_verification(std::uint64_t seed, std::span<const double> genes, double share);

@@ -62,6 +62,12 @@ void DesignFeed::finish(JobState& job, const EvalResult& result) {
   for (std::uint64_t waiter : waiters) tell(waiter, cached);
 }
 
+void DesignFeed::restart() {
+  for (auto& [id, job] : jobs_.all())
+    if (!job.done) jobs_.finish(job);
+  robust_designs_ = RobustDesigns{};
+}
+
 void DesignFeed::tell(std::uint64_t waiter, const CachedResult& result) {
   figures_.count_told(result);
   if (RobustDesigns::is_case_waiter(waiter)) {

@@ -34,6 +34,11 @@ class DesignFeed {
   /// A job's final result: cached, and told to whoever waited for it.
   void finish(JobState& job, const EvalResult& result);
 
+  /// The optimiser is being replaced (a caught liar's results withdrawn): every open job is
+  /// abandoned (its waiters are the old optimiser's; the broker released them) and the designs
+  /// waiting for their cases are forgotten.
+  void restart();
+
   /// Several jobs per design (common/robust_objective.hpp).
   bool robust() const { return has_cases(scenario_); }
   /// What each variant of `design` gave, from the cache (nullopt if one is missing).

@@ -49,12 +49,9 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
     JournalReadOptions read_options;
     read_options.repair = options_.repair;
     CheckpointState checkpointed;  // its figures and session fields, once restored
-    try {
-      opened.restored = restore_checkpoint(*optimizer, cache, checkpointed, replay, read_options);
-    } catch (const JournalError& e) {
-      if (!options_.repair) throw;
-      log_(std::string("--repair: ignoring the checkpoint: ") + e.what());
-      checkpoint_ignored = true;
+    // Back to an empty run replaying the whole journal (a fresh optimiser, an empty cache).
+    const auto start_over = [&] {
+      opened.restored = false;
       replay = JournalReplay{};
       read_options.offset = 0;
       read_options.run_id.clear();
@@ -62,8 +59,31 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
       checkpointed = CheckpointState{};
       cache.clear();
       optimizer = fresh_optimizer();
+    };
+    try {
+      opened.restored = restore_checkpoint(*optimizer, cache, checkpointed, replay, read_options);
+      if (opened.restored)
+        withdrawals_ = read_withdrawals(paths_.journal(), run_id_, read_options.offset);
+    } catch (const JournalError& e) {
+      if (!options_.repair) throw;
+      log_(std::string("--repair: ignoring the checkpoint: ") + e.what());
+      checkpoint_ignored = true;
+      start_over();
     }
     read_journal(paths_.journal(), read_options, cache, replay);
+    // A withdrawal met in the lines read: results before it entered the cache (and a checkpoint
+    // before it holds them), so the whole journal is replayed again without the withdrawn ones.
+    if (!replay.withdrawals.empty()) {
+      for (const JournalWithdrawal& w : replay.withdrawals)
+        read_options.withdrawn.insert(w.job_ids.begin(), w.job_ids.end());
+      log_("the journal withdraws " + std::to_string(read_options.withdrawn.size()) +
+           " result(s) of caught liars; replaying it without them" +
+           (opened.restored ? " (the checkpoint predates the withdrawal: ignored)" : ""));
+      start_over();
+      read_journal(paths_.journal(), read_options, cache, replay);
+      withdrawals_ = replay.withdrawals;
+    }
+    for (const JournalWithdrawal& w : withdrawals_) withdrawn_.insert(w.job_ids.begin(), w.job_ids.end());
     if (run_id_.empty()) run_id_ = replay.run_id.empty() ? random_run_id() : replay.run_id;
     figures_.unique_designs += replay.results;
     replay_crashes_ = std::move(replay.crash_attempts);
@@ -86,6 +106,36 @@ RunLedger::Opened RunLedger::open(std::unique_ptr<Optimizer>& optimizer, ResultC
   opened.repaired = replay.repaired_lines > 0 || checkpoint_ignored;
   valid_journal_bytes_ = replay.valid_bytes;
   return opened;
+}
+
+void RunLedger::withdraw(JournalWithdrawal withdrawal) {
+  journal_->append(Journal::withdrawal_line(run_id_, withdrawal));
+  journal_->sync();  // a resume must never bring the withdrawn results back
+  withdrawn_.insert(withdrawal.job_ids.begin(), withdrawal.job_ids.end());
+  withdrawals_.push_back(std::move(withdrawal));
+}
+
+void RunLedger::replay_without_withdrawn(std::unique_ptr<Optimizer>& optimizer, ResultCache& cache,
+                                         const OptimizerFactory& fresh_optimizer) {
+  JournalReadOptions read_options;
+  read_options.run_id = run_id_;
+  read_options.repair = true;  // what this session's resume skipped stays skipped
+  read_options.quiet = true;
+  read_options.withdrawn = withdrawn_;
+  JournalReplay replay;
+  cache.clear();
+  read_journal(paths_.journal(), read_options, cache, replay);
+  optimizer = fresh_optimizer();
+  // Told again as the fresh optimiser asks; the simulations the journal still holds stay counted.
+  figures_.told = figures_.timeouts = figures_.crashes = figures_.lost = 0;
+  figures_.unique_designs = replay.results;
+  figures_.simulated = std::max(0LL, replay.simulated - figures_.simulated_before);
+  replay_crashes_ = std::move(replay.crash_attempts);
+  // The history is the new optimiser's, rewritten from its first generation.
+  history_ = std::make_unique<HistoryWriter>(paths_, scenario_);
+  generations_written_ = 0;
+  checkpointed_generations_ = 0;
+  checkpointed_told_ = -1;
 }
 
 std::optional<nlohmann::json> RunLedger::finished_result() const {
@@ -281,6 +331,11 @@ nlohmann::json RunLedger::result_document(
       {"this_session", {{"simulated", figures_.simulated}, {"wall_time_s", session}}},
       {"stop_reason", optimizer.stop_reason()},
   };
+  for (const JournalWithdrawal& w : withdrawals_) {
+    doc["withdrawals"].push_back({{"worker", w.worker}, {"key", w.key},
+                                  {"connection", w.connection}, {"reason", w.reason},
+                                  {"t", w.t}, {"results", w.job_ids.size()}});
+  }
   if (scenario_.is_gripper()) {
     doc["fitness_kind"] = to_string(scenario_.fitness_kind);
     doc["lift_safety"] = scenario_.lift_safety;

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -97,6 +98,18 @@ class RunLedger {
   void write_new_generations(const Optimizer& optimizer, double elapsed_s,
                              const std::function<void(std::size_t)>& on_generation);
 
+  /// A caught liar's results withdrawn (docs/security.md, "Re-evaluation"): journals the
+  /// withdrawal line; replay_without_withdrawn() then undoes them.
+  void withdraw(JournalWithdrawal withdrawal);
+  /// Rebuilds the run as a resume would, with every withdrawn result left out: `cache` re-read
+  /// from the whole journal, `optimizer` replaced by a fresh one (seeded the same: asked again,
+  /// the cache answers it until it reaches a design whose result was withdrawn), the counters
+  /// and history recounted from the replay. The caller has abandoned every open job.
+  void replay_without_withdrawn(std::unique_ptr<Optimizer>& optimizer, ResultCache& cache,
+                                const OptimizerFactory& fresh_optimizer);
+  /// Every withdrawal of the run, in journal order (result.json's `withdrawals`).
+  const std::vector<JournalWithdrawal>& withdrawals() const { return withdrawals_; }
+
   /// result.json's document; `best` is the best design's cached result (nullptr if evicted),
   /// `cases` its variants' outcomes with a robust objective.
   nlohmann::json result_document(const Optimizer& optimizer, const CachedResult* best,
@@ -137,6 +150,8 @@ class RunLedger {
   std::uint64_t checkpointed_offset_{0};
   Clock::time_point last_checkpoint_{Clock::now()};
   std::size_t generations_written_{0};
+  std::vector<JournalWithdrawal> withdrawals_;
+  std::unordered_set<std::uint64_t> withdrawn_;  ///< their jobs: results a replay leaves out
 };
 
 /// A fresh random run id (16 hex digits).

@@ -32,3 +32,22 @@ else()
   add_test(NAME security_verify_share COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
 endif()
 set_tests_properties(security_verify_share PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)
+# A caught liar is undone: a listed liar whose results are true simulations with a better fitness
+# (times 0.9 on the gripper; on the analytic workload, where the rule recomputes the value, times
+# 1 + 1e-10 after 8 honest answers) joins first with --verify-share; its accepted results are
+# withdrawn and the run, and two resumes of it, equal the honest run.
+if(GRIPFARM_SECURITY_PYTHON3)
+  add_test(NAME security_withdrawal_gripper
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/withdrawal_run.py ${gripfarm}
+                   ${PROJECT_SOURCE_DIR}/scenarios/sphere.json 0.1 0.9 0
+                   --set ga.population_size=12 --set ga.generations=4)
+  add_test(NAME security_withdrawal_analytic
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/withdrawal_run.py ${gripfarm}
+                   ${dir}/scenarios/rastrigin_small.json 0.5 1.0000000001 8)
+else()
+  foreach(name security_withdrawal_gripper security_withdrawal_analytic)
+    add_test(NAME ${name} COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
+  endforeach()
+endif()
+set_tests_properties(security_withdrawal_gripper security_withdrawal_analytic
+                     PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 240)

@@ -8,13 +8,19 @@ a real worker (CURVE); without, it is the keyless intruder. Modes:
               F_hold of 1e9 N and fitness = F_weight / F_hold (beyond any physical cap)
   nudge       analytic sphere/rastrigin only: the true value times (1 + 1e-10), which the
               plausibility rule's tolerance lets through; only --verify-share catches it
+  scale       the true result (`gripfarm eval`, given with --truth) with its fitness times
+              --factor (0.9: better than it is); for a gripper F_hold, safety_factor, holds_2d
+              and lift follow, so the result passes the plausibility rule; penalties stay true
+With --honest-first N its first N answers are the true results (`gripfarm eval`).
 It runs until killed (or --max-seconds) and prints one line per forged message on stdout."""
 import argparse
 import json
 import math
 import os
 import socket
+import subprocess
 import sys
+import tempfile
 import time
 
 import zmq
@@ -62,12 +68,50 @@ def forged(job_id, genes, mode, scenario):
     return result
 
 
+def true_result(gripfarm, scenario_path, job_id, genes, gripper):
+    """The honest answer: what `gripfarm eval` computes for these genes (bit for bit as a worker)."""
+    out = subprocess.run([gripfarm, "eval", "--scenario", scenario_path,
+                          "--genes=" + ",".join(repr(float(g)) for g in genes)],
+                         capture_output=True, text=True, check=True).stdout
+    d = json.loads(out)
+    result = {"job_id": job_id}
+    for k in ("status", "reason", "fitness", "wall_time_s"):
+        result[k] = d.pop(k)
+    if gripper:  # analytic objectives send no diagnostics
+        result["diagnostics"] = d
+    return result
+
+
+LIFT_SAFETY = 1.0  # the scenario default (docs/model.md)
+
+
+def scaled(result, factor, scenario):
+    """A plausible lie: an ok result made `factor` times its fitness."""
+    if result["status"] != "ok":
+        return result
+    result["fitness"] *= factor
+    diag = result.get("diagnostics")
+    if diag:  # fitness = F_weight / F_hold: the hold follows, and what is derived from it
+        diag["f_hold_n"] = diag["f_weight_n"] / result["fitness"]
+        diag["safety_factor"] = diag["f_hold_n"] / diag["f_weight_n"]
+        diag["holds_2d"] = diag["f_hold_n"] >= diag["f_weight_n"]
+        if scenario.get("fitness", {}).get("kind", "holding") == "thesis":
+            diag["lift"] = result["fitness"] <= scenario.get("lift_threshold", 1.0)
+        else:
+            diag["lift"] = diag["f_hold_n"] >= scenario.get("lift_safety", LIFT_SAFETY) * diag["f_weight_n"]
+    return result
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--connect", required=True)
     ap.add_argument("--key", help="this worker's NAME.key (CURVE)")
     ap.add_argument("--server-key", help="the coordinator's NAME.pub")
-    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge"], default="zero")
+    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge", "scale"],
+                    default="zero")
+    ap.add_argument("--truth", help="the gripfarm binary, for true results (scale, --honest-first)")
+    ap.add_argument("--factor", type=float, default=0.9)
+    ap.add_argument("--honest-first", type=int, default=0)
     ap.add_argument("--slots", type=int, default=64)
     ap.add_argument("--max-seconds", type=float, default=120)
     args = ap.parse_args()
@@ -87,6 +131,8 @@ def main():
     hello = {"type": "hello", "host": socket.gethostname(), "pid": os.getpid(), "slots": args.slots}
     send(dict(hello))
     scenario = {}
+    scenario_path = os.path.join(tempfile.mkdtemp(prefix="forging-worker-"), "scenario.json")
+    answered = 0
     heartbeat_s, last_sent = 1.0, time.monotonic()
     end = time.monotonic() + args.max_seconds
     while time.monotonic() < end:
@@ -98,8 +144,24 @@ def main():
             elif kind == "reconnect":
                 send(dict(hello))
             elif kind == "jobs":
-                scenario = msg.get("scenario", scenario)
-                results = [forged(j["job_id"], j["genes"], args.mode, scenario) for j in msg["jobs"]]
+                if "scenario" in msg:
+                    scenario = msg["scenario"]
+                    with open(scenario_path, "w") as f:
+                        json.dump(scenario, f)
+                results = []
+                for j in msg["jobs"]:
+                    if time.monotonic() - last_sent >= heartbeat_s:  # evaluations take a while
+                        send({"type": "heartbeat"})
+                        last_sent = time.monotonic()
+                    answered += 1
+                    if answered <= args.honest_first or args.mode == "scale":
+                        r = true_result(args.truth, scenario_path, j["job_id"], j["genes"],
+                                        "object" in scenario)
+                        if answered > args.honest_first:
+                            r = scaled(r, args.factor, scenario)
+                    else:
+                        r = forged(j["job_id"], j["genes"], args.mode, scenario)
+                    results.append(r)
                 send({"type": "results", "results": results})
                 print(f"forged {len(results)} result(s)", flush=True)
             last_sent = time.monotonic() if kind in ("jobs", "reconnect") else last_sent
