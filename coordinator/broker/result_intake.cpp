@@ -237,7 +237,7 @@ std::string ResultIntake::giver(const std::string& identity, const std::string& 
 
 bool ResultIntake::on_probation(const WorkerState& w) const {
   const auto sent = answers_sent_.find(giver(w.identity, w.key));
-  return sent == answers_sent_.end() || sent->second < kProbationAnswers;
+  return (sent == answers_sent_.end() ? 0 : sent->second) < kProbationAnswers;
 }
 
 void ResultIntake::ban_and_withdraw(const std::string& identity, const std::string& name,

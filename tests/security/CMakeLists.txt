@@ -32,15 +32,15 @@ else()
   add_test(NAME security_verify_share COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
 endif()
 set_tests_properties(security_verify_share PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)
-# A caught liar is undone: a listed liar whose results are true simulations with a better fitness
-# (times 0.9 on the gripper; on the analytic workload, where the rule recomputes the value, times
-# 1 + 1e-10 after 8 honest answers) joins first with --verify-share; its accepted results are
-# withdrawn and the run, and two resumes of it, equal the honest run.
+# A caught liar is undone: a listed liar whose results are true simulations, after 8 honest ones
+# (its probation), with a better fitness (times 0.9 on the gripper; on the analytic workload,
+# where the rule recomputes the value, times 1 + 1e-10) joins first with --verify-share; its
+# accepted results are withdrawn and the run, and two resumes of it, equal the honest run.
 if(GRIPFARM_SECURITY_PYTHON3)
   add_test(NAME security_withdrawal_gripper
            COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/withdrawal_run.py ${gripfarm}
-                   ${PROJECT_SOURCE_DIR}/scenarios/sphere.json 0.1 0.9 0
-                   --set ga.population_size=12 --set ga.generations=4)
+                   ${PROJECT_SOURCE_DIR}/scenarios/sphere.json 0.3 0.9 8
+                   --set ga.population_size=20 --set ga.generations=4)
   add_test(NAME security_withdrawal_analytic
            COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/withdrawal_run.py ${gripfarm}
                    ${dir}/scenarios/rastrigin_small.json 0.5 1.0000000001 8)
@@ -51,3 +51,14 @@ else()
 endif()
 set_tests_properties(security_withdrawal_gripper security_withdrawal_analytic
                      PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 240)
+# Probation: with a share too small to matter, a liar lying from its first answer is still caught
+# by its first 8 answers being re-evaluated, and the lies of that message accepted before are
+# withdrawn.
+if(GRIPFARM_SECURITY_PYTHON3)
+  add_test(NAME security_withdrawal_probation
+           COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/withdrawal_run.py ${gripfarm}
+                   ${dir}/scenarios/rastrigin_small.json 0.000001 1.0000000001 0)
+else()
+  add_test(NAME security_withdrawal_probation COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
+endif()
+set_tests_properties(security_withdrawal_probation PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 240)

@@ -147,9 +147,12 @@ def main():
                              ("a resume from the final checkpoint", [])):
             for name in ["result.json"] + remove:
                 os.remove(os.path.join(run_dir, name))
-            resumed = subprocess.run([gripfarm, "coordinator", "--resume", "--run-dir", run_dir,
-                                      "--quiet", "--bind", "tcp://127.0.0.1:*"] + keyed,
-                                     capture_output=True, text=True, timeout=120)
+            try:  # no worker: the journal must answer every design
+                resumed = subprocess.run([gripfarm, "coordinator", "--resume", "--run-dir",
+                                          run_dir, "--quiet", "--bind", "tcp://127.0.0.1:*"]
+                                         + keyed, capture_output=True, text=True, timeout=60)
+            except subprocess.TimeoutExpired as e:
+                fail(f"{what}: waits for workers: the journal lacks results it needs\n{e.stderr}")
             if resumed.returncode != 0:
                 fail(f"{what}: exit {resumed.returncode}\n{resumed.stderr}")
             again = same_as_honest(run_dir, ref_dir, what, lambda: resumed.stderr)
