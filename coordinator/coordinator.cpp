@@ -94,7 +94,8 @@ class Coordinator::Impl {
     const Dispatcher::Deliver deliver = [this](WorkerState& w, const std::vector<JobState*>& jobs) {
       return deliver_jobs(w, jobs);
     };
-    while (!optimizer_->done() && !stop && !no_usable_worker_) {
+    // A withdrawal can come with the results that complete the optimiser: it is rebuilt first.
+    while ((!optimizer_->done() || withdrawal_pending_) && !stop && !no_usable_worker_) {
       if (withdrawal_pending_) undo_withdrawn_results();
       jobs_.forget_finished();  // at the top of the loop, where no JobState& is held
       ledger_.maybe_checkpoint(*optimizer_, jobs_, cache_);
@@ -120,6 +121,8 @@ class Coordinator::Impl {
         last_tick = now;
       }
     }
+    // Stopped before the rebuild: the final checkpoint must not hold the withdrawn results.
+    if (withdrawal_pending_) undo_withdrawn_results();
     write_new_generations();
     console().finish();  // the live line's final newline
     ledger_.journal().sync();
