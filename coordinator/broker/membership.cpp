@@ -119,7 +119,7 @@ void WorkersLog::refused(const MemberRecord& hello, const std::string& reason) {
 
 void WorkersLog::withdrawal(const std::string& name, const std::string& key, std::size_t results,
                             const std::string& reason) {
-  write({{"event", "withdrawal"}, {"worker", name}, {"key", key}, {"results", results},
+  write({{"event", "withdrawal"}, {"worker", name}, {"key_id", key}, {"results", results},
          {"reason", reason}});
 }
 

@@ -14,24 +14,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def fail(msg):
-    print("FAIL: " + msg, flush=True)
-    sys.exit(1)
-
-
-def wait_for(predicate, timeout_s, what):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.02)
-    fail("timed out waiting for " + what)
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, HERE)
+from keyed_farm import fail, make_keys, public_key, wait_for  # noqa: E402
 
 
 def main():
@@ -45,16 +32,8 @@ def main():
     tmp = tempfile.mkdtemp(prefix="gripfarm-forging-")
     procs = []
     try:
-        keys = ["coord", "honest0", "honest1"] + [f"forger{i}" for i in range(len(modes))]
-        for name in keys:
-            subprocess.run([gripfarm, "keygen", name, "--out", tmp], check=True,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        allow = os.path.join(tmp, "workers.allow")
-        with open(allow, "w") as f:
-            f.write("# the honest worker and the forgers: all admitted\n")
-            for name in keys[1:]:
-                with open(os.path.join(tmp, name + ".pub")) as pub:
-                    f.write(pub.read())
+        allow = make_keys(gripfarm, tmp, ["coord", "honest0", "honest1"]
+                          + [f"forger{i}" for i in range(len(modes))])
         ref = subprocess.run([gripfarm, "run", "--scenario", scenario, "--workers", "1",
                               "--run-dir", os.path.join(tmp, "ref"), "--quiet"] + overrides,
                              capture_output=True, text=True, timeout=300)
@@ -113,7 +92,7 @@ def main():
         forger_names = {f":{p.pid}" for p in forgers}
         implausible = [l for l in lines if l["type"] == "implausible"]
         for i, p in enumerate(forgers):
-            key = open(os.path.join(tmp, f"forger{i}.pub")).read().split('"')[1]
+            key = public_key(tmp, f"forger{i}")
             hits = [l for l in implausible if l["worker"].endswith(f":{p.pid}")]
             # Once each (the rule drops it at its first lie); --verify-share may have settled a
             # few of its answers in the same message.

@@ -17,24 +17,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def fail(msg):
-    print("FAIL: " + msg, flush=True)
-    sys.exit(1)
-
-
-def wait_for(predicate, timeout_s, what):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.02)
-    fail("timed out waiting for " + what)
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, HERE)
+from keyed_farm import fail, make_keys, public_key, wait_for  # noqa: E402
 
 
 def generation_bests(run_dir):
@@ -65,16 +52,8 @@ def main():
     tmp = tempfile.mkdtemp(prefix="gripfarm-withdrawal-")
     procs = []
     try:
-        keys = ["coord", "honest0", "honest1", "liar"]
-        for name in keys:
-            subprocess.run([gripfarm, "keygen", name, "--out", tmp], check=True,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        allow = os.path.join(tmp, "workers.allow")
-        with open(allow, "w") as f:
-            for name in keys[1:]:
-                with open(os.path.join(tmp, name + ".pub")) as pub:
-                    f.write(pub.read())
-        liar_key = open(os.path.join(tmp, "liar.pub")).read().split('"')[1]
+        allow = make_keys(gripfarm, tmp, ["coord", "honest0", "honest1", "liar"])
+        liar_key = public_key(tmp, "liar")
         ref_dir = os.path.join(tmp, "ref")
         ref = subprocess.run([gripfarm, "run", "--scenario", scenario, "--workers", "1",
                               "--run-dir", ref_dir, "--quiet"] + overrides,
@@ -136,7 +115,7 @@ def main():
             fail(f"result.json withdrawals: {recorded}")
         events = [json.loads(l) for l in open(os.path.join(run_dir, "workers.jsonl"))]
         events = [e for e in events if e.get("event") == "withdrawal"]
-        if len(events) != 1 or events[0]["key"] != liar_key or events[0]["results"] != len(withdrawn):
+        if len(events) != 1 or events[0]["key_id"] != liar_key or events[0]["results"] != len(withdrawn):
             fail(f"workers.jsonl withdrawal events: {events}")
         lies = sum(1 for l in lines if l["type"] == "result" and l["worker"].endswith(liar_name))
         print(f"the liar's {len(withdrawn)} accepted result(s) in {lies} result line(s) withdrawn: "

@@ -8,8 +8,11 @@
 
 #include <gtest/gtest.h>
 
+#include "common/scenario.hpp"
 #include "coordinator/broker/verification.hpp"
+#include "coordinator/optimizer.hpp"
 #include "coordinator/run/journal.hpp"
+#include "coordinator/run/run_ledger.hpp"
 #include "tests/farm/farm_harness.hpp"
 
 namespace gripfarm {
@@ -135,6 +138,67 @@ TEST(Withdrawal, TheLinesACheckpointCoversAreFoundWithoutReplayingThem) {
   EXPECT_EQ(found[0].job_ids, (std::vector<std::uint64_t>{1, 2}));
   EXPECT_THROW(read_withdrawals(path, "ffffffffffffffff", after_withdrawal), JournalError)
       << "sealed for another run";
+}
+
+/// A run directory whose journal holds design A's result from a liar (job 1), and a checkpoint
+/// written before or after the liar's withdrawal.
+class LedgerWithALiar : public ::testing::Test {
+ protected:
+  const Scenario scenario_ = load_scenario(std::string(GRIPFARM_SOURCE_DIR) +
+                                           "/tests/security/scenarios/rastrigin_small.json");
+  test::TempDir dir_;
+  const std::vector<double> a_{1, 2, 3, 4};
+
+  std::unique_ptr<Optimizer> fresh() const {
+    return make_optimizer(scenario_.ga, scenario_.bounds, scenario_.seed);
+  }
+  void write_run(bool checkpoint_after_withdrawal) {
+    RunLedger run(scenario_, LedgerOptions{dir_.path("run"), false, false, 30.0}, [](auto&) {});
+    run.lock();
+    auto optimizer = fresh();
+    ResultCache cache;
+    JobTable jobs;
+    run.open(optimizer, cache, [this] { return fresh(); });
+    run.start_session();
+    const EvalResult lie = ok(0.5);
+    run.journal().append(Journal::dispatch_line(run.run_id(), "liar:7", {{1, "[1,2,3,4]"}}));
+    run.journal().append(Journal::result_line(run.run_id(), "liar:7", {{1, true, &lie}}));
+    cache.insert(gene_key(a_), CachedResult::of(lie));
+    if (!checkpoint_after_withdrawal) run.write_checkpoint(*optimizer, jobs, cache);
+    run.withdraw(liar_withdrawal({1}));
+    if (checkpoint_after_withdrawal) {
+      cache.clear();  // as the rebuild leaves it
+      run.write_checkpoint(*optimizer, jobs, cache);
+    }
+  }
+};
+
+TEST_F(LedgerWithALiar, AResumeIgnoresACheckpointWrittenBeforeTheWithdrawal) {
+  write_run(/*checkpoint_after_withdrawal=*/false);
+  RunLedger resumed(scenario_, LedgerOptions{dir_.path("run"), true, false, 30.0}, [](auto&) {});
+  resumed.lock();
+  auto optimizer = fresh();
+  ResultCache cache;
+  const RunLedger::Opened opened = resumed.open(optimizer, cache, [this] { return fresh(); });
+  EXPECT_FALSE(opened.restored) << "the checkpoint holds the withdrawn result";
+  EXPECT_EQ(cache.find(gene_key(a_)), nullptr);
+  ASSERT_EQ(resumed.withdrawals().size(), 1u);
+  EXPECT_EQ(resumed.withdrawals()[0].job_ids, (std::vector<std::uint64_t>{1}));
+  EXPECT_EQ(resumed.figures().simulated_total(), 0);
+}
+
+TEST_F(LedgerWithALiar, AResumeFromACheckpointAfterTheWithdrawalStillNamesIt) {
+  write_run(/*checkpoint_after_withdrawal=*/true);
+  RunLedger resumed(scenario_, LedgerOptions{dir_.path("run"), true, false, 30.0}, [](auto&) {});
+  resumed.lock();
+  auto optimizer = fresh();
+  ResultCache cache;
+  const RunLedger::Opened opened = resumed.open(optimizer, cache, [this] { return fresh(); });
+  EXPECT_TRUE(opened.restored);
+  EXPECT_EQ(cache.find(gene_key(a_)), nullptr);
+  ASSERT_EQ(resumed.withdrawals().size(), 1u) << "found before the checkpoint's offset, for result.json";
+  EXPECT_EQ(resumed.withdrawals()[0].worker, "liar:7");
+  EXPECT_EQ(resumed.withdrawals()[0].key, "K3y");
 }
 
 TEST(VerificationOdds, ALiarOnEveryAnswerIsCaughtWithOneMinusTheMissedShareToTheN) {
