@@ -220,6 +220,11 @@ std::string encode(const Message& message, int version) {
                    j["heartbeat_ms"] = m.heartbeat_ms;
                    j["liveness"] = m.liveness;
                    j["max_message_bytes"] = m.max_message_bytes;
+                   if (m.incarnation != 0 && version >= 3) {
+                     if (m.incarnation > kMaxJobId)
+                       fail("welcome.incarnation", "must be in [1, 2^53 - 1]");
+                     j["incarnation"] = m.incarnation;
+                   }
                  },
                  [&](const HeartbeatMsg&) {},
                  [&](const JobsMsg& m) {
@@ -244,6 +249,11 @@ std::string encode(const Message& message, int version) {
                      return;
                    }
                    if (!m.run_id.empty() && version >= 3) j["run_id"] = m.run_id;
+                   if (m.incarnation != 0 && version >= 3) {
+                     if (m.incarnation > kMaxJobId)
+                       fail("results.incarnation", "must be in [1, 2^53 - 1]");
+                     j["incarnation"] = m.incarnation;
+                   }
                    json results = json::array();
                    for (const auto& r : m.results) results.push_back(job_result_to_json(r));
                    j["results"] = std::move(results);
@@ -354,8 +364,14 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
   }
   if (type == "welcome") {
     only_keys(j, type,
-              {"type", "protocol", "run_id", "heartbeat_ms", "liveness", "max_message_bytes"});
+              {"type", "protocol", "run_id", "heartbeat_ms", "liveness", "max_message_bytes",
+               "incarnation"});
     WelcomeMsg m;
+    if (j.contains("incarnation")) {
+      if (given.get<long long>() < 3) fail("welcome.incarnation", "unknown field");
+      m.incarnation = static_cast<std::uint64_t>(
+          integer(j, type, "incarnation", 1, static_cast<long long>(kMaxJobId)));
+    }
     m.run_id = text(j, type, "run_id");
     m.heartbeat_ms = static_cast<int>(integer(j, type, "heartbeat_ms", 1, 3600000));
     m.liveness = static_cast<int>(integer(j, type, "liveness", 1, 1000));
@@ -391,7 +407,7 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
     return m;
   }
   if (type == "results") {
-    only_keys(j, type, {"type", "protocol", "results", "run_id"});
+    only_keys(j, type, {"type", "protocol", "results", "run_id", "incarnation"});
     const json& results = field(j, type, "results");
     if (!results.is_array() || results.empty())
       fail("results.results", "must be a non-empty array");
@@ -399,6 +415,11 @@ Message decode(std::string_view payload, std::size_t max_bytes, int* version) {
     if (j.contains("run_id")) {
       if (given.get<long long>() < 3) fail("results.run_id", "unknown field");
       m.run_id = text(j, type, "run_id");
+    }
+    if (j.contains("incarnation")) {
+      if (given.get<long long>() < 3) fail("results.incarnation", "unknown field");
+      m.incarnation = static_cast<std::uint64_t>(
+          integer(j, type, "incarnation", 1, static_cast<long long>(kMaxJobId)));
     }
     m.results.reserve(results.size());
     for (const auto& r : results) m.results.push_back(job_result_from_json(r));

@@ -64,6 +64,10 @@ struct WelcomeMsg {
   int heartbeat_ms{1000};
   int liveness{3};
   std::uint64_t max_message_bytes{kDefaultMaxMessageBytes};
+  /// Which hello on this connection it answers (protocol 3; in [1, kMaxJobId], 0 = not sent):
+  /// the worker names it in its results, so an answer to an earlier hello is told apart from
+  /// one to the current hello whatever order the two arrive in.
+  std::uint64_t incarnation{0};
   bool operator==(const WelcomeMsg&) const = default;
 };
 
@@ -102,6 +106,9 @@ struct ResultsMsg {
   /// The run they answer (its welcome's run_id; protocol 3, optional when read, "" = not sent):
   /// the coordinator refuses results of another run.
   std::string run_id;
+  /// The incarnation of the welcome they answer (protocol 3, optional when read, 0 = not sent):
+  /// the coordinator drops results of another incarnation of the same connection.
+  std::uint64_t incarnation{0};
 };
 
 /// worker -> coordinator: jobs the worker cannot run. `error` is "unknown_scenario" (send the

@@ -119,6 +119,8 @@ std::optional<ResultsMsg> protocol_detail::fast_results(std::string_view payload
   ResultsMsg m;
   if (!r.lit(R"({"type":"results","protocol":)") || !r.version(version)) return std::nullopt;
   if (r.lit(R"(,"run_id":)") && (!r.plain_string(m.run_id) || version < 3)) return std::nullopt;
+  if (r.lit(R"(,"incarnation":)") && (!r.job_id(m.incarnation) || version < 3))
+    return std::nullopt;  // the general path names the problem
   if (!r.lit(R"(,"results":[)")) return std::nullopt;
   std::string reason;
   do {
@@ -177,6 +179,10 @@ std::optional<JobsMsg> protocol_detail::fast_jobs(std::string_view payload, int&
 std::string protocol_detail::encode_plain_results(const ResultsMsg& m, int version) {
   std::string out = R"({"type":"results","protocol":)" + std::to_string(version);
   if (!m.run_id.empty() && version >= 3) out += R"(,"run_id":)" + json(m.run_id).dump();
+  if (m.incarnation != 0 && version >= 3) {
+    if (m.incarnation > kMaxJobId) fail("results.incarnation", "must be in [1, 2^53 - 1]");
+    out += R"(,"incarnation":)" + std::to_string(m.incarnation);
+  }
   out += R"(,"results":[)";
   for (std::size_t i = 0; i < m.results.size(); ++i) {
     const JobResult& r = m.results[i];

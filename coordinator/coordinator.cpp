@@ -334,7 +334,7 @@ class Coordinator::Impl {
                    scenario_hash_for_protocol(scenario_, version) +
                    "; it sends no build id, so its physics cannot be checked)"));
     send_to(identity, WelcomeMsg{ledger_.run_id(), static_cast<int>(options_.heartbeat.count()),
-                                 options_.liveness, options_.max_message_bytes});
+                                 options_.liveness, options_.max_message_bytes, w.incarnation});
   }
 
   /// Forgets a worker (its jobs are re-queued); `reason` goes to workers.jsonl (docs/farm.md).

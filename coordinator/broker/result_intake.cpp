@@ -76,6 +76,15 @@ void ResultIntake::on_results(WorkerState& w, const ResultsMsg& msg) {
     hooks_.ask_hello(identity);
     return;
   }
+  // Answers to an earlier hello on this connection (the worker restarted since): stale or
+  // forged, and told apart by the welcome they name, whatever order libzmq hands them over in.
+  if (msg.incarnation != 0 && msg.incarnation != w.incarnation) {
+    hooks_.log("dropped " + std::to_string(msg.results.size()) + " result(s) from " + w.name +
+               ": they answer incarnation " + std::to_string(msg.incarnation) +
+               " (an earlier hello on this connection), not its current " +
+               std::to_string(w.incarnation));
+    return;
+  }
   ++message_serial_;
   std::vector<std::pair<JobState*, EvalResult>> finals;
   std::vector<JobState*> retries;

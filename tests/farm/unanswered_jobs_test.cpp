@@ -185,7 +185,8 @@ long rx_queue_of(int port) {
   return -1;
 }
 
-/// A coordinator on dir/s.json, and one fake worker that said hello and holds its first jobs.
+/// A coordinator on dir/s.json, and one fake worker that said hello, was welcomed and holds its
+/// first jobs.
 struct OneFakeWorker {
   explicit OneFakeWorker(const TempDir& dir)
       : coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind", "tcp://127.0.0.1:*",
@@ -194,12 +195,18 @@ struct OneFakeWorker {
     if (endpoint.empty()) return;
     fake = std::make_unique<FakeWorker>(endpoint);
     fake->send(hello);
-    first = fake->wait_for_jobs(10s);
+    const auto until = std::chrono::steady_clock::now() + 10s;
+    while (!first && std::chrono::steady_clock::now() < until) {
+      const auto m = fake->receive(100ms);
+      if (m && std::holds_alternative<WelcomeMsg>(*m)) welcome = std::get<WelcomeMsg>(*m);
+      if (m && std::holds_alternative<JobsMsg>(*m)) first = std::get<JobsMsg>(*m);
+    }
   }
   FarmProcess coordinator;
   std::string endpoint;
   const HelloMsg hello{"fake", 1, 1};
   std::unique_ptr<FakeWorker> fake;
+  std::optional<WelcomeMsg> welcome;
   std::optional<JobsMsg> first;
 };
 
@@ -209,17 +216,22 @@ TEST(FarmUnansweredJobs, AnswersFromAnEarlierHelloOnTheSameConnectionAreDropped)
   const auto reference = reference_run(dir, scenario);
   OneFakeWorker farm(dir);
   ASSERT_TRUE(farm.first) << farm.coordinator.all_output();
+  ASSERT_TRUE(farm.welcome) << farm.coordinator.all_output();
   FarmProcess& coordinator = farm.coordinator;
   FakeWorker& fake = *farm.fake;
   const HelloMsg& hello = farm.hello;
   const auto& first = farm.first;
   const int port = std::stoi(farm.endpoint.substr(farm.endpoint.rfind(':') + 1));
+  const std::uint64_t first_incarnation = farm.welcome->incarnation;
+  ASSERT_GE(first_incarnation, 1u) << "a protocol-3 welcome names its incarnation";
 
   // The worker restarts (a second hello on the same connection), then answers the first
-  // incarnation's jobs with a forged fitness. The coordinator is frozen meanwhile so both reach
-  // it together, before it could hand the re-queued jobs to the new incarnation.
+  // incarnation's jobs with a forged fitness, naming the first welcome's incarnation. The
+  // coordinator is frozen meanwhile so both reach it together, before it could hand the
+  // re-queued jobs to the new incarnation.
   coordinator.signal(SIGSTOP);
   ResultsMsg forged = FakeWorker::answer(*first);
+  forged.incarnation = first_incarnation;
   for (auto& r : forged.results) r.result.fitness = -1000;
   const std::string hello_text = encode(hello), forged_text = encode(forged);
   fake.send_raw(hello_text);
@@ -232,30 +244,26 @@ TEST(FarmUnansweredJobs, AnswersFromAnEarlierHelloOnTheSameConnectionAreDropped)
     std::this_thread::sleep_for(1ms);  // polling a kernel counter with a deadline
   }
   coordinator.signal(SIGCONT);
-  const std::string job = std::to_string(first->jobs.front().job_id);
-  // Usually the forged answer is read before the job is sent again: the holder check drops it.
-  // If libzmq hands over the hello alone first, the job goes to the new incarnation before the
-  // answer is read, and the answer looks like the holder's (results name no incarnation yet):
-  // then the plausibility rule refuses it and bans the worker. Either way it never counts, and
-  // the run is finished by the same worker or, once it is banned, by another one.
-  const auto seen = coordinator.wait_for_line("dropped result for job " + job +
-                                                  " from fake:1: not assigned|implausible result "
-                                                  "for job " +
-                                                  job + " from fake:1",
-                                              10s);
-  ASSERT_TRUE(seen) << coordinator.all_output();
-  FakeWorker* server = &fake;
-  HelloMsg server_hello = hello;
-  std::unique_ptr<FakeWorker> other;
-  if (seen->find("implausible") != std::string::npos) {
-    other = std::make_unique<FakeWorker>(farm.endpoint);
-    server_hello = HelloMsg{"fake", 2, 1};
-    other->send(server_hello);
-    server = other.get();
-  }
-  EXPECT_EQ(serve_until_exit(coordinator, {{server, Behaviour{true}}}, server_hello),
-            std::optional<int>(0))
+  // Whichever order libzmq hands the two over in (even if the re-queued job went to the new
+  // incarnation first), the answer names the earlier welcome and is dropped: never implausible,
+  // never banned, and the same worker finishes the run.
+  const std::string second = std::to_string(first_incarnation + 1);
+  ASSERT_TRUE(coordinator.wait_for_line(
+      "dropped " + std::to_string(forged.results.size()) +
+          " result\\(s\\) from fake:1: they "
+          "answer incarnation " +
+          std::to_string(first_incarnation) +
+          " \\(an earlier hello on this connection\\), not its current " + second,
+      10s))
       << coordinator.all_output();
+  std::optional<WelcomeMsg> welcome;
+  for (auto m = fake.receive(10s); m && !welcome; m = fake.receive(10s))
+    if (std::holds_alternative<WelcomeMsg>(*m)) welcome = std::get<WelcomeMsg>(*m);
+  ASSERT_TRUE(welcome);
+  EXPECT_EQ(welcome->incarnation, first_incarnation + 1);
+  EXPECT_EQ(serve_until_exit(coordinator, {{&fake, Behaviour{true}}}, hello), std::optional<int>(0))
+      << coordinator.all_output();
+  EXPECT_EQ(coordinator.count_lines("implausible"), 0u) << coordinator.all_output();
   const auto result = read_json(dir.path("run/result.json"));
   EXPECT_GE(result.at("best_fitness").get<double>(), 0.0) << "the forged -1000 must not count";
   EXPECT_EQ(result.at("best_genes"), reference.at("best_genes"));

@@ -1,5 +1,6 @@
-// Protocol 3's hello (build id, protocol range) and its new messages: what is accepted, what is
-// refused and with which field named (docs/protocol.md).
+// Protocol 3's hello (build id, protocol range), its new messages and the incarnation a welcome
+// names and results echo: what is accepted, what is refused and with which field named
+// (docs/protocol.md).
 
 #include <regex>
 
@@ -118,6 +119,69 @@ TEST(NewMessages, RefusedFinishedAndStatusRoundTripAndAreStrict) {
             std::string::npos);
   EXPECT_NE(decode_error(R"({"type":"status","protocol":3,"status":[1]})").find("object"),
             std::string::npos);
+}
+
+ResultsMsg one_result(std::uint64_t incarnation) {
+  EvalResult r;
+  r.penalised = false;
+  r.reason = Reason::kNone;
+  r.fitness = 0.5;
+  ResultsMsg m{{{7, r}}, "run7"};
+  m.incarnation = incarnation;
+  return m;
+}
+
+TEST(Incarnation, WelcomeAndResultsCarryItInProtocol3AndRoundTripOnBothPaths) {
+  WelcomeMsg w{"run7", 100, 3, 4096, kMaxJobId};
+  EXPECT_EQ(std::get<WelcomeMsg>(decode(encode(w))).incarnation, kMaxJobId);
+  EXPECT_EQ(std::get<WelcomeMsg>(decode(encode(WelcomeMsg{"run7", 100, 3, 4096, 0}))).incarnation,
+            0u)
+      << "optional: 0 is not sent";
+  const std::string plain = encode(one_result(12));  // the fast path (no diagnostics)
+  EXPECT_NE(plain.find(R"("incarnation":12)"), std::string::npos) << plain;
+  EXPECT_EQ(std::get<ResultsMsg>(decode(plain)).incarnation, 12u);
+  ResultsMsg diagnosed = one_result(13);  // the JSON tree path
+  diagnosed.results[0].result.simulated = true;
+  diagnosed.results[0].result.f_weight_n = 0.1;
+  const std::string tree = encode(diagnosed);
+  EXPECT_NE(tree.find("diagnostics"), std::string::npos);
+  EXPECT_EQ(std::get<ResultsMsg>(decode(tree)).incarnation, 13u);
+  // Any layout reads the same (the general parser behind the fast one).
+  EXPECT_EQ(std::get<ResultsMsg>(decode(R"({"protocol":3,"incarnation":5,"type":"results",)"
+                                        R"("results":[{"job_id":1,"status":"ok","reason":null,)"
+                                        R"("fitness":1,"wall_time_s":0}]})"))
+                .incarnation,
+            5u);
+}
+
+TEST(Incarnation, IsRefusedOutOfRangeAndInProtocols1And2) {
+  const std::string results_tail =
+      R"(,"results":[{"job_id":1,"status":"ok","reason":null,"fitness":1,"wall_time_s":0}]})";
+  EXPECT_NE(decode_error(R"({"type":"results","protocol":3,"incarnation":0)" + results_tail)
+                .find("results.incarnation: must be in [1, 9007199254740991]"),
+            std::string::npos);
+  EXPECT_EQ(decode_error(R"({"type":"results","protocol":3,"incarnation":9007199254740991)" +
+                         results_tail),
+            "");
+  EXPECT_NE(decode_error(R"({"type":"results","protocol":3,"incarnation":9007199254740992)" +
+                         results_tail)
+                .find("results.incarnation"),
+            std::string::npos);
+  EXPECT_NE(decode_error(R"({"type":"results","protocol":2,"incarnation":1)" + results_tail)
+                .find("results.incarnation: unknown field"),
+            std::string::npos);
+  EXPECT_NE(decode_error(R"({"type":"welcome","protocol":2,"run_id":"r","heartbeat_ms":1,)"
+                         R"("liveness":1,"max_message_bytes":1024,"incarnation":1})")
+                .find("welcome.incarnation: unknown field"),
+            std::string::npos);
+  EXPECT_NE(decode_error(R"({"type":"welcome","protocol":3,"run_id":"r","heartbeat_ms":1,)"
+                         R"("liveness":1,"max_message_bytes":1024,"incarnation":-1})")
+                .find("welcome.incarnation"),
+            std::string::npos);
+  // Versions 1 and 2 never write it.
+  EXPECT_EQ(encode(one_result(12), 2).find("incarnation"), std::string::npos);
+  EXPECT_EQ(encode(WelcomeMsg{"r", 1, 1, 1024, 3}, 1).find("incarnation"), std::string::npos);
+  EXPECT_THROW(encode(WelcomeMsg{"r", 1, 1, 1024, kMaxJobId + 1}), ProtocolError);
 }
 
 }  // namespace

@@ -10,10 +10,11 @@ namespace {
 /// Results per message before any size check: keeps one encode bounded for quick evaluations.
 constexpr std::size_t kMaxResultsPerMessage = 256;
 
-void pack(std::span<const JobResult> results, std::size_t max_bytes, const std::string& run_id,
+void pack(std::span<const JobResult> results, std::size_t max_bytes, const ResultsMsg& header,
           PackedResults& out) {
   ResultsMsg message;
-  message.run_id = run_id;
+  message.run_id = header.run_id;
+  message.incarnation = header.incarnation;
   message.results.assign(results.begin(), results.end());
   std::optional<std::string> payload;
   std::string error;
@@ -35,18 +36,21 @@ void pack(std::span<const JobResult> results, std::size_t max_bytes, const std::
     return;
   }
   const std::size_t half = results.size() / 2;
-  pack(results.first(half), max_bytes, run_id, out);
-  pack(results.subspan(half), max_bytes, run_id, out);
+  pack(results.first(half), max_bytes, header, out);
+  pack(results.subspan(half), max_bytes, header, out);
 }
 
 }  // namespace
 
 PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes,
-                           const std::string& run_id) {
+                           const std::string& run_id, std::uint64_t incarnation) {
+  ResultsMsg header;
+  header.run_id = run_id;
+  header.incarnation = incarnation;
   PackedResults out;
   const std::span<const JobResult> all(results);
   for (std::size_t i = 0; i < all.size(); i += kMaxResultsPerMessage) {
-    pack(all.subspan(i, std::min(kMaxResultsPerMessage, all.size() - i)), max_bytes, run_id, out);
+    pack(all.subspan(i, std::min(kMaxResultsPerMessage, all.size() - i)), max_bytes, header, out);
   }
   return out;
 }

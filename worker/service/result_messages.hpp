@@ -2,6 +2,7 @@
 // Packing a worker's results into `results` messages that fit the agreed message size.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -18,8 +19,9 @@ struct PackedResults {
 };
 
 /// Splits `results` into as few messages as fit, halving a batch that is too large; each names
-/// `run_id` (the run they answer; "" for none). Never throws for a result's content.
+/// `run_id` (the run they answer; "" for none) and `incarnation` (the welcome they answer; 0
+/// for none). Never throws for a result's content.
 PackedResults pack_results(std::vector<JobResult> results, std::size_t max_bytes,
-                           const std::string& run_id = {});
+                           const std::string& run_id = {}, std::uint64_t incarnation = 0);
 
 }  // namespace gripfarm

@@ -221,6 +221,7 @@ class Worker {
             ": larger jobs messages from it will be dropped");
       }
       run_id_ = w->run_id;
+      incarnation_ = w->incarnation;
       if (options_.verbose) log("joined run " + w->run_id);
     } else if (const auto* j = std::get_if<JobsMsg>(&message)) {
       slots_.accept(*j);
@@ -253,7 +254,8 @@ class Worker {
   void flush_results() {
     SlotAnswers answers = slots_.take_answers();
     if (!answers.results.empty()) {
-      PackedResults packed = pack_results(std::move(answers.results), max_message_bytes_, run_id_);
+      PackedResults packed =
+          pack_results(std::move(answers.results), max_message_bytes_, run_id_, incarnation_);
       for (auto& refused : packed.refused) {
         log("job " + std::to_string(refused.job_ids.front()) + ": " + refused.detail +
             "; answering it as an error");
@@ -274,7 +276,8 @@ class Worker {
   std::chrono::milliseconds heartbeat_{1000};
   int liveness_{3};
   std::size_t max_message_bytes_{kDefaultMaxMessageBytes};
-  std::string run_id_;  ///< the welcome's: every results message names the run it answers
+  std::string run_id_;            ///< the welcome's: every results message names the run it answers
+  std::uint64_t incarnation_{0};  ///< the welcome's: and the hello it answers
   Clock::time_point last_heard_{}, last_sent_{};
   bool heard_since_connect_{false};
   bool finished_{false};          ///< the coordinator said the run is over: idle
