@@ -79,6 +79,9 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
                   "(0 .. 1; docs/security.md)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd->add_flag("--allow-old-protocol", options.allow_old_protocol,
+                "Serve protocol 1 and 2 workers, whose physics cannot be checked (no build id); "
+                "without it they are refused (docs/protocol.md)");
   // The journal's options (docs/journal.md).
   cmd->add_flag("--repair", options.repair,
                 "With --resume: skip damaged journal lines and a damaged checkpoint (their designs "

@@ -41,7 +41,7 @@ class Coordinator::Impl {
         // bound.
         router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list}),
         gatekeeper_(GatekeeperOptions{options_.allow_list, options_.heartbeat,
-                                      options_.give_up_heartbeats},
+                                      options_.give_up_heartbeats, options_.allow_old_protocol},
                     pool_, ledger_, router_, gatekeeper_hooks()),
         feed_(scenario_, optimizer_, cache_, jobs_, ledger_.figures(), ledger_.replayed_crashes()),
         intake_(scenario_, options_.verify_share, jobs_, pool_, dispatcher_, ledger_, feed_,

@@ -33,6 +33,9 @@ struct CoordinatorOptions {
   /// Share of designs (seeded by the scenario's seed and the genes) evaluated again on another
   /// worker and compared bit for bit; a worker caught lying is dropped. 0: none, 1: all.
   double verify_share{0};
+  /// Serve protocol 1 and 2 workers, whose hello has no build id (their physics is unchecked);
+  /// false: refuse them, naming the reason (docs/protocol.md, "Older peers").
+  bool allow_old_protocol{false};
   std::string run_dir;
   /// Continue the run in run_dir: results in its journal answer the optimiser without dispatch.
   bool resume{false};

@@ -24,6 +24,15 @@ bool Gatekeeper::admit(const std::string& identity, const HelloMsg& hello, int v
     refuse(identity, &hello, version, *why, address, key);
     return false;
   }
+  if (version < 3 && !options_.allow_old_protocol) {
+    refuse(identity, &hello, version,
+           "protocol " + std::to_string(version) +
+               " hello: a worker of protocol 1 or 2 sends no build id, so whether its physics is "
+               "this build's cannot be checked (its results could differ); run this build's "
+               "worker, or start the coordinator with --allow-old-protocol",
+           address, key);
+    return false;
+  }
   return true;
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // Who may take part in the run (docs/security.md): hellos refused (a banned key, another build's
-// physics, an unknown protocol), workers banned for a wrong answer, keys cut off when the
-// allow-list drops them, and the give-up rule when nobody usable is left (docs/farm.md).
+// physics, an unknown protocol, an old protocol whose physics is unchecked), workers banned for a
+// wrong answer, keys cut off when the allow-list drops them, and the give-up rule when nobody
+// usable is left (docs/farm.md).
 
 #include <chrono>
 #include <cstdint>
@@ -20,6 +21,8 @@ struct GatekeeperOptions {
   std::string allow_list;  ///< the workers' public keys (CURVE), named in a revoked key's reason
   std::chrono::milliseconds heartbeat{1000};
   int give_up_heartbeats{60};  ///< 0: wait for ever
+  /// Serve protocol 1 and 2 hellos (no build id, so their physics cannot be checked).
+  bool allow_old_protocol{false};
 };
 
 /// What the gatekeeper needs done by the coordinator, which owns the workers' connections.

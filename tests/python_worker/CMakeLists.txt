@@ -17,7 +17,7 @@ set(tests
   "python_worker_gripper|${dir}/compare_runs.py|${gripfarm}|${PROJECT_SOURCE_DIR}/scenarios/sphere.json|--set|ga.population_size=12|--set|ga.generations=5"
   # Analytic with injected crashes and hangs: the fault rule decides the same jobs.
   "python_worker_analytic|${dir}/compare_runs.py|${gripfarm}|${dir}/scenarios/rastrigin_faults.json"
-  # A protocol-1 Python worker (version-1 hash) on a version-2 coordinator.
+  # A protocol-1 Python worker (version-1 hash): refused by default, served with --allow-old-protocol.
   "python_worker_protocol1|${dir}/compare_runs.py|${gripfarm}|${dir}/scenarios/rosenbrock_synthetic.json|--python-protocol|1"
 )
 foreach(spec IN LISTS tests)

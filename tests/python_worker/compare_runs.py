@@ -3,7 +3,10 @@
 served only by the Python worker (gripfarm_worker.py) must give the same result.json, bit for bit,
 in everything that does not measure time.
 
-    compare_runs.py GRIPFARM SCENARIO [--set k=v ...] [--python-protocol 1|2]
+    compare_runs.py GRIPFARM SCENARIO [--set k=v ...] [--python-protocol 1|2|3]
+
+A Python worker of protocol 1 or 2 is first refused by a coordinator without
+--allow-old-protocol (it announces no build id), then served by one with it.
 """
 
 import argparse
@@ -54,12 +57,38 @@ def stop(proc):
             proc.wait()
 
 
-def run(label, args, tmp, worker_cmd):
+def refused_without_allow_old_protocol(args, tmp, worker_cmd):
+    """An old-protocol worker is refused by default: the coordinator logs why and records it in
+    workers.jsonl (the old worker does not know `refused`; it logs it as an unknown type)."""
+    run_dir = os.path.join(tmp, "refused")
+    endpoint = "ipc://" + os.path.join(tmp, "refused.sock")
+    cmd = [args.gripfarm, "coordinator", "--scenario", args.scenario, "--bind", endpoint,
+           "--run-dir", run_dir, "--quiet", "--heartbeat-ms", "100", "--give-up-heartbeats", "10"]
+    coordinator = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    worker = subprocess.Popen(worker_cmd + ["--connect", endpoint], stderr=subprocess.DEVNULL)
+    try:
+        _, log_text = coordinator.communicate(timeout=RUN_DEADLINE_S)
+    finally:
+        stop(coordinator)
+        stop(worker)
+    with open(os.path.join(run_dir, "workers.jsonl")) as f:
+        events = [json.loads(line) for line in f if line.strip()]
+    refused = [e for e in events if e.get("event") == "refused"]
+    want = "protocol %d hello: a worker of protocol 1 or 2 sends no build id" % args.python_protocol
+    if coordinator.returncode != 4 or want not in log_text or not refused or any(
+            want not in e.get("reason", "") for e in refused) or any(
+            e.get("event") == "join" for e in events):
+        raise SystemExit("FAIL: a protocol-%d worker without --allow-old-protocol: exit %s, "
+                         "workers.jsonl %s\n%s" % (args.python_protocol, coordinator.returncode,
+                                                    events[:3], log_text[-2000:]))
+
+
+def run(label, args, tmp, worker_cmd, extra=()):
     run_dir = os.path.join(tmp, label)
     endpoint = "ipc://" + os.path.join(tmp, label + ".sock")
     log_path = os.path.join(tmp, label + ".coordinator.log")
     cmd = [args.gripfarm, "coordinator", "--scenario", args.scenario, "--bind", endpoint,
-           "--run-dir", run_dir, "--quiet"]
+           "--run-dir", run_dir, "--quiet"] + list(extra)
     for s in args.set:
         cmd += ["--set", s]
     with open(log_path, "w") as log, open(os.path.join(tmp, label + ".worker.log"), "w") as wlog:
@@ -92,7 +121,7 @@ def main():
     p.add_argument("gripfarm")
     p.add_argument("scenario")
     p.add_argument("--set", action="append", default=[])
-    p.add_argument("--python-protocol", type=int, default=2)
+    p.add_argument("--python-protocol", type=int, default=3)
     p.add_argument("--python", default=sys.executable)
     args = p.parse_args()
     with tempfile.TemporaryDirectory(prefix="gripfarm-compare-") as tmp:
@@ -101,7 +130,11 @@ def main():
         t1 = time.monotonic()
         py_worker = [args.python, os.path.join(HERE, "gripfarm_worker.py"), "--gripfarm",
                      args.gripfarm, "--protocol", str(args.python_protocol)]
-        py, py_log = run("python", args, tmp, py_worker)
+        old = args.python_protocol < 3
+        if old:
+            refused_without_allow_old_protocol(args, tmp, py_worker)
+        py, py_log = run("python", args, tmp, py_worker,
+                         ["--allow-old-protocol"] if old else [])
         t2 = time.monotonic()
     if args.python_protocol == 1 and "speaks protocol 1" not in py_log:
         print("FAIL: the coordinator did not notice the protocol-1 worker")

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""A second GripFarm worker, written from docs/protocol.md alone (protocol version 2).
+"""A second GripFarm worker, written from docs/protocol.md alone (protocol version 3).
 
 One evaluation slot. Gripper scenarios run the physics through `gripfarm eval` in a subprocess;
 analytic objectives are computed here, in the documented order of operations, so that a run on
-this worker is bit-identical to one on the C++ worker. Needs Python 3 and pyzmq (Debian:
-python3-zmq).
+this worker is bit-identical to one on the C++ worker. Its hello announces the build id of the
+`gripfarm` it runs (`gripfarm --version`). Needs Python 3 and pyzmq (Debian: python3-zmq).
 
-    gripfarm_worker.py --connect tcp://127.0.0.1:5555 [--gripfarm PATH] [--protocol 1|2]
+    gripfarm_worker.py --connect tcp://127.0.0.1:5555 [--gripfarm PATH] [--protocol 1|2|3]
 """
 
 import argparse
@@ -14,6 +14,7 @@ import collections
 import json
 import math
 import os
+import re
 import signal
 import socket
 import struct
@@ -24,8 +25,9 @@ import time
 
 import zmq
 
-PROTOCOL = 2
+PROTOCOL = 3
 OLDEST_PROTOCOL = 1
+REFUSED_EXIT = 5
 FNV_BASIS = 14695981039346656037
 FNV_BASIS_PROTOCOL_1 = 1469598103934665603
 FNV_PRIME = 1099511628211
@@ -93,7 +95,8 @@ def canonical_dump(v):
     if v is False:
         return "false"
     if isinstance(v, int):
-        return str(v)
+        # nlohmann reads an integer outside int64/uint64 as a double ("Scenario hash").
+        return str(v) if -(1 << 63) <= v < (1 << 64) else format_double(float(v))
     if isinstance(v, float):
         return format_double(v)
     if isinstance(v, str):
@@ -104,6 +107,18 @@ def canonical_dump(v):
         keys = sorted(v, key=lambda key: key.encode("utf-8"))
         return "{" + ",".join(_dump_string(key) + ":" + canonical_dump(v[key]) for key in keys) + "}"
     raise TypeError("not a JSON value: %r" % (v,))
+
+
+def build_id(gripfarm):
+    """The `build` object of a hello: the values `gripfarm --version` prints (docs/protocol.md,
+    "Build id"), since this worker's physics is that binary's."""
+    text = subprocess.run([gripfarm, "--version"], capture_output=True, text=True,
+                          check=True).stdout.strip()
+    m = re.fullmatch(r"gripfarm (\S+) \(commit (\S+), (\S+) build, physics ([0-9a-f]{16})\)", text)
+    if m is None:
+        raise SystemExit("unexpected `%s --version` output: %r" % (gripfarm, text))
+    return {"version": m.group(1), "commit": m.group(2), "build_type": m.group(3),
+            "physics": m.group(4)}
 
 
 def scenario_hash(document, protocol=PROTOCOL):
@@ -272,17 +287,25 @@ class Invalid(ValueError):
 
 
 MESSAGE_FIELDS = {
-    "welcome": {"run_id": str, "heartbeat_ms": int, "liveness": int, "max_message_bytes": int},
+    "welcome": {"run_id": str, "heartbeat_ms": int, "liveness": int, "max_message_bytes": int,
+                "incarnation": int},
     "heartbeat": {},
     "jobs": {"run_id": str, "scenario_hash": str, "scenario": dict, "jobs": list},
     "reconnect": {},
+    "refused": {"reason": str},
+    "finished": {"run_id": str},
     # worker -> coordinator types: valid, but unexpected here
-    "hello": {"host": str, "pid": int, "slots": int},
-    "results": {"results": list},
+    "hello": {"host": str, "pid": int, "slots": int, "build": dict, "protocol_min": int,
+              "protocol_max": int},
+    "results": {"results": list, "run_id": str, "incarnation": int},
     "reject": {"job_ids": list, "error": str, "detail": str},
     "bye": {},
 }
-OPTIONAL = {("jobs", "scenario"), ("reject", "detail")}
+OPTIONAL = {("jobs", "scenario"), ("reject", "detail"), ("welcome", "incarnation"),
+            ("results", "run_id"), ("results", "incarnation")}
+SINCE_PROTOCOL_3 = {("welcome", "incarnation"), ("results", "run_id"),
+                    ("results", "incarnation"), ("hello", "build"), ("hello", "protocol_min"),
+                    ("hello", "protocol_max"), ("refused", None), ("finished", None)}
 
 
 def _reject_constant(name):
@@ -304,15 +327,16 @@ def decode(payload, max_bytes):
     version = m.get("protocol")
     if type(version) is not int or not OLDEST_PROTOCOL <= version <= PROTOCOL:
         raise Invalid("%s.protocol: version %r not supported" % (kind, version))
-    if kind not in MESSAGE_FIELDS:
+    if kind not in MESSAGE_FIELDS or (version < 3 and (kind, None) in SINCE_PROTOCOL_3):
         raise Invalid('unknown type "%s"' % kind)
     fields = MESSAGE_FIELDS[kind]
     for key in m:
-        if key not in ("type", "protocol") and key not in fields:
+        if key not in ("type", "protocol") and (
+                key not in fields or (version < 3 and (kind, key) in SINCE_PROTOCOL_3)):
             raise Invalid("%s.%s: unknown field" % (kind, key))
     for key, want in fields.items():
         if key not in m:
-            if (kind, key) in OPTIONAL:
+            if (kind, key) in OPTIONAL or (version < 3 and (kind, key) in SINCE_PROTOCOL_3):
                 continue
             raise Invalid("%s.%s: missing" % (kind, key))
         value = m[key]
@@ -324,6 +348,8 @@ def decode(payload, max_bytes):
         if not (1 <= m["heartbeat_ms"] <= 3600000 and 1 <= m["liveness"] <= 1000
                 and m["max_message_bytes"] >= 1024):
             raise Invalid("welcome: value out of range")
+        if "incarnation" in m and not 1 <= m["incarnation"] <= MAX_JOB_ID:
+            raise Invalid("welcome.incarnation: must be in [1, 2^53 - 1]")
     if kind == "jobs":
         if not m["scenario_hash"] or not m["jobs"]:
             raise Invalid("jobs: empty scenario_hash or jobs")
@@ -345,6 +371,10 @@ class Worker:
     def __init__(self, args):
         self.args = args
         self.protocol = args.protocol
+        self.build = build_id(args.gripfarm) if args.protocol >= 3 else None
+        self.run_id = ""
+        self.incarnation = 0  # the welcome's: results name the hello they answer
+        self.exit_code = None
         self.context = zmq.Context()
         self.sock = None
         self.stop = False
@@ -383,11 +413,18 @@ class Worker:
         return len(payload)
 
     def send_hello(self):
-        self.send({"type": "hello", "host": socket.gethostname(), "pid": os.getpid(), "slots": 1})
+        hello = {"type": "hello", "host": socket.gethostname(), "pid": os.getpid(), "slots": 1}
+        if self.protocol >= 3:
+            hello.update(build=self.build, protocol_min=3, protocol_max=3)
+        self.send(hello)
 
     def send_result(self, job_id, result, wall_s):
         result = dict(result, job_id=job_id, wall_time_s=wall_s)
         message = {"type": "results", "results": [result]}
+        if self.protocol >= 3:
+            message["run_id"] = self.run_id
+            if self.incarnation:
+                message["incarnation"] = self.incarnation
         text = json.dumps(dict(message, protocol=self.protocol), separators=(",", ":"))
         if len(text.encode("utf-8")) > self.max_bytes and "diagnostics" in result:
             del result["diagnostics"]  # "a single result that still does not fit"
@@ -434,6 +471,8 @@ class Worker:
             self.liveness = m["liveness"]
             self.max_bytes = min(self.args.max_message_bytes, m["max_message_bytes"])
             self.state = "serving"
+            self.run_id = m["run_id"]
+            self.incarnation = m.get("incarnation", 0)
             if self.args.verbose:
                 self.log("joined run " + m["run_id"])
         elif kind == "jobs":
@@ -443,6 +482,15 @@ class Worker:
             self.drop_all_work()
             self.state = "joining"
             self.send_hello()
+        elif kind == "refused":
+            self.log("refused by the coordinator: %s; exiting with status %d"
+                     % (m["reason"], REFUSED_EXIT))
+            self.drop_all_work()
+            self.exit_code = REFUSED_EXIT
+        elif kind == "finished":
+            self.log("run %s finished; exiting" % m["run_id"])
+            self.drop_all_work()
+            self.exit_code = 0
         elif kind != "heartbeat":
             self.log("dropped message: unexpected type " + kind)
 
@@ -493,7 +541,7 @@ class Worker:
         self.connect()
         poller = zmq.Poller()
         poller.register(self.sock, zmq.POLLIN)
-        while not self.stop:
+        while not self.stop and self.exit_code is None:
             wait_s = self.heartbeat_s / 2
             if self.current is not None:
                 wait_s = min(wait_s, 0.002 if self.current.proc else
@@ -527,19 +575,21 @@ class Worker:
             if now - self.last_sent >= self.heartbeat_s:
                 self.send({"type": "heartbeat"})
         if self.sock is not None:
-            self.send({"type": "bye"})
+            if self.exit_code is None:
+                self.send({"type": "bye"})
             self.sock.close()
         self.drop_all_work()
         self.context.term()
-        return 0
+        return self.exit_code or 0
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--connect", required=True, help="coordinator endpoint")
     p.add_argument("--gripfarm", default="gripfarm", help="gripfarm binary, for gripper scenarios")
-    p.add_argument("--protocol", type=int, choices=(1, 2), default=PROTOCOL,
-                   help="protocol version to speak (1: the version-1 scenario hash)")
+    p.add_argument("--protocol", type=int, choices=(1, 2, 3), default=PROTOCOL,
+                   help="protocol version to speak (1: the version-1 scenario hash; 1 and 2 "
+                        "send no build id, so the coordinator needs --allow-old-protocol)")
     p.add_argument("--heartbeat-ms", type=int, default=1000)
     p.add_argument("--liveness", type=int, default=3)
     p.add_argument("--max-message-bytes", type=int, default=16 << 20)

@@ -76,7 +76,7 @@ def main():
         forgers = []
         for i, mode in enumerate(modes):
             p = subprocess.Popen([sys.executable, os.path.join(HERE, "forging_worker.py"),
-                                  "--connect", endpoint, "--mode", mode,
+                                  "--connect", endpoint, "--mode", mode, "--gripfarm", gripfarm,
                                   "--key", os.path.join(tmp, f"forger{i}.key"),
                                   "--server-key", os.path.join(tmp, "coord.pub")],
                                  stdout=subprocess.PIPE, text=True)

@@ -13,7 +13,9 @@ import argparse
 import json
 import math
 import os
+import re
 import socket
+import subprocess
 import sys
 import time
 
@@ -62,6 +64,15 @@ def forged(job_id, genes, mode, scenario):
     return result
 
 
+def build_id(gripfarm):
+    """The build object `gripfarm --version` describes (docs/protocol.md, "Build id")."""
+    text = subprocess.run([gripfarm, "--version"], capture_output=True, text=True,
+                          check=True).stdout.strip()
+    m = re.fullmatch(r"gripfarm (\S+) \(commit (\S+), (\S+) build, physics ([0-9a-f]{16})\)", text)
+    return {"version": m.group(1), "commit": m.group(2), "build_type": m.group(3),
+            "physics": m.group(4)}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--connect", required=True)
@@ -70,6 +81,8 @@ def main():
     ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge"], default="zero")
     ap.add_argument("--slots", type=int, default=64)
     ap.add_argument("--max-seconds", type=float, default=120)
+    ap.add_argument("--gripfarm", help="announce this gripfarm's build id (protocol 3), as a liar "
+                    "would to get past the physics check; without it: protocol 2")
     args = ap.parse_args()
     ctx = zmq.Context()
     sock = ctx.socket(zmq.DEALER)
@@ -80,11 +93,15 @@ def main():
         sock.curve_serverkey = zcert_value(args.server_key, "public-key").encode()
     sock.connect(args.connect)
 
+    version = 3 if args.gripfarm else 2
+
     def send(obj):
-        obj["protocol"] = 2
+        obj["protocol"] = version
         sock.send(json.dumps(obj).encode())
 
     hello = {"type": "hello", "host": socket.gethostname(), "pid": os.getpid(), "slots": args.slots}
+    if args.gripfarm:
+        hello.update(build=build_id(args.gripfarm), protocol_min=3, protocol_max=3)
     send(dict(hello))
     scenario = {}
     heartbeat_s, last_sent = 1.0, time.monotonic()
