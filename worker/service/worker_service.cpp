@@ -11,6 +11,7 @@
 #include <zmq.hpp>
 
 #include "worker/service/evaluation_slots.hpp"
+#include "worker/service/handshake_monitor.hpp"
 #include "worker/service/result_messages.hpp"
 #include "worker/service/worker_log.hpp"
 
@@ -19,6 +20,11 @@ namespace gripfarm {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// CURVE handshakes the coordinator closes in a row (no ZAP answer, e.g. another server key)
+/// before the worker gives up as refused: libzmq retries within milliseconds, so a silence
+/// period holds several, while a network break fails to connect instead.
+constexpr int kHandshakeFailuresToGiveUp = 3;
 
 std::string host_name() {
   char buf[256] = {};
@@ -50,10 +56,22 @@ class Worker {
       const auto now = Clock::now();
       if (now - last_heard_ > heartbeat_ * liveness_) {
         // Paranoid Pirate worker: the coordinator went silent; drop its work and reconnect.
-        log("coordinator silent for " + std::to_string(liveness_) +
-            " heartbeats; reconnecting in " + std::to_string(backoff.count()) + " ms");
+        // Silent because every CURVE handshake failed: say why, and give up once it repeats.
+        const std::optional<HandshakeFailure> failure =
+            monitor_ ? monitor_->last_failure() : std::nullopt;
+        if (failure && monitor_->failures_in_a_row() >= kHandshakeFailuresToGiveUp) {
+          log(describe_handshake_failure(*failure, *options_.curve, options_.endpoint) + "; " +
+              std::to_string(monitor_->failures_in_a_row()) +
+              " handshakes failed in a row: exiting with status " +
+              std::to_string(kRefusedExitCode));
+          exit_code_ = kRefusedExitCode;
+          break;
+        }
+        log((failure ? describe_handshake_failure(*failure, *options_.curve, options_.endpoint)
+                     : "coordinator silent for " + std::to_string(liveness_) + " heartbeats") +
+            "; reconnecting in " + std::to_string(backoff.count()) + " ms");
         drop_all_work();
-        socket_.reset();
+        close_socket();
         const auto until = Clock::now() + backoff;
         while (!stop_ && Clock::now() < until)
           std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -73,7 +91,14 @@ class Worker {
  private:
   static void log(const std::string& text) { worker_log(text); }
 
+  /// Stops the handshake monitor first: libzmq needs it stopped before its socket closes.
+  void close_socket() {
+    monitor_.reset();
+    socket_.reset();
+  }
+
   void connect() {
+    close_socket();
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
     socket_->set(zmq::sockopt::linger, 0);
     socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options_.max_message_bytes));
@@ -81,7 +106,10 @@ class Worker {
     socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
     if (is_ipv6_endpoint(options_.endpoint)) socket_->set(zmq::sockopt::ipv6, 1);
-    if (options_.curve) apply_client_security(*socket_, *options_.curve);
+    if (options_.curve) {
+      apply_client_security(*socket_, *options_.curve);
+      monitor_ = std::make_unique<HandshakeMonitor>(context_, *socket_);
+    }
     try {
       socket_->connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
@@ -104,7 +132,7 @@ class Worker {
   void idle_after_finished() {
     auto backoff = heartbeat_;
     while (!stop_ && !exit_code_) {
-      socket_.reset();
+      close_socket();
       const auto until = Clock::now() + backoff;
       while (!stop_ && Clock::now() < until)
         std::this_thread::sleep_for(
@@ -168,6 +196,17 @@ class Worker {
     } catch (const zmq::error_t& e) {
       if (e.num() != EINTR) throw;
       return;
+    }
+    if (monitor_) {
+      monitor_->drain();
+      if (monitor_->refused_by_coordinator()) {  // its ZAP handler said no: definitive
+        log(describe_handshake_failure(*monitor_->last_failure(), *options_.curve,
+                                       options_.endpoint) +
+            "; exiting with status " + std::to_string(kRefusedExitCode));
+        drop_all_work();
+        exit_code_ = kRefusedExitCode;
+        return;
+      }
     }
     if (items[0].revents & ZMQ_POLLIN) receive_all();
     for (std::size_t i = 0; i < slots_.size(); ++i) {
@@ -272,6 +311,7 @@ class Worker {
   const std::atomic<bool>& stop_;
   zmq::context_t context_{1};
   std::unique_ptr<zmq::socket_t> socket_;
+  std::unique_ptr<HandshakeMonitor> monitor_;  ///< with CURVE; declared after socket_: closed first
   EvaluationSlots slots_;
   std::chrono::milliseconds heartbeat_{1000};
   int liveness_{3};
