@@ -19,6 +19,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/security_options.hpp"
+#include "common/json_limits.hpp"
 #include "common/protocol.hpp"
 #include "coordinator/broker/membership.hpp"
 
@@ -179,13 +180,11 @@ int status_of_run_dir(const StatusArgs& args) {
         args.target + ": not a run directory nor an endpoint (tcp://HOST:PORT, ipc://PATH)");
   }
   const std::string path = args.target + "/status.json";
-  std::ifstream in(path);
-  if (!in) {
+  if (!std::filesystem::exists(path)) {
     throw std::invalid_argument(path + ": missing (no coordinator of this gripfarm ran here yet)");
   }
-  std::stringstream text;
-  text << in.rdbuf();
-  const nlohmann::json doc = nlohmann::json::parse(text.str(), nullptr, false);
+  const nlohmann::json doc = nlohmann::json::parse(
+      read_capped_file(path, kMaxSmallFileBytes, "a status document"), nullptr, false);
   if (!doc.is_object())
     throw std::invalid_argument(path + ": not a status document (unreadable JSON)");
   const std::string state = doc.value("state", "");

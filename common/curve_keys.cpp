@@ -13,6 +13,8 @@
 
 #include <zmq.hpp>
 
+#include "common/json_limits.hpp"
+
 namespace gripfarm {
 
 namespace {
@@ -27,11 +29,14 @@ std::string trim(const std::string& s) {
 }
 
 std::vector<std::string> read_lines(const std::string& path, const char* what) {
-  std::ifstream in(path);
-  if (!in) {
-    throw CurveKeyError(path + ": cannot read " + what + " (" + std::strerror(errno) + ")");
+  std::string text;
+  try {
+    text = read_capped_file(path, kMaxSmallFileBytes, what);
+  } catch (const FileLimitError& e) {
+    throw CurveKeyError(e.what());
   }
   std::vector<std::string> lines;
+  std::istringstream in(text);
   std::string line;
   while (std::getline(in, line)) lines.push_back(line);
   return lines;

@@ -1,5 +1,9 @@
 #include "common/json_limits.hpp"
 
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+
 namespace gripfarm {
 
 bool json_nests_deeper_than(std::string_view text, std::size_t max_depth) {
@@ -28,6 +32,21 @@ bool json_nests_deeper_than(std::string_view text, std::size_t max_depth) {
 
 std::string json_depth_problem(std::size_t max_depth) {
   return "nests deeper than " + std::to_string(max_depth) + " levels";
+}
+
+std::string read_capped_file(const std::string& path, std::size_t max_bytes,
+                             const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw FileLimitError(path + ": cannot open " + what + " (" + std::strerror(errno) + ")");
+  // Read one byte past the limit, never more (a path such as /dev/zero has no end).
+  std::string text(max_bytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > max_bytes) {
+    throw FileLimitError(path + ": larger than the " + std::to_string(max_bytes) +
+                         " bytes allowed for " + what);
+  }
+  return text;
 }
 
 }  // namespace gripfarm

@@ -162,15 +162,11 @@ Scenario parse_scenario(const nlohmann::json& input, const std::vector<std::stri
 }
 
 Scenario load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open scenario file");
-  // Read one byte past the limit, never more (a path such as /dev/zero has no end).
-  std::string text(kMaxScenarioFileBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
-  if (text.size() > kMaxScenarioFileBytes) {
-    throw ConfigError(path + ": larger than the " + std::to_string(kMaxScenarioFileBytes) +
-                      " bytes a scenario file may have");
+  std::string text;
+  try {
+    text = read_capped_file(path, kMaxScenarioFileBytes, "the scenario file");
+  } catch (const FileLimitError& e) {
+    throw ConfigError(e.what());
   }
   if (json_nests_deeper_than(text)) throw ConfigError(path + ": " + json_depth_problem());
   nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);

@@ -257,7 +257,7 @@ TEST(EvalCommand, BadInputExitsNonZeroNamingTheProblem) {
       {"eval --scenario " + cyl + " --set object.mass_g=-2",
        "object.mass_g = -2: must be in [0.01, 10000] g"},
       {"eval --scenario " + cyl + " --set object.colour=1", "object.colour: unknown key"},
-      {"eval --scenario /nonexistent.json", "cannot open scenario file"},
+      {"eval --scenario /nonexistent.json", "cannot open the scenario file"},
   };
   for (const auto& [args, message] : cases) {
     const Outcome o = run(args);
