@@ -3,6 +3,7 @@
 // with a fixed list of designs, local and/or remote workers), in its own run dir
 // RUN_DIR/robustness (resumable), and writes RUN_DIR/robustness.json (docs/robustness.md).
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -14,6 +15,7 @@
 #include "cli/farm_support.hpp"
 #include "common/config_reader.hpp"
 #include "common/extra_genes.hpp"
+#include "common/json_limits.hpp"
 #include "common/robust_objective.hpp"
 #include "coordinator/run/gene_key.hpp"
 #include "coordinator/run/journal.hpp"
@@ -52,8 +54,8 @@ struct RobustnessArgs {
 GeneVector best_design(const RunPaths& run, const Scenario& scenario, std::string& origin) {
   nlohmann::json genes;
   if (std::filesystem::exists(run.result())) {
-    std::ifstream in(run.result());
-    const nlohmann::json result = nlohmann::json::parse(in, nullptr, false);
+    const nlohmann::json result = nlohmann::json::parse(
+        read_capped_file(run.result(), kMaxSmallFileBytes, "a result document"), nullptr, false);
     if (result.is_discarded() || !result.contains("best_genes"))
       throw std::invalid_argument(run.result() + ": not a result document (no best_genes)");
     genes = result["best_genes"];
@@ -121,6 +123,26 @@ Scenario robustness_scenario(const Scenario& run_scenario, const RobustnessArgs&
   overrides.push_back("example_genes=" + genes.dump());
   overrides.push_back("robust.variants=0");  // the corners are nominal designs, each one job
   return parse_scenario(checked_source(run_scenario, nominal), overrides);
+}
+
+/// `scenario` with its gene bounds widened to hold every design: a corner lies up to its
+/// deviation outside the run's bounds, and a worker following docs/protocol.md runs `gripfarm
+/// eval` on the job's scenario, which refuses genes outside its bounds. The bounds decide only
+/// what the optimiser may search, never a result.
+Scenario with_bounds_around(const Scenario& scenario,
+                            const std::vector<RobustnessDesign>& designs) {
+  Bounds bounds = scenario.bounds;
+  for (const RobustnessDesign& d : designs) {
+    for (std::size_t i = 0; i < kGeneCount; ++i) {
+      bounds.lower[i] = std::min(bounds.lower[i], d.genes[i]);
+      bounds.upper[i] = std::max(bounds.upper[i], d.genes[i]);
+    }
+  }
+  if (bounds.lower == scenario.bounds.lower && bounds.upper == scenario.bounds.upper)
+    return scenario;
+  nlohmann::json source = scenario.source_json();
+  source["bounds"] = {{"lower", bounds.lower}, {"upper", bounds.upper}};
+  return parse_scenario(source, {});
 }
 
 /// A job's inputs and how to name them in an error.
@@ -240,9 +262,11 @@ int run_robustness(RobustnessArgs& args) {
   std::string origin;
   const GeneVector design = best_design(run, run_scenario, origin);
   if (args.variants) return run_held_out(args, run_scenario, design, origin);
-  Scenario scenario = robustness_scenario(run_scenario, args, design);
   const GeneVector nominal(design.begin(), design.begin() + kGeneCount);
-  const std::vector<RobustnessDesign> designs = robustness_designs(nominal, scenario.robustness);
+  const Scenario nominal_scenario = robustness_scenario(run_scenario, args, design);
+  const std::vector<RobustnessDesign> designs =
+      robustness_designs(nominal, nominal_scenario.robustness);
+  const Scenario scenario = with_bounds_around(nominal_scenario, designs);
 
   const RunPaths rob{args.run_dir + "/robustness"};
   if (args.fresh) std::filesystem::remove_all(rob.dir);
