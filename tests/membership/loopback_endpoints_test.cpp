@@ -1,0 +1,61 @@
+// Keyless loopback endpoints by name and in IPv6 (docs/security.md, "The bind rule"):
+// `gripfarm coordinator --bind tcp://localhost:*` and `tcp://[::1]:*` bind without keys, a
+// `gripfarm worker` and `gripfarm status` reach them as tcp://localhost:PORT and tcp://[::1]:PORT,
+// and the run finishes. (`gripfarm run` with both binds: FarmBinds.* in tests/farm/ops_test.cpp.)
+
+#include <fstream>
+#include <optional>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "membership_support.hpp"
+
+namespace gripfarm::test {
+namespace {
+
+bool has_ipv6_loopback() {
+  std::ifstream in("/proc/net/if_inet6");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("00000000000000000000000000000001", 0) == 0) return true;
+  return false;
+}
+
+/// The port of "tcp://HOST:PORT".
+std::string port_of(const std::string& endpoint) {
+  return endpoint.substr(endpoint.rfind(':') + 1);
+}
+
+/// A coordinator bound to `bind`, served by a worker and asked by `gripfarm status`, both at
+/// `host` and the port the coordinator printed.
+void serve_on(const std::string& bind, const std::string& host, const std::string& printed) {
+  TempDir dir;
+  write_file(dir.path("s.json"), slow_scenario(4, 200, 0.01).dump());
+  FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind", bind,
+                           "--run-dir", dir.path("run"), "--quiet"});
+  const std::string endpoint = wait_for_endpoint(coordinator);
+  ASSERT_EQ(endpoint.rfind(printed, 0), 0u) << endpoint << "\n" << coordinator.all_output();
+  const std::string reach = "tcp://" + host + ":" + port_of(endpoint);
+  FarmProcess worker({"worker", "--connect", reach, "--exit-when-finished"});
+  ASSERT_TRUE(coordinator.wait_for_line(":" + std::to_string(worker.pid()) + " joined", 20s))
+      << coordinator.all_output() << worker.all_output();
+  const CommandOutput status = run_gripfarm({"status", reach, "--json"});
+  EXPECT_EQ(status.exit_code, 0) << status.out;
+  const auto doc = nlohmann::json::parse(status.out, nullptr, false);
+  ASSERT_TRUE(doc.is_object()) << status.out;
+  EXPECT_EQ(doc.value("state", ""), "running") << status.out;
+  ASSERT_EQ(coordinator.wait_exit(120s), std::optional<int>(0)) << coordinator.all_output();
+  EXPECT_EQ(worker.wait_exit(20s), std::optional<int>(0)) << worker.all_output();
+}
+
+TEST(LoopbackEndpoints, ACoordinatorBoundToLocalhostServesAWorkerAndStatusByName) {
+  serve_on("tcp://localhost:*", "localhost", "tcp://127.0.0.1:");
+}
+
+TEST(LoopbackEndpoints, ACoordinatorBoundToIpv6LoopbackServesAWorkerAndStatus) {
+  if (!has_ipv6_loopback()) GTEST_SKIP() << "no ::1 on this machine";
+  serve_on("tcp://[::1]:*", "[::1]", "tcp://[::1]:");
+}
+
+}  // namespace
+}  // namespace gripfarm::test
