@@ -62,7 +62,9 @@ TEST(HandshakeRefusals, AWorkerWhoseKeyIsNotListedIsToldSoAndExitsWithTheRefusal
                            c.public_key("stranger") + " .*ZAP status 400.*exiting with status 5"),
       1u)
       << stranger.all_output();
-  EXPECT_EQ(stranger.count_lines("coordinator silent"), 0u) << stranger.all_output();
+  // At the ZAP refusal itself, not after a silence period of failed handshakes.
+  EXPECT_EQ(stranger.count_lines("coordinator silent|handshakes failed in a row"), 0u)
+      << stranger.all_output();
   EXPECT_TRUE(c.process->wait_for_line("refused a connection .* key not in the allow-list", 5s))
       << c.process->all_output();
   // The same coordinator serves the listed key: the refusal was the key's, not the setup's.
