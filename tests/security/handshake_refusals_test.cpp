@@ -57,10 +57,14 @@ TEST(HandshakeRefusals, AWorkerWhoseKeyIsNotListedIsToldSoAndExitsWithTheRefusal
   ASSERT_FALSE(c.endpoint.empty()) << c.process->all_output();
   FarmProcess stranger(c.worker("stranger", "coord"));
   ASSERT_EQ(stranger.wait_exit(20s), std::optional<int>(kRefusedExit)) << stranger.all_output();
-  EXPECT_EQ(
-      stranger.count_lines("the coordinator at " + c.endpoint + " refused this worker's key " +
-                           c.public_key("stranger") + " .*ZAP status 400.*exiting with status 5"),
-      1u)
+  EXPECT_EQ(stranger.count_lines("the coordinator at " + c.endpoint +
+                                 " refused this worker's key .*ZAP status 400.*exiting with "
+                                 "status 5"),
+            1u)
+      << stranger.all_output();
+  // Named by its key (Z85 holds regex characters: a plain search).
+  EXPECT_NE(stranger.all_output().find("refused this worker's key " + c.public_key("stranger")),
+            std::string::npos)
       << stranger.all_output();
   // At the ZAP refusal itself, not after a silence period of failed handshakes.
   EXPECT_EQ(stranger.count_lines("coordinator silent|handshakes failed in a row"), 0u)
