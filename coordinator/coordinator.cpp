@@ -41,7 +41,7 @@ class Coordinator::Impl {
         // bound.
         router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list}),
         gatekeeper_(GatekeeperOptions{options_.allow_list, options_.heartbeat,
-                                      options_.give_up_heartbeats},
+                                      options_.give_up_heartbeats, options_.allow_old_protocol},
                     pool_, ledger_, router_, gatekeeper_hooks()),
         feed_(scenario_, optimizer_, cache_, jobs_, ledger_.figures(), ledger_.replayed_crashes()),
         intake_(scenario_, options_.verify_share, jobs_, pool_, dispatcher_, ledger_, feed_,
@@ -371,7 +371,7 @@ class Coordinator::Impl {
                    scenario_hash_for_protocol(scenario_, version) +
                    "; it sends no build id, so its physics cannot be checked)"));
     send_to(identity, WelcomeMsg{ledger_.run_id(), static_cast<int>(options_.heartbeat.count()),
-                                 options_.liveness, options_.max_message_bytes});
+                                 options_.liveness, options_.max_message_bytes, w.incarnation});
   }
 
   /// Forgets a worker (its jobs are re-queued); `reason` goes to workers.jsonl (docs/farm.md).

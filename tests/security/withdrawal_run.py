@@ -73,7 +73,7 @@ def main():
                             "the coordinator's endpoint").group(1)
         liar = subprocess.Popen([sys.executable, os.path.join(HERE, "forging_worker.py"),
                                  "--connect", endpoint, "--mode", "scale", "--factor", factor,
-                                 "--honest-first", honest_first, "--truth", gripfarm,
+                                 "--honest-first", honest_first, "--truth", gripfarm, "--gripfarm", gripfarm,
                                  "--key", os.path.join(tmp, "liar.key"),
                                  "--server-key", os.path.join(tmp, "coord.pub")],
                                 stdout=subprocess.PIPE, text=True)

@@ -11,6 +11,7 @@
 #include <zmq.hpp>
 
 #include "worker/service/evaluation_slots.hpp"
+#include "worker/service/handshake_monitor.hpp"
 #include "worker/service/result_messages.hpp"
 #include "worker/service/worker_log.hpp"
 
@@ -19,6 +20,11 @@ namespace gripfarm {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// CURVE handshakes the coordinator closes in a row (no ZAP answer, e.g. another server key)
+/// before the worker gives up as refused: libzmq retries within milliseconds, so a silence
+/// period holds several, while a network break fails to connect instead.
+constexpr int kHandshakeFailuresToGiveUp = 3;
 
 std::string host_name() {
   char buf[256] = {};
@@ -50,10 +56,22 @@ class Worker {
       const auto now = Clock::now();
       if (now - last_heard_ > heartbeat_ * liveness_) {
         // Paranoid Pirate worker: the coordinator went silent; drop its work and reconnect.
-        log("coordinator silent for " + std::to_string(liveness_) +
-            " heartbeats; reconnecting in " + std::to_string(backoff.count()) + " ms");
+        // Silent because every CURVE handshake failed: say why, and give up once it repeats.
+        const std::optional<HandshakeFailure> failure =
+            monitor_ ? monitor_->last_failure() : std::nullopt;
+        if (failure && monitor_->failures_in_a_row() >= kHandshakeFailuresToGiveUp) {
+          log(describe_handshake_failure(*failure, *options_.curve, options_.endpoint) + "; " +
+              std::to_string(monitor_->failures_in_a_row()) +
+              " handshakes failed in a row: exiting with status " +
+              std::to_string(kRefusedExitCode));
+          exit_code_ = kRefusedExitCode;
+          break;
+        }
+        log((failure ? describe_handshake_failure(*failure, *options_.curve, options_.endpoint)
+                     : "coordinator silent for " + std::to_string(liveness_) + " heartbeats") +
+            "; reconnecting in " + std::to_string(backoff.count()) + " ms");
         drop_all_work();
-        socket_.reset();
+        close_socket();
         const auto until = Clock::now() + backoff;
         while (!stop_ && Clock::now() < until)
           std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -73,7 +91,14 @@ class Worker {
  private:
   static void log(const std::string& text) { worker_log(text); }
 
+  /// Stops the handshake monitor first: libzmq needs it stopped before its socket closes.
+  void close_socket() {
+    monitor_.reset();
+    socket_.reset();
+  }
+
   void connect() {
+    close_socket();
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
     socket_->set(zmq::sockopt::linger, 0);
     socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options_.max_message_bytes));
@@ -81,7 +106,10 @@ class Worker {
     socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
     if (is_ipv6_endpoint(options_.endpoint)) socket_->set(zmq::sockopt::ipv6, 1);
-    if (options_.curve) apply_client_security(*socket_, *options_.curve);
+    if (options_.curve) {
+      apply_client_security(*socket_, *options_.curve);
+      monitor_ = std::make_unique<HandshakeMonitor>(context_, *socket_);
+    }
     try {
       socket_->connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
@@ -104,7 +132,7 @@ class Worker {
   void idle_after_finished() {
     auto backoff = heartbeat_;
     while (!stop_ && !exit_code_) {
-      socket_.reset();
+      close_socket();
       const auto until = Clock::now() + backoff;
       while (!stop_ && Clock::now() < until)
         std::this_thread::sleep_for(
@@ -169,6 +197,17 @@ class Worker {
       if (e.num() != EINTR) throw;
       return;
     }
+    if (monitor_) {
+      monitor_->drain();
+      if (monitor_->refused_by_coordinator()) {  // its ZAP handler said no: definitive
+        log(describe_handshake_failure(*monitor_->last_failure(), *options_.curve,
+                                       options_.endpoint) +
+            "; exiting with status " + std::to_string(kRefusedExitCode));
+        drop_all_work();
+        exit_code_ = kRefusedExitCode;
+        return;
+      }
+    }
     if (items[0].revents & ZMQ_POLLIN) receive_all();
     for (std::size_t i = 0; i < slots_.size(); ++i) {
       if (items[i + 1].revents & (ZMQ_POLLIN | ZMQ_POLLERR)) slots_.collect(i);
@@ -221,6 +260,7 @@ class Worker {
             ": larger jobs messages from it will be dropped");
       }
       run_id_ = w->run_id;
+      incarnation_ = w->incarnation;
       if (options_.verbose) log("joined run " + w->run_id);
     } else if (const auto* j = std::get_if<JobsMsg>(&message)) {
       slots_.accept(*j);
@@ -253,7 +293,8 @@ class Worker {
   void flush_results() {
     SlotAnswers answers = slots_.take_answers();
     if (!answers.results.empty()) {
-      PackedResults packed = pack_results(std::move(answers.results), max_message_bytes_, run_id_);
+      PackedResults packed =
+          pack_results(std::move(answers.results), max_message_bytes_, run_id_, incarnation_);
       for (auto& refused : packed.refused) {
         log("job " + std::to_string(refused.job_ids.front()) + ": " + refused.detail +
             "; answering it as an error");
@@ -270,11 +311,13 @@ class Worker {
   const std::atomic<bool>& stop_;
   zmq::context_t context_{1};
   std::unique_ptr<zmq::socket_t> socket_;
+  std::unique_ptr<HandshakeMonitor> monitor_;  ///< with CURVE; declared after socket_: closed first
   EvaluationSlots slots_;
   std::chrono::milliseconds heartbeat_{1000};
   int liveness_{3};
   std::size_t max_message_bytes_{kDefaultMaxMessageBytes};
-  std::string run_id_;  ///< the welcome's: every results message names the run it answers
+  std::string run_id_;            ///< the welcome's: every results message names the run it answers
+  std::uint64_t incarnation_{0};  ///< the welcome's: and the hello it answers
   Clock::time_point last_heard_{}, last_sent_{};
   bool heard_since_connect_{false};
   bool finished_{false};          ///< the coordinator said the run is over: idle
