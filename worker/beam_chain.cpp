@@ -22,6 +22,10 @@ SoftConstraint spring_damper(double k, double b, double h) {
 
 namespace {
 
+/// How far from a planar pin its two distance rows' far anchors sit (m): ten times the scene,
+/// so that the rows' second-order error stays far below the pin's own.
+constexpr double kPinArm = 1.0;
+
 /// A rotation about z as the (w, z) part of its unit quaternion: (cos θ/2, sin θ/2).
 Vec2 planar_rotation(dBodyID b) {
   if (b == nullptr) return Vec2(1, 0);  // the static world
@@ -44,8 +48,8 @@ double rotation_angle(Vec2 q) {
 
 BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElement>& elements,
                      const std::vector<double>& stiffness, double damping, double thickness_m,
-                     double density_kg_m3)
-    : stiffness_(stiffness), damping_(damping) {
+                     double density_kg_m3, JointPin pin)
+    : pin_(pin), stiffness_(stiffness), damping_(damping) {
   if (elements.size() != stiffness.size())
     throw std::invalid_argument("BeamChain: one stiffness per element");
   for (const ChainElement& e : elements) {
@@ -66,14 +70,29 @@ BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElemen
   }
   for (std::size_t i = 0; i < elements.size(); ++i) {
     dBodyID parent = i == 0 ? root : bodies_[i - 1];
-    // A ball joint pins the two ends together (3 rows) and a one-axis angular motor about z
-    // carries the spring (1 row): 4 rows a joint where a hinge takes 6 (its two out-of-plane
-    // rotation rows constrain nothing in a planar model, and ODE's dense LCP costs m^3 in the
-    // rows). Nothing pushes out of the plane; project_to_plane removes the round-off.
-    dJointID ball = dJointCreateBall(world, nullptr);
-    dJointAttach(ball, bodies_[i], parent);
-    dJointSetBallAnchor(ball, elements[i].start.x(), elements[i].start.y(), 0);
-    joints_.push_back(ball);
+    const Vec2 at = elements[i].start;
+    // The pin and a one-axis angular motor about z carrying the spring (1 row). A hinge takes 6
+    // rows: its two out-of-plane rotation rows constrain nothing in a planar model. Nothing
+    // pushes out of the plane; project_to_plane removes the round-off.
+    if (pin_ == JointPin::kBall) {
+      dJointID ball = dJointCreateBall(world, nullptr);
+      dJointAttach(ball, bodies_[i], parent);
+      dJointSetBallAnchor(ball, at.x(), at.y(), 0);
+      if (i == 0) dJointSetFeedback(ball, &root_feedback_[0]);
+    } else {
+      // Two distance rows whose far anchors sit on the parent kPinArm away along x and along
+      // y: each row's Jacobian is the pin's row along its arm (a point moving along the arm
+      // does not change its moment), and a distance error differs from the pin's by
+      // (sideways gap)²/(2·kPinArm), below 1e-12 of the gap itself.
+      for (int axis = 0; axis < 2; ++axis) {
+        dJointID arm = dJointCreateDBall(world, nullptr);
+        dJointAttach(arm, bodies_[i], parent);
+        dJointSetDBallAnchor1(arm, at.x(), at.y(), 0);
+        dJointSetDBallAnchor2(arm, at.x() + (axis == 0 ? kPinArm : 0),
+                              at.y() + (axis == 1 ? kPinArm : 0), 0);
+        if (i == 0) dJointSetFeedback(arm, &root_feedback_[axis]);
+      }
+    }
     dJointID spring = dJointCreateAMotor(world, nullptr);
     dJointAttach(spring, bodies_[i], parent);
     dJointSetAMotorMode(spring, dAMotorUser);
@@ -83,7 +102,6 @@ BeamChain::BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElemen
     rest_rotation_.push_back(
         relative_rotation(planar_rotation(bodies_[i]), planar_rotation(parent)));
   }
-  dJointSetFeedback(joints_.front(), &root_feedback_);
   root_ = root;
   update_spring_angles();
 }
@@ -140,6 +158,11 @@ double BeamChain::angle(std::size_t i) const { return rotation_angle(planar_rota
 
 double BeamChain::joint_moment(std::size_t i) const { return stiffness_[i] * joint_angle(i); }
 
-Vec2 BeamChain::root_force() const { return Vec2(root_feedback_.f1[0], root_feedback_.f1[1]); }
+Vec2 BeamChain::root_force() const {
+  const dJointFeedback& first = root_feedback_[0];
+  if (pin_ == JointPin::kBall) return Vec2(first.f1[0], first.f1[1]);
+  const dJointFeedback& second = root_feedback_[1];
+  return Vec2(first.f1[0] + second.f1[0], first.f1[1] + second.f1[1]);
+}
 
 }  // namespace gripfarm

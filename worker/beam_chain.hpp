@@ -1,7 +1,7 @@
 #pragma once
 // A planar chain of rigid beam elements in an ODE world, joined by revolute joints about z with
-// implicit torsional spring-dampers (a ball joint, and an angular motor's stop at lo = hi = 0
-// whose ERP/CFM encode k and b).
+// implicit torsional spring-dampers (a pin, and an angular motor's stop at lo = hi = 0 whose
+// ERP/CFM encode k and b).
 // The first joint ties element 0 to a root body (or to the static world when the root is 0).
 
 #include <vector>
@@ -37,13 +37,22 @@ SoftConstraint spring_damper(double stiffness, double damping, double time_step_
 /// of one element on one flat side) no longer make ODE's LCP singular.
 inline constexpr double kFrictionSlip = 1e-5;
 
+/// How a joint pins an element's start to its parent (docs/model.md, "Joints").
+enum class JointPin {
+  /// An ODE ball joint: 3 rows, one of them (along z) constraining nothing in the plane.
+  kBall,
+  /// Two distance rows in the plane: the same pin in 2 rows (ODE's dense solver costs m³ in the
+  /// rows of an island, and both halves with the object make one island of 104 joint rows).
+  kPlanar,
+};
+
 class BeamChain {
  public:
   /// `stiffness[i]` (N·m/rad) belongs to the joint at element i's start. Elements are cuboids of
   /// length |end − start|, width, `thickness_m` (along z) and `density`.
   BeamChain(dWorldID world, dBodyID root, const std::vector<ChainElement>& elements,
             const std::vector<double>& stiffness, double damping, double thickness_m,
-            double density_kg_m3);
+            double density_kg_m3, JointPin pin = JointPin::kBall);
 
   // ODE holds a pointer to root_feedback_, so the chain stays where it was built.
   BeamChain(const BeamChain&) = delete;
@@ -84,12 +93,13 @@ class BeamChain {
  private:
   std::vector<dBodyID> bodies_;
   dBodyID root_{nullptr};
-  std::vector<dJointID> joints_;     ///< ball joints, element i's start to its parent
+  JointPin pin_;
   std::vector<dJointID> springs_;    ///< the joints' angular springs (one-axis motors about z)
   std::vector<Vec2> rest_rotation_;  ///< each joint's rest rotation, (cos θ/2, sin θ/2)
   std::vector<double> lengths_, widths_, stiffness_;
   double damping_{0};
-  dJointFeedback root_feedback_{};
+  /// The root joint's pin rows: a ball's feedback, or each distance row's.
+  dJointFeedback root_feedback_[2]{};
 };
 
 }  // namespace gripfarm

@@ -33,11 +33,16 @@ GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symm
     const double mass = symmetric ? object_mass_kg / 2 : object_mass_kg;
     object_.release(mass, symmetric, mass * gravity_);
   }
+  // Both halves touching the object make one island, and ODE's dense solver costs m³ in its
+  // rows: the full model pins its joints with 3 rows instead of 4 (2.4× less to factorise;
+  // docs/model.md, "Joints"). A half alone keeps the ball joints, whose results are the
+  // reference for every symmetric scenario.
+  const JointPin pin = symmetric ? JointPin::kBall : JointPin::kPlanar;
   halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, +1.0,
-                                                object_, initial_vy, symmetric));
+                                                object_, initial_vy, symmetric, pin));
   if (!symmetric) {
     halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, -1.0,
-                                                  object_, initial_vy, false));
+                                                  object_, initial_vy, false, pin));
   }
 }
 

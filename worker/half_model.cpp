@@ -10,7 +10,7 @@ namespace gripfarm {
 
 HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
                      const HalfLayout& layout, double side, const ObjectBody& object,
-                     double initial_vy, bool mirror_plane)
+                     double initial_vy, bool mirror_plane, JointPin pin)
     : world_(world),
       group_(contacts),
       side_(side),
@@ -35,7 +35,7 @@ HalfModel::HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s,
     elements.push_back(ChainElement{to_m(el.start), to_m(el.end), el.width_mm * kMetresPerMm});
   const std::vector<double> stiffness = half_chain_stiffness(layout, mat);
   chain_ = std::make_unique<BeamChain>(world_, root_, elements, stiffness, mat.damping, thickness,
-                                       mat.density_kg_m3);
+                                       mat.density_kg_m3, pin);
   for (std::size_t i = 0; i < chain_->size(); ++i)
     dBodySetLinearVel(chain_->body(i), 0, initial_vy, 0);
   tip_radius_m_ = layout.elements.back().width_mm * kMetresPerMm / 2;

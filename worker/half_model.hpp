@@ -59,9 +59,11 @@ class HalfModel {
   /// Builds the half's chain in `world` in its rest pose (side +1 right, -1 left), moving at
   /// `initial_vy`; its contacts go into `contacts` (emptied by the caller after each step).
   /// `mirror_plane`: the half stands for both (mirror symmetry), so its elements touch the
-  /// plane x = 0 as they would touch their mirror images.
+  /// plane x = 0 as they would touch their mirror images. `pin`: how its joints pin the
+  /// elements together (BeamChain).
   HalfModel(dWorldID world, dJointGroupID contacts, const Scenario& s, const HalfLayout& layout,
-            double side, const ObjectBody& object, double initial_vy, bool mirror_plane);
+            double side, const ObjectBody& object, double initial_vy, bool mirror_plane,
+            JointPin pin);
 
   /// Re-derives the joints' and contacts' ERP/CFM for step h (s).
   void set_time_step(double h);
