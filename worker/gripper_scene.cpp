@@ -34,10 +34,11 @@ GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symm
     object_.release(mass, symmetric, mass * gravity_);
   }
   // Both halves touching the object make one island, and ODE's dense solver costs m³ in its
-  // rows: the full model pins its joints with 3 rows instead of 4 (2.4× less to factorise;
-  // docs/model.md, "Joints"). A half alone keeps the ball joints, whose results are the
-  // reference for every symmetric scenario.
-  const JointPin pin = symmetric ? JointPin::kBall : JointPin::kPlanar;
+  // rows: an object without mirror symmetry has its joints pinned with 3 rows instead of 4
+  // (2.4× less to factorise; docs/model.md, "Joints in the full model"). A symmetric object
+  // keeps the ball joints in either model: its full model is the check of the mirrored half,
+  // which the planar pin's different LCP pivots move by 1.7e-5 of F_hold.
+  const JointPin pin = object_m.mirror_symmetric() ? JointPin::kBall : JointPin::kPlanar;
   halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, +1.0,
                                                 object_, initial_vy, symmetric, pin));
   if (!symmetric) {
