@@ -33,11 +33,17 @@ GripperScene::GripperScene(const Scenario& s, const HalfLayout& start, bool symm
     const double mass = symmetric ? object_mass_kg / 2 : object_mass_kg;
     object_.release(mass, symmetric, mass * gravity_);
   }
+  // Both halves touching the object make one island, and ODE's dense solver costs m³ in its
+  // rows: an object without mirror symmetry has its joints pinned with 3 rows instead of 4
+  // (2.4× less to factorise; docs/model.md, "Joints in the full model"). A symmetric object
+  // keeps the ball joints in either model: its full model is the check of the mirrored half,
+  // which the planar pin's different LCP pivots move by 1.7e-5 of F_hold.
+  const JointPin pin = object_m.mirror_symmetric() ? JointPin::kBall : JointPin::kPlanar;
   halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, +1.0,
-                                                object_, initial_vy, symmetric));
+                                                object_, initial_vy, symmetric, pin));
   if (!symmetric) {
     halves_.push_back(std::make_unique<HalfModel>(world_.id(), world_.contacts(), s, start, -1.0,
-                                                  object_, initial_vy, false));
+                                                  object_, initial_vy, false, pin));
   }
 }
 
