@@ -74,6 +74,11 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
   cmd->add_option("--max-message-bytes", options.max_message_bytes, "Largest accepted message")
       ->check(CLI::Range(kMinMessageBytes, std::size_t{1} << 31))
       ->capture_default_str();
+  cmd->add_option("--max-connections-per-address", options.max_connections_per_address,
+                  "TCP connections one address may hold at once, more are refused before their "
+                  "handshake (0: no limit; docs/security.md)")
+      ->check(CLI::Range(std::size_t{0}, std::size_t{1000000}))
+      ->capture_default_str();
   cmd->add_option("--verify-share", options.verify_share,
                   "Share of designs evaluated again on another worker and compared bit for bit "
                   "(0 .. 1; docs/security.md)")

@@ -54,6 +54,10 @@ int run_local(RunArgs& args) {
   args.options.progress = configure_console(args.progress);
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
   apply_server_security_args(args.security, args.options);
+  // The local workers all connect from this host's loopback address.
+  if (args.options.max_connections_per_address > 0)
+    args.options.max_connections_per_address = std::max<std::size_t>(
+        args.options.max_connections_per_address, static_cast<std::size_t>(args.workers) + 4);
   Scenario scenario =
       scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);

@@ -39,7 +39,8 @@ class Coordinator::Impl {
         dispatcher_(checked_policy(scenario_, options_)),
         // CURVE and its ZAP handler before the bind: libzmq lets every client in while none is
         // bound.
-        router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list}),
+        router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list,
+                              options_.max_connections_per_address}),
         gatekeeper_(GatekeeperOptions{options_.allow_list, options_.heartbeat,
                                       options_.give_up_heartbeats},
                     pool_, ledger_, router_, gatekeeper_hooks()),
@@ -111,6 +112,7 @@ class Coordinator::Impl {
       check_workers(now);
       check_deadlines(now);
       gatekeeper_.cut_off_revoked_keys();
+      gatekeeper_.flush_logs(now);
       if (gatekeeper_.nobody_usable_left(now)) no_usable_worker_ = true;
       view_.write_status(state(), /*now_anyway=*/false);
       view_.tick();
@@ -256,12 +258,14 @@ class Coordinator::Impl {
       }
       peer_address_ = in->peer_address;
       peer_key_id_ = in->key_id;
+      peer_connection_ = in->connection;
       // A banned connection (caught forging, or its key removed from the allow-list): whatever
       // it says is refused, and it is told why.
-      if (const std::string* ban = gatekeeper_.connection_ban(in->identity)) {
+      if (const std::string* ban = gatekeeper_.connection_ban(in->connection)) {
         send_payload(in->identity, encode(RefusedMsg{*ban}, kProtocolVersion));
         continue;
       }
+      if (gatekeeper_.refuse_oversized(*in, options_.max_message_bytes)) continue;
       handle(in->identity, in->payload(), peer_key_id_);
     }
   }
@@ -278,7 +282,8 @@ class Coordinator::Impl {
                            peer_address_, peer_key_id_);
         return;
       }
-      log("dropped message from " + pool_.name_of(identity) + ": " + e.what());
+      const std::string line = "dropped message from " + pool_.name_of(identity) + ": " + e.what();
+      pool_.contains(identity) ? log(line) : gatekeeper_.log_unadmitted(peer_address_, line);
       return;
     }
     const auto now = Clock::now();
@@ -292,7 +297,8 @@ class Coordinator::Impl {
       return;
     }
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
-      if (!gatekeeper_.admit(identity, *hello, version, key, peer_address_)) return;
+      if (!gatekeeper_.admit(identity, *hello, version, key, peer_address_, peer_connection_))
+        return;
       register_worker(identity, *hello, now, version);
       // The welcome can fail (the peer already gone) and remove the worker again.
       if (WorkerState* joined = pool_.find(identity)) joined->key = key;
@@ -300,8 +306,9 @@ class Coordinator::Impl {
     }
     WorkerState* w = pool_.find(identity);
     if (w == nullptr) {
-      log("message (" + message_type(message) + ") from " + pool_.name_of(identity) +
-          "; asking it to say hello");
+      gatekeeper_.log_unadmitted(peer_address_, "message (" + message_type(message) + ") from " +
+                                                    pool_.name_of(identity) +
+                                                    "; asking it to say hello");
       send_to(identity, ReconnectMsg{}, version);
       return;
     }
@@ -324,8 +331,9 @@ class Coordinator::Impl {
   void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now,
                        int version) {
     if (pool_.contains(identity)) remove_worker(identity, "restarted");  // its jobs are gone
-    const WorkerState& w = pool_.join(identity, hello, version,
-                                      member_of(hello, version, peer_address_, peer_key_id_), now);
+    MemberRecord member = member_of(hello, version, peer_address_, peer_key_id_);
+    member.connection = peer_connection_;
+    const WorkerState& w = pool_.join(identity, hello, version, std::move(member), now);
     log(w.name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
         std::to_string(pool_.size()) + " worker(s)" +
         (version == kProtocolVersion
@@ -434,7 +442,7 @@ class Coordinator::Impl {
   std::string endpoint_;
 
   RunView view_;
-  std::string peer_address_, peer_key_id_;  ///< of the message being handled
+  std::string peer_address_, peer_key_id_, peer_connection_;  ///< of the message being handled
   Clock::time_point last_deadline_check_{};
   bool already_finished_{false};
   nlohmann::json finished_result_;

@@ -50,6 +50,9 @@ struct CoordinatorOptions {
   /// Largest message either side accepts; the scenario's first jobs message must fit
   /// (jobs_message_bytes_needed()).
   std::size_t max_message_bytes{kDefaultMaxMessageBytes};
+  /// TCP connections one source address may hold at once (docs/security.md, "Before
+  /// authentication"); more are refused before their handshake. 0: no limit.
+  std::size_t max_connections_per_address{8};
   /// Progress through console() (coordinator/progress.hpp: per-generation line, live line or
   /// JSON, as the console's mode says); false: none.
   bool progress{true};

@@ -1,5 +1,7 @@
 #include "coordinator/broker/gatekeeper.hpp"
 
+#include <algorithm>
+
 #include "coordinator/broker/membership.hpp"
 
 namespace gripfarm {
@@ -10,13 +12,42 @@ Gatekeeper::Gatekeeper(GatekeeperOptions options, WorkerPool& pool, RunLedger& l
       pool_(pool),
       ledger_(ledger),
       router_(router),
-      hooks_(std::move(hooks)) {}
+      hooks_(std::move(hooks)),
+      refusal_log_("hellos", hooks_.log),
+      unadmitted_log_("messages", hooks_.log) {}
+
+namespace {
+/// Where log lines about a peer are counted: its address, or its connection without one (ipc).
+std::string log_source(const std::string& address, const std::string& identity) {
+  return address.empty() ? "peer " + printable_identity(identity) : address;
+}
+}  // namespace
+
+bool Gatekeeper::refuse_oversized(const Incoming& in, std::size_t max_message_bytes) {
+  const std::size_t limit = std::min(kMaxUnadmittedMessageBytes, max_message_bytes);
+  if (in.first.size() <= limit || pool_.contains(in.identity)) return false;
+  refuse(in.identity, nullptr, kProtocolVersion,
+         "a message of " + std::to_string(in.first.size()) + " bytes before a welcome (at most " +
+             std::to_string(limit) + " before a worker is admitted)",
+         in.peer_address, in.key_id);
+  return true;
+}
+
+void Gatekeeper::log_unadmitted(const std::string& address, const std::string& text) {
+  unadmitted_log_.line(address.empty() ? "local peers" : address, text, Clock::now());
+}
+
+void Gatekeeper::flush_logs(Clock::time_point now) {
+  refusal_log_.flush(now);
+  unadmitted_log_.flush(now);
+}
 
 bool Gatekeeper::admit(const std::string& identity, const HelloMsg& hello, int version,
-                       const std::string& key, const std::string& address) {
+                       const std::string& key, const std::string& address,
+                       const std::string& connection) {
   if (const std::string* ban = bans_.key_ban(key)) {
     const std::string reason = *ban;
-    bans_.ban_connection(identity, reason);
+    bans_.ban_connection(connection, reason);
     refuse(identity, &hello, version, reason, address, key);
     return false;
   }
@@ -38,9 +69,14 @@ void Gatekeeper::refuse(const std::string& identity, const HelloMsg* hello, int 
   }
   const std::string who =
       hello != nullptr ? m.name : "unknown peer " + printable_identity(identity);
-  hooks_.log("refused " + who + (m.address.empty() ? "" : " at " + m.address) + ": " + reason);
   bans_.count_refusal();
-  pool_.log().refused(m, reason);
+  // Logged and recorded once per address per 10 s: a peer sending 200,000 bad hellos must not
+  // fill the disk.
+  if (refusal_log_.line(log_source(m.address, identity),
+                        "refused " + who + (m.address.empty() ? "" : " at " + m.address) + ": " +
+                            reason,
+                        Clock::now()))
+    pool_.log().refused(m, reason);
   if (pool_.contains(identity)) hooks_.remove_worker(identity, "refused", "");
   hooks_.send(identity, encode(RefusedMsg{reason}, version));
 }
@@ -61,9 +97,9 @@ void Gatekeeper::ban_forger(std::string identity, std::string name, std::string 
     bans_.ban_key(key, reason);
     if (ZapAuthenticator* zap = router_.zap()) zap->deny(key);
   }
-  bans_.ban_connection(identity, reason);
-  bans_.count_refusal();
   const WorkerState* w = pool_.find(identity);
+  if (w != nullptr) bans_.ban_connection(w->member.connection, reason);
+  bans_.count_refusal();
   hooks_.send(identity, encode(RefusedMsg{reason}, w == nullptr ? kProtocolVersion : w->protocol));
   hooks_.remove_worker(identity, "implausible", problem);  // if still connected
 }
@@ -82,7 +118,7 @@ void Gatekeeper::cut_off_revoked_keys() {
     const std::string reason =
         "key " + w.key + " is no longer in the allow-list " + options_.allow_list;
     hooks_.log("cutting off " + w.name + ": " + reason + "; its jobs go to others");
-    bans_.ban_connection(id, reason);
+    bans_.ban_connection(w.member.connection, reason);
     bans_.count_refusal();
     hooks_.send(id, encode(RefusedMsg{reason}, w.protocol));
     hooks_.remove_worker(id, "revoked", reason);

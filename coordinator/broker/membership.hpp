@@ -27,6 +27,7 @@ struct MemberRecord {
   long long pid{0};     ///< from the hello
   std::string address;  ///< the connection's peer address (ZeroMQ "Peer-Address"; "" for ipc)
   std::string key_id;   ///< the CURVE client key the ZAP handler names ("User-Id"), "" without
+  std::string connection;  ///< the connection's name, given by the ZAP handler (bans fall on it)
   std::optional<BuildInfo> build;  ///< absent for protocol 1 and 2 workers
   int protocol{0};                 ///< the version it is spoken to in
   int slots{1};

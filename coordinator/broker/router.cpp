@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "coordinator/broker/fd_budget.hpp"
+
 namespace gripfarm {
 
 namespace {
@@ -18,21 +20,38 @@ std::string frame_property(const zmq::message_t& frame, const char* name) {
 }  // namespace
 
 Router::Router(RouterOptions options) {
+  if (options.curve && options.allow_list.empty())
+    throw std::invalid_argument("--key needs --allow FILE: the workers' public keys");
   socket_.set(zmq::sockopt::linger, 0);
   socket_.set(zmq::sockopt::router_mandatory, 1);
   socket_.set(zmq::sockopt::sndhwm, 100000);
   socket_.set(zmq::sockopt::rcvhwm, 100000);
-  // libzmq drops the connection of a peer sending more than this; the tighter application
-  // limit (max_message_bytes) is checked on every payload and logged.
-  socket_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * options.max_message_bytes + 65536));
-  if (!options.curve) return;
-  if (options.allow_list.empty())
-    throw std::invalid_argument("--key needs --allow FILE: the workers' public keys");
+  // libzmq drops the connection of a peer that announces a frame larger than this, at the
+  // frame's header, before it allocates the frame (v2_decoder's size check): the most one
+  // connection can make it hold. It is one value for the whole socket (each listener copies the
+  // socket's options when it binds), so it must fit an admitted worker's results; the slack lets
+  // a message just above max_message_bytes reach the application, which logs it. What a
+  // connection not yet admitted may send is checked against a smaller limit before anything
+  // parses it (Gatekeeper::refuse_oversized).
+  socket_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options.max_message_bytes + 65536));
+  const std::string allow_list = options.curve ? options.allow_list : std::string();
+  std::vector<std::string> always;
+  if (options.curve) always.push_back(options.curve->own.public_key);
+  // Measured after this process's own sockets and files are open; libzmq's internal descriptors
+  // for the ZAP handler are covered by the reserve.
+  const FdBudget fds = raise_fd_limit();
+  connection_cap_ = fds.connections();
   zap_ = std::make_unique<ZapAuthenticator>(
-      context_, &socket_, options.allow_list,
-      std::vector<std::string>{options.curve->own.public_key},
-      [](const std::string& text) { std::cerr << "gripfarm coordinator: " + text + "\n"; });
-  apply_server_security(socket_, *options.curve);
+      context_, &socket_, allow_list, std::move(always),
+      [](const std::string& text) { std::cerr << "gripfarm coordinator: " + text + "\n"; },
+      ConnectionLimits{options.max_connections_per_address, connection_cap_});
+  if (options.curve) {
+    apply_server_security(socket_, *options.curve);
+  } else {
+    // A ZAP domain makes libzmq ask the handler about NULL handshakes too, so that keyless
+    // connections are named by the coordinator.
+    socket_.set(zmq::sockopt::zap_domain, "gripfarm");
+  }
 }
 
 Router::~Router() = default;
@@ -78,6 +97,7 @@ std::optional<Incoming> Router::receive() {
   if (frames.size() >= 2) {
     in.peer_address = frame_property(frames[1], "Peer-Address");
     in.key_id = frame_property(frames[1], "User-Id");
+    in.connection = frame_property(frames[1], kConnectionProperty);
     in.first = std::move(frames[1]);
   }
   return in;

@@ -1,7 +1,8 @@
 #pragma once
-// The coordinator's one socket: a ZeroMQ ROUTER, with CURVE and the ZAP handler when keyed
-// (docs/security.md). Receives and sends whole messages as values; knows nothing of jobs or
-// workers.
+// The coordinator's one socket: a ZeroMQ ROUTER behind the ZAP handler, with CURVE when keyed
+// (docs/security.md); its connections limited per address and by the file descriptors left after
+// a reserve for the run directory ("Before authentication"). Receives and sends whole messages as
+// values; knows nothing of jobs or workers.
 
 #include <chrono>
 #include <cstddef>
@@ -20,6 +21,7 @@ struct RouterOptions {
   std::size_t max_message_bytes{0};  ///< the application's limit (libzmq's is set above it)
   std::optional<CurveServerKeys> curve;  ///< unset: no CURVE
   std::string allow_list;                ///< the workers' public keys (required with curve)
+  std::size_t max_connections_per_address{8};  ///< 0: no limit
 };
 
 /// One message as received: who sent it (the connection's routing id) and what.
@@ -30,13 +32,16 @@ struct Incoming {
   std::string_view payload() const { return first.to_string_view(); }
   std::string peer_address;  ///< ZeroMQ "Peer-Address" ("" for ipc)
   std::string key_id;        ///< the CURVE key the ZAP handler named ("User-Id"), "" without
+  /// The connection's name, chosen by the ZAP handler (kConnectionProperty): what bans fall on,
+  /// since a peer chooses its routing id itself.
+  std::string connection;
 };
 
 class Router {
  public:
-  /// Sets the socket up and, with CURVE, starts the ZAP handler (before any bind: libzmq lets
-  /// every client in while no ZAP handler is bound). Throws std::invalid_argument for CURVE
-  /// without an allow-list.
+  /// Raises the descriptor limit (fd_budget.hpp), starts the ZAP handler (before any bind: libzmq
+  /// lets every client in while no ZAP handler is bound) and sets the socket up, with CURVE when
+  /// keyed. Throws std::invalid_argument for CURVE without an allow-list.
   explicit Router(RouterOptions options);
   ~Router();
   Router(const Router&) = delete;
@@ -60,13 +65,16 @@ class Router {
   /// Keeps unsent messages this long at close (0 by default).
   void set_linger(int ms);
 
-  /// With CURVE: who may connect; nullptr without.
+  /// Who may connect (keyless too: it names each connection).
   ZapAuthenticator* zap() { return zap_.get(); }
+  /// Connections that may be open at once (the descriptors' limit less the reserve).
+  std::size_t connection_cap() const { return connection_cap_; }
 
  private:
   zmq::context_t context_{1};
   zmq::socket_t socket_{context_, zmq::socket_type::router};
   std::unique_ptr<ZapAuthenticator> zap_;
+  std::size_t connection_cap_{0};
 };
 
 }  // namespace gripfarm
