@@ -265,7 +265,7 @@ class Coordinator::Impl {
         send_payload(in->identity, encode(RefusedMsg{*ban}, kProtocolVersion));
         continue;
       }
-      if (gatekeeper_.refuse_oversized(*in, options_.max_message_bytes)) continue;
+      if (gatekeeper_.screen_unadmitted(*in, options_.max_message_bytes)) continue;
       handle(in->identity, in->payload(), peer_key_id_);
     }
   }

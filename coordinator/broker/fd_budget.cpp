@@ -38,7 +38,7 @@ FdBudget raise_fd_limit(std::size_t reserve) {
   b.limit = lim.rlim_cur == RLIM_INFINITY ? std::size_t{1} << 20
                                           : static_cast<std::size_t>(lim.rlim_cur);
   b.in_use = open_descriptors();
-  b.reserve = reserve;
+  b.reserve = std::max(reserve, b.limit / 8);
   return b;
 }
 

@@ -17,11 +17,16 @@ struct FdBudget {
   std::size_t connections() const;
 };
 
-/// Descriptors kept free for the run directory and the coordinator's own needs.
-inline constexpr std::size_t kFdReserve = 64;
+/// Descriptors kept free for the run directory and the coordinator's own needs, at least: the
+/// reserve is an eighth of the limit above that, because connections are counted after libzmq
+/// accepted them (socket monitor events), so a burst of connections overshoots the count by as
+/// many as arrive while the count catches up (about 100 on loopback, measured by
+/// tests/security/preauth_run.py fds).
+inline constexpr std::size_t kFdReserve = 256;
 
 /// Raises RLIMIT_NOFILE's soft limit to its hard limit (systemd starts services with a soft limit
-/// of 1024 whatever LimitNOFILE's hard value; deploy/systemd sets both) and measures the budget.
+/// of 1024 whatever LimitNOFILE's hard value; deploy/systemd sets both) and measures the budget,
+/// keeping max(`reserve`, limit / 8) free.
 FdBudget raise_fd_limit(std::size_t reserve = kFdReserve);
 
 }  // namespace gripfarm

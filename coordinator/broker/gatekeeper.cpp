@@ -23,9 +23,22 @@ std::string log_source(const std::string& address, const std::string& identity) 
 }
 }  // namespace
 
-bool Gatekeeper::refuse_oversized(const Incoming& in, std::size_t max_message_bytes) {
+bool Gatekeeper::screen_unadmitted(const Incoming& in, std::size_t max_message_bytes) {
+  if (pool_.contains(in.identity)) return false;
+  const auto now = Clock::now();
+  if (now - unadmitted_second_ >= std::chrono::seconds(1)) {
+    unadmitted_messages_.clear();
+    unadmitted_second_ = now;
+  }
+  if (++unadmitted_messages_[in.connection] > kMaxUnadmittedMessagesPerSecond) {
+    log_unadmitted(in.peer_address,
+                   "ignoring messages from " + log_source(in.peer_address, in.identity) +
+                       " beyond " + std::to_string(kMaxUnadmittedMessagesPerSecond) +
+                       " a second before it is admitted");
+    return true;
+  }
   const std::size_t limit = std::min(kMaxUnadmittedMessageBytes, max_message_bytes);
-  if (in.first.size() <= limit || pool_.contains(in.identity)) return false;
+  if (in.first.size() <= limit) return false;
   refuse(in.identity, nullptr, kProtocolVersion,
          "a message of " + std::to_string(in.first.size()) + " bytes before a welcome (at most " +
              std::to_string(limit) + " before a worker is admitted)",

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 
 #include "common/protocol.hpp"
@@ -38,6 +39,9 @@ struct GatekeeperHooks {
 /// The most a connection not yet admitted may send in one message (a hello is about 1 kB), checked
 /// before anything parses it (docs/security.md, "Before authentication").
 inline constexpr std::size_t kMaxUnadmittedMessageBytes = 64 * 1024;
+/// Messages per second a connection not yet admitted gets answered; the rest are dropped unread
+/// (a worker says hello once and waits for the answer).
+inline constexpr int kMaxUnadmittedMessagesPerSecond = 20;
 
 class Gatekeeper {
  public:
@@ -51,9 +55,10 @@ class Gatekeeper {
     return bans_.connection_ban(connection);
   }
 
-  /// A message from a connection not yet admitted, larger than kMaxUnadmittedMessageBytes (or
-  /// max_message_bytes if smaller): refused by its size alone, unparsed. True when it was.
-  bool refuse_oversized(const Incoming& in, std::size_t max_message_bytes);
+  /// A message from a connection not yet admitted is dropped unread beyond
+  /// kMaxUnadmittedMessagesPerSecond, and refused by its size alone, unparsed, when larger than
+  /// kMaxUnadmittedMessageBytes (or max_message_bytes if smaller). True when it was either.
+  bool screen_unadmitted(const Incoming& in, std::size_t max_message_bytes);
 
   /// Whether a well-formed hello on `identity` with CURVE key `key` may join; when not, it was
   /// answered with `refused`. `address`: the connection's peer address; `connection`: its name.
@@ -91,6 +96,9 @@ class Gatekeeper {
   Bans bans_;
   LogLimiter refusal_log_;     ///< refused hellos and messages, per peer address
   LogLimiter unadmitted_log_;  ///< other lines about peers not admitted, per peer address
+  /// Messages from each connection not admitted in the current second (cleared every second).
+  std::map<std::string, int> unadmitted_messages_;
+  Clock::time_point unadmitted_second_{};
   std::size_t seen_reloads_{0};  ///< allow-list reloads handled by cut_off_revoked_keys()
   long long refusals_at_last_usable_{0};
   Clock::time_point last_usable_{Clock::now()};

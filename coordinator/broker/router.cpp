@@ -32,7 +32,7 @@ Router::Router(RouterOptions options) {
   // socket's options when it binds), so it must fit an admitted worker's results; the slack lets
   // a message just above max_message_bytes reach the application, which logs it. What a
   // connection not yet admitted may send is checked against a smaller limit before anything
-  // parses it (Gatekeeper::refuse_oversized).
+  // parses it (Gatekeeper::screen_unadmitted).
   socket_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(options.max_message_bytes + 65536));
   const std::string allow_list = options.curve ? options.allow_list : std::string();
   std::vector<std::string> always;

@@ -292,8 +292,10 @@ void ZapAuthenticator::on_accepted(int fd, bool closed_already) {
           : std::to_string(limits.total) +
                 " connections are open, all the file descriptors allow with a reserve for the "
                 "run directory";
-  connection_log_.line(address, "refused a connection from " + address + ": " + why,
-                       Clock::now());
+  // Refusals for the descriptor limit are one story whatever the address: one line per period.
+  connection_log_.line(
+      verdict == ConnectionTable::Verdict::too_many_in_all ? "any address" : address,
+      "refused a connection from " + address + ": " + why, Clock::now());
 }
 
 void ZapAuthenticator::note_failed_handshake(std::uint16_t id, std::uint32_t value,

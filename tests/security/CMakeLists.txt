@@ -32,3 +32,16 @@ else()
   add_test(NAME security_verify_share COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
 endif()
 set_tests_properties(security_verify_share PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)
+# Before authentication (tests/security/preauth_run.py): idle connections, descriptors, large
+# hellos, random keys, hello storms and a chosen routing id against a coordinator on loopback
+# serving an honest worker.
+foreach(attack idle fds hellos keys hellostorm routing-id)
+  string(REPLACE "-" "_" name "security_preauth_${attack}")
+  if(GRIPFARM_SECURITY_PYTHON3)
+    add_test(NAME ${name} COMMAND ${GRIPFARM_SECURITY_PYTHON3} ${dir}/preauth_run.py ${gripfarm}
+                                  ${attack})
+  else()
+    add_test(NAME ${name} COMMAND sh -c "echo 'SKIPPED: python3 not found'; exit 77")
+  endif()
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 180)
+endforeach()

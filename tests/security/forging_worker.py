@@ -8,7 +8,11 @@ a real worker (CURVE); without, it is the keyless intruder. Modes:
               F_hold of 1e9 N and fitness = F_weight / F_hold (beyond any physical cap)
   nudge       analytic sphere/rastrigin only: the true value times (1 + 1e-10), which the
               plausibility rule's tolerance lets through; only --verify-share catches it
-It runs until killed (or --max-seconds) and prints one line per forged message on stdout."""
+  honest      analytic sphere/rastrigin only: the true value (a python worker that tells the
+              truth, for tests that need to choose its ZeroMQ routing id)
+--routing-id sets ZMQ_ROUTING_ID (a peer chooses it: bans must not fall on it), --source the
+local address to connect from. It runs until killed (or --max-seconds, or a `refused`: it prints
+"refused: REASON" and exits 5) and prints one line per answered jobs message on stdout."""
 import argparse
 import json
 import math
@@ -41,7 +45,9 @@ def analytic(scenario, genes):
 
 def forged(job_id, genes, mode, scenario):
     result = {"job_id": job_id, "status": "ok", "reason": None, "wall_time_s": 0.001}
-    if mode == "nudge":
+    if mode == "honest":
+        result["fitness"] = analytic(scenario, genes)
+    elif mode == "nudge":
         result["fitness"] = analytic(scenario, genes) * (1 + 1e-10)
     elif mode == "zero":
         result["fitness"] = 0.0
@@ -67,7 +73,10 @@ def main():
     ap.add_argument("--connect", required=True)
     ap.add_argument("--key", help="this worker's NAME.key (CURVE)")
     ap.add_argument("--server-key", help="the coordinator's NAME.pub")
-    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge"], default="zero")
+    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge", "honest"],
+                    default="zero")
+    ap.add_argument("--routing-id", help="ZMQ_ROUTING_ID to connect with")
+    ap.add_argument("--source", help="local IPv4 address to connect from, e.g. 127.0.0.9")
     ap.add_argument("--slots", type=int, default=64)
     ap.add_argument("--max-seconds", type=float, default=120)
     args = ap.parse_args()
@@ -78,7 +87,11 @@ def main():
         sock.curve_publickey = zcert_value(args.key, "public-key").encode()
         sock.curve_secretkey = zcert_value(args.key, "secret-key").encode()
         sock.curve_serverkey = zcert_value(args.server_key, "public-key").encode()
-    sock.connect(args.connect)
+    if args.routing_id:
+        sock.setsockopt(zmq.ROUTING_ID, args.routing_id.encode())
+    # libzmq's "tcp://SOURCE:0;HOST:PORT" binds the connection's local end first.
+    sock.connect(args.connect.replace("tcp://", f"tcp://{args.source}:0;", 1)
+                 if args.source else args.connect)
 
     def send(obj):
         obj["protocol"] = 2
@@ -97,11 +110,15 @@ def main():
                 heartbeat_s = msg["heartbeat_ms"] / 1000.0
             elif kind == "reconnect":
                 send(dict(hello))
+            elif kind == "refused":
+                print("refused: " + msg.get("reason", ""), flush=True)
+                return 5
             elif kind == "jobs":
                 scenario = msg.get("scenario", scenario)
                 results = [forged(j["job_id"], j["genes"], args.mode, scenario) for j in msg["jobs"]]
                 send({"type": "results", "results": results})
-                print(f"forged {len(results)} result(s)", flush=True)
+                print(f"{'answered' if args.mode == 'honest' else 'forged'} {len(results)} "
+                      "result(s)", flush=True)
             last_sent = time.monotonic() if kind in ("jobs", "reconnect") else last_sent
         if time.monotonic() - last_sent >= heartbeat_s:
             send({"type": "heartbeat"})
