@@ -1,6 +1,8 @@
 #include "coordinator/broker/router.hpp"
 
 #include <cerrno>
+#include <cstdlib>
+#include <random>
 #include <iostream>
 #include <stdexcept>
 #include <vector>
@@ -18,6 +20,11 @@ std::string frame_property(const zmq::message_t& frame, const char* name) {
 }
 
 }  // namespace
+
+Router::UnpredictableRoutingIds::UnpredictableRoutingIds() {
+  std::random_device entropy;
+  std::srand(entropy());
+}
 
 Router::Router(RouterOptions options) {
   if (options.curve && options.allow_list.empty())

@@ -71,6 +71,13 @@ class Router {
   std::size_t connection_cap() const { return connection_cap_; }
 
  private:
+  /// libzmq 4.3 names a peer that sends no routing id "\0" + a counter started from rand(),
+  /// which it never seeds: 006b8b4567 in every process. A peer that takes the next name itself
+  /// (ZMQ_ROUTING_ID) makes libzmq abort (an assertion in add_out_pipe) when the next anonymous
+  /// peer connects; seeding rand() before the socket exists makes the name unguessable.
+  struct UnpredictableRoutingIds {
+    UnpredictableRoutingIds();
+  } unpredictable_routing_ids_;
   zmq::context_t context_{1};
   zmq::socket_t socket_{context_, zmq::socket_type::router};
   std::unique_ptr<ZapAuthenticator> zap_;

@@ -21,7 +21,9 @@ not get:
   hellostorm  20,000 malformed hellos on one connection: at most 3 log lines and 3 refusals in
               workers.jsonl about it; the first is answered `refused`, and no more than 20 a
               second are (the rest are dropped unread)
-  routing-id  a keyless liar that sets ZMQ_ROUTING_ID to "honest-7" is banned; a truthful worker
+  routing-id  peers that take the routing ids libzmq 4.3 would give the next anonymous peers
+              (unseeded rand(): 006b8b4567 first) do not make it abort when one connects; a
+              keyless liar that sets ZMQ_ROUTING_ID to "honest-7" is banned; a truthful worker
               connecting later with the same routing id is served (the ban is on the connection
               the coordinator named, not on the id the peer chose)
 
@@ -431,8 +433,33 @@ def attack_hellostorm(gripfarm, tmp):
 
 
 def attack_routing_id(gripfarm, tmp):
+    import zmq
     farm = Farm(gripfarm, tmp)
+    ctx = zmq.Context()
     try:
+        # The honest worker took one name; the squatters take the next eight an unseeded rand()
+        # gives, then an anonymous peer connects.
+        squatters = []
+        for n in range(0x6b8b4567, 0x6b8b4567 + 8):
+            s = ctx.socket(zmq.DEALER)
+            s.setsockopt(zmq.LINGER, 0)
+            s.setsockopt(zmq.ROUTING_ID, n.to_bytes(5, "big"))
+            s.connect(f"tcp://127.0.0.8:0;127.0.0.1:{farm.port}")
+            s.send(b'{"type":"heartbeat","protocol":3}')
+            squatters.append(s)
+        time.sleep(0.5)
+        anonymous = ctx.socket(zmq.DEALER)
+        anonymous.setsockopt(zmq.LINGER, 0)
+        anonymous.connect(f"tcp://127.0.0.9:0;127.0.0.1:{farm.port}")
+        anonymous.send(b'{"type":"heartbeat","protocol":3}')
+        if not anonymous.poll(5000):
+            fail("the anonymous peer got no answer\n" + farm.log()[-3000:])
+        if farm.coordinator.poll() is not None:
+            fail(f"the coordinator exited ({farm.coordinator.returncode}) when an anonymous peer "
+                 "connected after peers took libzmq's next routing ids\n" + farm.log()[-3000:])
+        for s in squatters + [anonymous]:
+            s.close()
+
         def peer(mode):
             return subprocess.Popen([sys.executable, os.path.join(HERE, "forging_worker.py"),
                                      "--connect", farm.endpoint, "--mode", mode, "--slots", "2",
@@ -453,9 +480,11 @@ def attack_routing_id(gripfarm, tmp):
         time.sleep(1.0)
         if truthful.poll() is not None:
             fail(f"the truthful worker stopped: {truthful.stdout.read()!r}")
-        print(f"PASS: the liar on routing id honest-7 banned; a truthful worker on the same id "
-              f"served ({farm.results_of(truthful.pid)} results)")
+        print(f"PASS: routing ids squatted without an abort; the liar on routing id honest-7 "
+              f"banned; a truthful worker on the same id served "
+              f"({farm.results_of(truthful.pid)} results)")
     finally:
+        ctx.destroy(linger=0)
         farm.close()
 
 

@@ -3,6 +3,8 @@
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -177,6 +179,78 @@ TEST(ZapAuthenticator, ABadAllowListIsRefusedAtStart) {
                CurveKeyError);
   EXPECT_THROW(ZapAuthenticator(context, nullptr, dir.path("none"), {}, [](const std::string&) {}),
                CurveKeyError);
+}
+
+/// A keyless ROUTER on 127.0.0.1 with a ZAP domain, guarded by a keyless ZapAuthenticator.
+struct KeylessServer {
+  explicit KeylessServer(ConnectionLimits limits = {0, 0}) {
+    zap = std::make_unique<ZapAuthenticator>(context, &router, "", std::vector<std::string>{},
+                                             [](const std::string&) {}, limits);
+    router.set(zmq::sockopt::zap_domain, "gripfarm");
+    router.set(zmq::sockopt::linger, 0);
+    router.bind("tcp://127.0.0.1:*");
+    endpoint = router.get(zmq::sockopt::last_endpoint);
+  }
+  struct Got {
+    std::string routing_id, payload, connection;
+  };
+  std::optional<Got> receive(std::chrono::milliseconds timeout) {
+    std::vector<zmq::pollitem_t> items{{static_cast<void*>(router), 0, ZMQ_POLLIN, 0}};
+    if (zmq::poll(items, timeout) == 0) return std::nullopt;
+    zmq::message_t id, payload;
+    (void)router.recv(id);
+    (void)router.recv(payload);
+    const char* connection = zmq_msg_gets(payload.handle(), kConnectionProperty);
+    return Got{id.to_string(), payload.to_string(), connection == nullptr ? "" : connection};
+  }
+  zmq::context_t context{1};
+  zmq::socket_t router{context, zmq::socket_type::router};
+  std::unique_ptr<ZapAuthenticator> zap;
+  std::string endpoint;
+};
+
+TEST(ZapAuthenticator, AKeylessConnectionIsNamedByTheHandlerNotByTheRoutingIdThePeerSets) {
+  KeylessServer server;
+  zmq::context_t clients{1};
+  std::vector<std::string> names;
+  for (const char* text : {"first", "second"}) {
+    zmq::socket_t peer(clients, zmq::socket_type::dealer);
+    peer.set(zmq::sockopt::linger, 0);
+    peer.set(zmq::sockopt::routing_id, "honest-7");  // the same id, one connection after another
+    peer.connect(server.endpoint);
+    peer.send(zmq::buffer(std::string(text)), zmq::send_flags::dontwait);
+    const auto got = server.receive(10s);
+    ASSERT_TRUE(got);
+    EXPECT_EQ(got->payload, text);
+    EXPECT_EQ(got->routing_id, "honest-7");
+    EXPECT_FALSE(got->connection.empty());
+    names.push_back(got->connection);
+  }
+  EXPECT_NE(names[0], names[1]);
+  EXPECT_EQ(server.zap->counters().accepted, 2u);
+}
+
+TEST(ZapAuthenticator, TheConnectionPastThePerAddressLimitIsClosedBeforeItsHandshake) {
+  KeylessServer server({2, 0});
+  zmq::context_t clients{1};
+  std::vector<zmq::socket_t> peers;
+  for (int i = 0; i < 3; ++i) {
+    peers.emplace_back(clients, zmq::socket_type::dealer);
+    peers.back().set(zmq::sockopt::linger, 0);
+    peers.back().set(zmq::sockopt::reconnect_ivl, 60000);  // one attempt each
+    peers.back().connect(server.endpoint);
+    peers.back().send(zmq::buffer("peer " + std::to_string(i)), zmq::send_flags::dontwait);
+    // One at a time, so that the third is the one past the limit.
+    if (i < 2) {
+      ASSERT_TRUE(
+          eventually([&] { return server.zap->counters().connections_open == peers.size(); }));
+    }
+  }
+  ASSERT_TRUE(eventually([&] { return server.zap->counters().connections_refused == 1; }));
+  std::set<std::string> got;
+  while (const auto m = server.receive(500ms)) got.insert(m->payload);
+  EXPECT_EQ(got, (std::set<std::string>{"peer 0", "peer 1"}));
+  EXPECT_EQ(server.zap->counters().accepted, 2u);  // the third never reached the ZAP handler
 }
 
 }  // namespace
