@@ -54,10 +54,6 @@ int run_local(RunArgs& args) {
   args.options.progress = configure_console(args.progress);
   if (args.seed) args.overrides.push_back("seed=" + std::to_string(*args.seed));
   apply_server_security_args(args.security, args.options);
-  // The local workers all connect from this host's loopback address.
-  if (args.options.max_connections_per_address > 0)
-    args.options.max_connections_per_address = std::max<std::size_t>(
-        args.options.max_connections_per_address, static_cast<std::size_t>(args.workers) + 4);
   Scenario scenario =
       scenario_for_run(args.scenario_path, args.overrides, args.options.run_dir, resume);
   auto optimizer = make_optimizer(scenario.ga, scenario.bounds, scenario.seed);
@@ -81,8 +77,13 @@ LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& opt
   LocalWorkers workers("", farm.slots, options, farm.heartbeat_ms, farm.max_worker_restarts);
   if (options.curve) workers.use_curve(options.curve->own, farm.key_file);
   workers.prefork(farm.workers);  // before any thread exists (the coordinator's ZeroMQ context)
+  // The local workers all connect from this host's loopback address.
+  CoordinatorOptions with_local = options;
+  if (with_local.max_connections_per_address > 0)
+    with_local.max_connections_per_address = std::max<std::size_t>(
+        with_local.max_connections_per_address, static_cast<std::size_t>(farm.workers) + 4);
   auto coordinator =
-      std::make_unique<Coordinator>(std::move(scenario), options, std::move(optimizer));
+      std::make_unique<Coordinator>(std::move(scenario), with_local, std::move(optimizer));
   workers.release(coordinator->endpoint());
   write_endpoint_file(farm.endpoint_file, *coordinator);
   // Every local worker gone for good and no remote one either: stop (resumable) instead of
