@@ -40,24 +40,11 @@ import tempfile
 import threading
 import time
 
+from forging_run import fail, wait_for  # this directory's
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 HEARTBEAT_S = 1.0
 MAX_MESSAGE_BYTES = 16 * 1024 * 1024  # the default --max-message-bytes
-
-
-def fail(msg):
-    print("FAIL: " + msg, flush=True)
-    sys.exit(1)
-
-
-def wait_for(predicate, timeout_s, what):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.02)
-    fail("timed out waiting for " + what)
 
 
 def proc_kib(pid, field):
