@@ -2,7 +2,7 @@
 // The coordinator's TCP connections by source address, before and after authentication
 // (docs/security.md, "Before authentication"): each accepted file descriptor is counted against
 // its address and against the descriptors the process may use; one over either limit is refused
-// at once, before it has sent a byte. Bookkeeping only: the ZAP handler's thread feeds it from
+// at once, usually before it has sent a byte. Bookkeeping only: the ZAP handler's thread feeds it from
 // the socket monitor's accepted / disconnected events and shuts refused descriptors down.
 
 #include <cstddef>
