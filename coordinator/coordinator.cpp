@@ -39,7 +39,8 @@ class Coordinator::Impl {
         dispatcher_(checked_policy(scenario_, options_)),
         // CURVE and its ZAP handler before the bind: libzmq lets every client in while none is
         // bound.
-        router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list}),
+        router_(RouterOptions{options_.max_message_bytes, options_.curve, options_.allow_list,
+                              options_.max_connections_per_address}),
         gatekeeper_(GatekeeperOptions{options_.allow_list, options_.heartbeat,
                                       options_.give_up_heartbeats, options_.allow_old_protocol},
                     pool_, ledger_, router_, gatekeeper_hooks()),
@@ -115,6 +116,7 @@ class Coordinator::Impl {
       check_workers(now);
       check_deadlines(now);
       gatekeeper_.cut_off_revoked_keys();
+      gatekeeper_.flush_logs(now);
       if (gatekeeper_.nobody_usable_left(now)) no_usable_worker_ = true;
       view_.write_status(state(), /*now_anyway=*/false);
       view_.tick();
@@ -293,12 +295,14 @@ class Coordinator::Impl {
       }
       peer_address_ = in->peer_address;
       peer_key_id_ = in->key_id;
+      peer_connection_ = in->connection;
       // A banned connection (caught forging, or its key removed from the allow-list): whatever
       // it says is refused, and it is told why.
-      if (const std::string* ban = gatekeeper_.connection_ban(in->identity)) {
+      if (const std::string* ban = gatekeeper_.connection_ban(in->connection)) {
         send_payload(in->identity, encode(RefusedMsg{*ban}, kProtocolVersion));
         continue;
       }
+      if (gatekeeper_.screen_unadmitted(*in, options_.max_message_bytes)) continue;
       handle(in->identity, in->payload(), peer_key_id_);
     }
   }
@@ -315,7 +319,8 @@ class Coordinator::Impl {
                            peer_address_, peer_key_id_);
         return;
       }
-      log("dropped message from " + pool_.name_of(identity) + ": " + e.what());
+      const std::string line = "dropped message from " + pool_.name_of(identity) + ": " + e.what();
+      pool_.contains(identity) ? log(line) : gatekeeper_.log_unadmitted(peer_address_, line);
       return;
     }
     const auto now = Clock::now();
@@ -329,7 +334,8 @@ class Coordinator::Impl {
       return;
     }
     if (const auto* hello = std::get_if<HelloMsg>(&message)) {
-      if (!gatekeeper_.admit(identity, *hello, version, key, peer_address_)) return;
+      if (!gatekeeper_.admit(identity, *hello, version, key, peer_address_, peer_connection_))
+        return;
       register_worker(identity, *hello, now, version);
       // The welcome can fail (the peer already gone) and remove the worker again.
       if (WorkerState* joined = pool_.find(identity)) joined->key = key;
@@ -337,8 +343,9 @@ class Coordinator::Impl {
     }
     WorkerState* w = pool_.find(identity);
     if (w == nullptr) {
-      log("message (" + message_type(message) + ") from " + pool_.name_of(identity) +
-          "; asking it to say hello");
+      gatekeeper_.log_unadmitted(peer_address_, "message (" + message_type(message) + ") from " +
+                                                    pool_.name_of(identity) +
+                                                    "; asking it to say hello");
       send_to(identity, ReconnectMsg{}, version);
       return;
     }
@@ -361,8 +368,9 @@ class Coordinator::Impl {
   void register_worker(const std::string& identity, const HelloMsg& hello, Clock::time_point now,
                        int version) {
     if (pool_.contains(identity)) remove_worker(identity, "restarted");  // its jobs are gone
-    const WorkerState& w = pool_.join(identity, hello, version,
-                                      member_of(hello, version, peer_address_, peer_key_id_), now);
+    MemberRecord member = member_of(hello, version, peer_address_, peer_key_id_);
+    member.connection = peer_connection_;
+    const WorkerState& w = pool_.join(identity, hello, version, std::move(member), now);
     log(w.name + " joined with " + std::to_string(hello.slots) + " slot(s); " +
         std::to_string(pool_.size()) + " worker(s)" +
         (version == kProtocolVersion
@@ -477,7 +485,7 @@ class Coordinator::Impl {
   std::vector<PlannedSend> planned_;  ///< this turn's jobs messages, sent after the journal write
   std::vector<Journal::Dispatch> journaled_;  ///< deliver_jobs()'s, kept to reuse their memory
   std::vector<PreparedJob> message_;
-  std::string peer_address_, peer_key_id_;  ///< of the message being handled
+  std::string peer_address_, peer_key_id_, peer_connection_;  ///< of the message being handled
   Clock::time_point last_deadline_check_{};
   bool already_finished_{false};
   nlohmann::json finished_result_;

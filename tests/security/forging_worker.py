@@ -11,8 +11,12 @@ a real worker (CURVE); without, it is the keyless intruder. Modes:
   scale       the true result (`gripfarm eval`, given with --truth) with its fitness times
               --factor (0.9: better than it is); for a gripper F_hold, safety_factor, holds_2d
               and lift follow, so the result passes the plausibility rule; penalties stay true
+  honest      analytic sphere/rastrigin only: the true value (a python worker that tells the
+              truth, for tests that need to choose its ZeroMQ routing id)
 With --honest-first N its first N answers are the true results (`gripfarm eval`).
-It runs until killed (or --max-seconds) and prints one line per forged message on stdout."""
+--routing-id sets ZMQ_ROUTING_ID (a peer chooses it: bans must not fall on it), --source the
+local address to connect from. It runs until killed (or --max-seconds, or a `refused`: it prints
+"refused: REASON" and exits 5) and prints one line per answered jobs message on stdout."""
 import argparse
 import json
 import math
@@ -48,7 +52,9 @@ def analytic(scenario, genes):
 
 def forged(job_id, genes, mode, scenario):
     result = {"job_id": job_id, "status": "ok", "reason": None, "wall_time_s": 0.001}
-    if mode == "nudge":
+    if mode == "honest":
+        result["fitness"] = analytic(scenario, genes)
+    elif mode == "nudge":
         result["fitness"] = analytic(scenario, genes) * (1 + 1e-10)
     elif mode == "zero":
         result["fitness"] = 0.0
@@ -117,11 +123,13 @@ def main():
     ap.add_argument("--connect", required=True)
     ap.add_argument("--key", help="this worker's NAME.key (CURVE)")
     ap.add_argument("--server-key", help="the coordinator's NAME.pub")
-    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge", "scale"],
+    ap.add_argument("--mode", choices=["zero", "negative", "consistent", "nudge", "scale", "honest"],
                     default="zero")
     ap.add_argument("--truth", help="the gripfarm binary, for true results (scale, --honest-first)")
     ap.add_argument("--factor", type=float, default=0.9)
     ap.add_argument("--honest-first", type=int, default=0)
+    ap.add_argument("--routing-id", help="ZMQ_ROUTING_ID to connect with")
+    ap.add_argument("--source", help="local IPv4 address to connect from, e.g. 127.0.0.9")
     ap.add_argument("--slots", type=int, default=64)
     ap.add_argument("--max-seconds", type=float, default=120)
     ap.add_argument("--gripfarm", help="announce this gripfarm's build id (protocol 3), as a liar "
@@ -134,7 +142,11 @@ def main():
         sock.curve_publickey = zcert_value(args.key, "public-key").encode()
         sock.curve_secretkey = zcert_value(args.key, "secret-key").encode()
         sock.curve_serverkey = zcert_value(args.server_key, "public-key").encode()
-    sock.connect(args.connect)
+    if args.routing_id:
+        sock.setsockopt(zmq.ROUTING_ID, args.routing_id.encode())
+    # libzmq's "tcp://SOURCE:0;HOST:PORT" binds the connection's local end first.
+    sock.connect(args.connect.replace("tcp://", f"tcp://{args.source}:0;", 1)
+                 if args.source else args.connect)
 
     version = 3 if args.gripfarm else 2
 
@@ -159,6 +171,9 @@ def main():
                 heartbeat_s = msg["heartbeat_ms"] / 1000.0
             elif kind == "reconnect":
                 send(dict(hello))
+            elif kind == "refused":
+                print("refused: " + msg.get("reason", ""), flush=True)
+                return 5
             elif kind == "jobs":
                 if "scenario" in msg:
                     scenario = msg["scenario"]
@@ -179,7 +194,8 @@ def main():
                         r = forged(j["job_id"], j["genes"], args.mode, scenario)
                     results.append(r)
                 send({"type": "results", "results": results})
-                print(f"forged {len(results)} result(s)", flush=True)
+                print(f"{'answered' if args.mode == 'honest' else 'forged'} {len(results)} "
+                      "result(s)", flush=True)
             last_sent = time.monotonic() if kind in ("jobs", "reconnect") else last_sent
         if time.monotonic() - last_sent >= heartbeat_s:
             send({"type": "heartbeat"})
