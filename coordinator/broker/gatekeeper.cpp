@@ -6,6 +6,12 @@
 
 namespace gripfarm {
 
+namespace {
+// Refused hellos logged per address and 10 s before the rest are summarised: enough for the
+// several workers of one host (an old build on every slot of a lab PC) to be named each.
+constexpr long long kRefusedHelloLinesPerAddress = 4;
+}  // namespace
+
 Gatekeeper::Gatekeeper(GatekeeperOptions options, WorkerPool& pool, RunLedger& ledger,
                        Router& router, GatekeeperHooks hooks)
     : options_(std::move(options)),
@@ -13,7 +19,8 @@ Gatekeeper::Gatekeeper(GatekeeperOptions options, WorkerPool& pool, RunLedger& l
       ledger_(ledger),
       router_(router),
       hooks_(std::move(hooks)),
-      refusal_log_("hellos", hooks_.log),
+      refusal_log_("hellos", hooks_.log, std::chrono::seconds(10), 4096,
+                   kRefusedHelloLinesPerAddress),
       unadmitted_log_("messages", hooks_.log) {}
 
 namespace {

@@ -9,16 +9,21 @@ constexpr const char* kOtherSources = "other sources";
 }
 
 LogLimiter::LogLimiter(std::string what, Logger log, Clock::duration period,
-                       std::size_t max_sources)
-    : what_(std::move(what)), log_(std::move(log)), period_(period), max_sources_(max_sources) {}
+                       std::size_t max_sources, long long burst)
+    : what_(std::move(what)),
+      log_(std::move(log)),
+      period_(period),
+      max_sources_(max_sources),
+      burst_(burst) {}
 
 bool LogLimiter::line(const std::string& source, const std::string& text, Clock::time_point now) {
   flush(now);
   const std::string& key =
       windows_.size() >= max_sources_ && !windows_.contains(source) ? kOtherSources : source;
-  const auto it = windows_.find(key);
-  if (it == windows_.end()) {
-    windows_.emplace(key, Window{now, 0});
+  auto it = windows_.find(key);
+  if (it == windows_.end()) it = windows_.emplace(key, Window{now, 0, 0}).first;
+  if (it->second.written < burst_) {
+    ++it->second.written;
     log_(text);
     return true;
   }

@@ -83,6 +83,19 @@ TEST(LogLimiter, OneLinePerSourcePerPeriodAndASummaryOfTheRest) {
   EXPECT_TRUE(limit.line("10.0.0.7", "again", t0 + std::chrono::seconds(11)));
 }
 
+TEST(LogLimiter, ABurstOfLinesPerSourceIsWrittenBeforeTheRestAreSummarised) {
+  Lines lines;
+  LogLimiter limit("hellos", lines.logger(), std::chrono::seconds(10), 4096, 3);
+  const auto t0 = LogLimiter::Clock::time_point{} + std::chrono::hours(1);
+  for (int i = 1; i <= 3; ++i) EXPECT_TRUE(limit.line("10.0.0.7", "line", t0)) << i;
+  EXPECT_FALSE(limit.line("10.0.0.7", "the fourth", t0));
+  EXPECT_FALSE(limit.line("10.0.0.7", "the fifth", t0));
+  EXPECT_TRUE(limit.line("10.0.0.8", "another source has its own burst", t0));
+  limit.flush(t0 + std::chrono::seconds(10));
+  ASSERT_EQ(lines.all.size(), 5u);
+  EXPECT_EQ(lines.all[4], "refused 2 more hellos from 10.0.0.7 in the last 10 s");
+}
+
 TEST(LogLimiter, BeyondItsSourcesAllNewOnesShareOneWindow) {
   Lines lines;
   LogLimiter limit("connections", lines.logger(), std::chrono::seconds(10), 2);

@@ -85,7 +85,8 @@ TEST(CurveKeys, MalformedKeyFilesGiveClearErrors) {
             std::string::npos);
   write_text(dir.path("closed.key"), zcert(keys.public_key, keys.secret_key), 0600);
   EXPECT_EQ(read_secret_key_file(dir.path("closed.key")).secret_key, keys.secret_key);
-  EXPECT_NE(error_of([&] { read_public_key_file(dir.path("missing.pub")); }).find("cannot read"),
+  EXPECT_NE(error_of([&] { read_public_key_file(dir.path("missing.pub")); })
+                .find("cannot open the key file"),
             std::string::npos);
   write_text(dir.path("empty.pub"), "# nothing\n");
   EXPECT_NE(error_of([&] { read_public_key_file(dir.path("empty.pub")); }).find("no public-key"),

@@ -53,9 +53,17 @@ void expect_refused_with(const std::string& allow_list_text, const std::string& 
   EXPECT_EQ(coordinator.count_lines(" joined with "), 0u) << coordinator.all_output();
   EXPECT_FALSE(any_join(dir.path("run/workers.jsonl"))) << read_file(dir.path("run/workers.jsonl"));
 
-  // The same key pair, listed: admitted at its next attempt (the list is re-read on change).
+  // The refused worker's socket monitor saw the ZAP refusal: it says so and exits 5 (a refusal).
+  EXPECT_EQ(worker.wait_exit(20s), std::optional<int>(5)) << worker.all_output();
+  EXPECT_TRUE(worker.wait_for_line("refused this worker's key", 1s)) << worker.all_output();
+
+  // The same key pair, listed: admitted when started again (the list is re-read on change).
   write_file(dir.path("allow.new"), allow_list_text + worker_key + " w1\n");
   std::filesystem::rename(dir.path("allow.new"), dir.path("allow"));
+  ASSERT_TRUE(coordinator.wait_for_line("allow-list .* reloaded: 1 key", 20s))
+      << coordinator.all_output();
+  FarmProcess again({"worker", "--connect", endpoint, "--key", dir.path("w1.key"),
+                     "--server-key", dir.path("coord.pub")});
   EXPECT_TRUE(coordinator.wait_for_line(" joined with ", 30s)) << coordinator.all_output();
   EXPECT_TRUE(eventually([&] { return any_join(dir.path("run/workers.jsonl")); }, 10s));
 }  // the guards kill and reap the coordinator and the worker, the folder goes with TempDir

@@ -223,6 +223,10 @@ def still_open(socks, settle_s=1.0):
     return n
 
 
+# coordinator/broker/gatekeeper.cpp kRefusedHelloLinesPerAddress
+REFUSED_HELLO_BURST = 4
+
+
 def attack_idle(gripfarm, tmp):
     farm = Farm(gripfarm, tmp, fd_limits=(1024, 4096))
     try:
@@ -410,8 +414,12 @@ def attack_hellostorm(gripfarm, tmp):
         print("\n".join(lines))
         if refused < 1 or refused > 20 * (elapsed_s + 1):
             fail(f"{refused} of 20,000 malformed hellos answered `refused` in {elapsed_s:.1f} s")
-        if len(lines) > 3 or recorded > 3:
-            fail(f"{len(lines)} log lines and {recorded} workers.jsonl refusals for 20,000 hellos")
+        # Per 10 s: the gatekeeper's burst of refused hellos (4 lines, each also in workers.jsonl)
+        # and one summary of the rest.
+        periods = int(elapsed_s // 10) + 1
+        if len(lines) > periods * (REFUSED_HELLO_BURST + 1) or recorded > periods * REFUSED_HELLO_BURST:
+            fail(f"{len(lines)} log lines and {recorded} workers.jsonl refusals for 20,000 hellos "
+                 f"in {elapsed_s:.1f} s")
         print(f"PASS: 20,000 malformed hellos, {refused} answered `refused`, {len(lines)} log "
               f"line(s), {recorded} workers.jsonl line(s)")
     finally:

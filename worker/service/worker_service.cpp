@@ -113,6 +113,11 @@ class Worker {
     try {
       socket_->connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
+      // SIGTERM while connecting (e.g. idling after a finished run): stop as from any other wait.
+      if (e.num() == EINTR && stop_) {
+        close_socket();
+        return;
+      }
       throw std::runtime_error("--connect " + options_.endpoint + ": " + e.what());
     }
     last_heard_ = Clock::now();
