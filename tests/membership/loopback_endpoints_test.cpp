@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -21,9 +22,25 @@ bool has_ipv6_loopback() {
   return false;
 }
 
+/// Whether /etc/hosts maps `localhost` to 127.0.0.1, as every installed Debian does. A bare root
+/// has no /etc/hosts: there the coordinator's bind still resolved it, the worker's connect did not.
+bool localhost_in_hosts_file() {
+  std::ifstream in("/etc/hosts");
+  for (std::string line; std::getline(in, line);) {
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    std::istringstream words(line);
+    std::string address, name;
+    if (!(words >> address) || address != "127.0.0.1") continue;
+    while (words >> name)
+      if (name == "localhost") return true;
+  }
+  return false;
+}
+
 /// The port of "tcp://HOST:PORT".
 std::string port_of(const std::string& endpoint) {
-  return endpoint.substr(endpoint.rfind(':') + 1);
+  const auto colon = endpoint.rfind(':');
+  return colon == std::string::npos ? std::string() : endpoint.substr(colon + 1);
 }
 
 /// A coordinator bound to `bind`, served by a worker and asked by `gripfarm status`, both at
@@ -35,9 +52,15 @@ void serve_on(const std::string& bind, const std::string& host, const std::strin
                            "--run-dir", dir.path("run"), "--quiet"});
   const std::string endpoint = wait_for_endpoint(coordinator);
   ASSERT_EQ(endpoint.rfind(printed, 0), 0u) << endpoint << "\n" << coordinator.all_output();
-  const std::string reach = "tcp://" + host + ":" + port_of(endpoint);
+  std::string reach = "tcp://";
+  reach += host;
+  reach += ':';
+  reach += port_of(endpoint);
   FarmProcess worker({"worker", "--connect", reach, "--exit-when-finished"});
-  ASSERT_TRUE(coordinator.wait_for_line(":" + std::to_string(worker.pid()) + " joined", 20s))
+  std::string joined = ":";  // appended, not `":" + ...`: GCC 12 warns wrongly on that here
+  joined += std::to_string(worker.pid());
+  joined += " joined";
+  ASSERT_TRUE(coordinator.wait_for_line(joined, 20s))
       << coordinator.all_output() << worker.all_output();
   const CommandOutput status = run_gripfarm({"status", reach, "--json"});
   EXPECT_EQ(status.exit_code, 0) << status.out;
@@ -49,6 +72,7 @@ void serve_on(const std::string& bind, const std::string& host, const std::strin
 }
 
 TEST(LoopbackEndpoints, ACoordinatorBoundToLocalhostServesAWorkerAndStatusByName) {
+  if (!localhost_in_hosts_file()) GTEST_SKIP() << "/etc/hosts does not map localhost to 127.0.0.1";
   serve_on("tcp://localhost:*", "localhost", "tcp://127.0.0.1:");
 }
 
