@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -85,12 +86,17 @@ TEST_F(FarmPowerCut, AJournalCutAnywhereTheDurabilityBoundAllowsResumesToTheUnin
   const std::uint64_t offset = checkpoint_offset();
   const auto size = std::filesystem::file_size(dir_->path("cut/journal.jsonl"));
   ASSERT_GT(offset, 0u) << "the killed run wrote no checkpoint";
-  ASSERT_GT(size, offset + 1) << "nothing journaled after the checkpoint: no byte to cut at";
+  ASSERT_GE(size, offset) << "the journal is shorter than its checkpoint's offset";
   const unsigned seed = std::random_device{}();
   std::mt19937 rng(seed);
-  const std::uint64_t random_cut = std::uniform_int_distribution<std::uint64_t>(offset, size - 1)(rng);
-  // The bound's two ends and a byte in between, most likely in the middle of a line.
-  for (const std::uint64_t cut : {offset, random_cut, static_cast<std::uint64_t>(size - 1)}) {
+  // The bound's two ends and a byte in between, most likely in the middle of a line; as a set,
+  // since they coincide when the kill came right after a checkpoint (nothing journaled since).
+  std::set<std::uint64_t> cuts{offset};
+  if (size > offset + 1) {
+    cuts.insert(std::uniform_int_distribution<std::uint64_t>(offset, size - 1)(rng));
+    cuts.insert(size - 1);
+  }
+  for (const std::uint64_t cut : cuts) {
     SCOPED_TRACE("journal cut to " + std::to_string(cut) + " of " + std::to_string(size) +
                  " bytes (checkpoint at " + std::to_string(offset) + ", random seed " +
                  std::to_string(seed) + ")");
