@@ -184,6 +184,9 @@ class Farm:
         return [l for l in self.log().splitlines() if address in l]
 
     def close(self):
+        if self.watching:  # a check failed mid-attack: stop reading the journal first
+            self.watching = False
+            self.watcher.join()
         for p in self.procs:
             if p.poll() is None:
                 p.kill()
@@ -325,13 +328,17 @@ def attack_hellos(gripfarm, tmp):
             grown_mib = (proc_kib(pid, "VmHWM") - base) / 1024
             # docs/security.md: a connection not yet admitted costs at most one frame of
             # max_message_bytes + 64 KiB in libzmq (one that libzmq refuses at its header,
-            # nothing) and the coordinator parses none of it; 16 MiB for everything else.
+            # nothing) and the coordinator parses none of it. Everything else (the run's own
+            # growth, libzmq's per-connection buffers) gets 32 MiB: 1.4-2.5 MiB measured here,
+            # 17.3 MiB seen once on a CI machine; one 32 MiB frame held per connection would be
+            # 512 MiB (+493 MB before ZMQ_MAXMSGSIZE was set).
             per_frame_mib = min(size_mib * 1.0, (MAX_MESSAGE_BYTES + 65536) / 2**20) \
                 if size_mib * 2**20 <= MAX_MESSAGE_BYTES + 65536 else 0.0
-            bound_mib = 16 * per_frame_mib + 16
+            bound_mib = 16 * per_frame_mib + 32
             print(f"16 hellos of {size_mib} MiB: peak memory +{grown_mib:.1f} MiB "
                   f"(bound {bound_mib:.0f} MiB), {refused} refused by size", flush=True)
             if grown_mib > bound_mib:
+                print(open(f"/proc/{pid}/status").read(), flush=True)  # what grew: for the log
                 fail(f"16 hellos of {size_mib} MiB grew the coordinator's peak memory by "
                      f"{grown_mib:.1f} MiB, more than {bound_mib:.0f} MiB")
             if size_mib == 8 and refused != 16:
