@@ -24,3 +24,8 @@ endif()
 if(TARGET coordinator_ceiling_bench)
   target_link_libraries(coordinator_ceiling_bench PRIVATE gripfarm_coordinator)  # cppzmq: fake workers
 endif()
+foreach(bench farm_parallel_efficiency_bench farm_many_workers_bench)  # the journal reader
+  if(TARGET ${bench})
+    target_link_libraries(${bench} PRIVATE gripfarm_coordinator)
+  endif()
+endforeach()

@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/gripfarm_process.hpp"
+#include "coordinator/run/journal.hpp"
 
 namespace {
 
@@ -104,22 +105,24 @@ int main() {
     const double per_generation = (history.back().at("elapsed_s").get<double>() -
                                    history.front().at("elapsed_s").get<double>()) /
                                   static_cast<double>(history.size() - 1);
-    // Generations in the journal: all results of a generation come before any dispatch of the
-    // next (the barrier; this scenario has no crashes to retry), so a dispatch line after a
-    // result line starts a new segment.
+    // Generations in the journal: results are in the order they arrived, and all results of a
+    // generation arrive before any of the next (the barrier; this scenario has no crashes to
+    // retry), so the k-th final result belongs to the first generation whose cumulative
+    // `simulated` count (history) reaches k.
+    std::vector<double> walls;
+    gripfarm::ResultCache cache(1);
+    gripfarm::JournalReplay replay;
+    gripfarm::JournalReadOptions options;
+    options.observe = [&](const gripfarm::JournalJobSeen& seen) {
+      if (seen.entry != nullptr && seen.final) walls.push_back(seen.wall_time_s);
+    };
+    gripfarm::read_journal((run / "journal.jsonl").string(), options, cache, replay);
     std::vector<double> slowest;  // per generation
-    bool in_results = false;
-    for (const auto& j : lines_of(run / "journal.jsonl")) {
-      if (j.at("type") == "dispatch") {
-        if (in_results || slowest.empty()) slowest.push_back(0);
-        in_results = false;
-      } else if (j.at("type") == "result") {
-        in_results = true;
-        for (const auto& r : j.at("results")) {  // journal format 2 (docs/journal.md)
-          const double wall = r.is_array() ? r[2].get<double>() : r.at("wall_time_s").get<double>();
-          slowest.back() = std::max(slowest.back(), wall);
-        }
-      }
+    std::size_t k = 0;
+    for (const auto& row : history) {
+      slowest.push_back(0);
+      for (const auto upto = row.at("simulated").get<std::size_t>(); k < walls.size() && k < upto;)
+        slowest.back() = std::max(slowest.back(), walls[k++]);
     }
     // history.front() is generation 0; the measured span covers generations 1 .. n-1, the last
     // history.size() - 1 segments (generation 0 is dispatched piecemeal as workers join, so it

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/gripfarm_process.hpp"
+#include "coordinator/run/journal.hpp"
 
 namespace {
 
@@ -39,19 +40,17 @@ struct Figures {
 
 /// Sum and count of the evaluation wall times of a run's final results.
 std::pair<double, int> evaluation_time(const std::filesystem::path& journal) {
-  std::ifstream in(journal);
   double sum = 0;
   int n = 0;
-  for (std::string line; std::getline(in, line);) {
-    const auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded() || j.value("type", "") != "result") continue;
-    for (const auto& r : j.value("results", nlohmann::json::array())) {  // docs/journal.md
-      const bool final = r.is_array() ? r.size() < 5 || r[4].get<bool>() : r.value("final", false);
-      if (!final) continue;
-      sum += r.is_array() ? r[2].get<double>() : r.value("wall_time_s", 0.0);
-      ++n;
-    }
-  }
+  gripfarm::ResultCache cache(1);
+  gripfarm::JournalReplay replay;
+  gripfarm::JournalReadOptions options;
+  options.observe = [&](const gripfarm::JournalJobSeen& seen) {
+    if (seen.entry == nullptr || !seen.final) return;
+    sum += seen.wall_time_s;
+    ++n;
+  };
+  gripfarm::read_journal(journal.string(), options, cache, replay);
   return {sum, n};
 }
 

@@ -103,6 +103,12 @@ void add_coordinator_tuning(CLI::App* cmd, CoordinatorOptions& options, int& hea
                   "ends); what a power cut may cost: docs/journal.md")
       ->transform(CLI::CheckedTransformer(sync_names, CLI::ignore_case))
       ->default_str("generation");
+  cmd->add_option("--journal-hold-s", options.journal_hold_s,
+                  "Seconds the journal may hold lines before writing them (they are written "
+                  "sooner at every generation's end and checkpoint): what a kill may cost, "
+                  "simulated again on resume; 0 writes every loop turn (docs/journal.md)")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
   cmd->add_option("--cache-designs", options.cache_designs,
                   "Designs the result cache holds at most")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40))

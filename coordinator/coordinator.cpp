@@ -71,6 +71,7 @@ class Coordinator::Impl {
     }
     ledger_.start_session();
     ledger_.journal().set_policy(options_.journal_sync);
+    ledger_.journal().set_max_hold_s(options_.journal_hold_s);
     pool_.open_log(ledger_.paths().dir + "/workers.jsonl");
     // Repaired: a checkpoint past the damage at once, so a later resume does not meet it again.
     if (opened.repaired) ledger_.write_checkpoint(*optimizer_, jobs_, cache_);
@@ -230,18 +231,17 @@ class Coordinator::Impl {
 
   // ---- messaging ------------------------------------------------------------------------
 
-  /// One planned jobs message: journaled, encoded and kept for send_planned(), which writes the
-  /// turn's journal lines before it sends any of them.
+  /// One planned jobs message: journaled, encoded and kept for send_planned().
   bool deliver_jobs(WorkerState& w, const std::vector<JobState*>& jobs) {
     journaled_.clear();
     message_.clear();
     for (JobState* job : jobs) {
-      journaled_.push_back(Journal::Dispatch{job->id, job->genes_json, job->dispatches, !job->journaled});
+      journaled_.push_back(Journal::Dispatch{job->id, job->genes, job->dispatches, !job->journaled});
       job->journaled = true;
       message_.push_back(PreparedJob{job->id, job->genes_json});
     }
     const std::string& run_id = ledger_.run_id();
-    ledger_.journal().append(Journal::dispatch_line(run_id, w.name, journaled_));
+    ledger_.journal().add_dispatches(w.name, journaled_);
     planned_.push_back(PlannedSend{
         w.identity, encode_jobs(run_id, w.protocol == 1 ? hash_v1_ : ledger_.scenario_hash(),
                                 w.knows_scenario ? nullptr : &scenario_.source, message_, w.protocol)});
@@ -249,11 +249,13 @@ class Coordinator::Impl {
     return true;
   }
 
-  /// Group commit: one write() of every line journaled since the last turn (results told,
-  /// dispatches planned), so a job is in the kernel before its worker can answer it; then the
-  /// planned messages go out. A send that fails removes its worker and re-queues its jobs.
+  /// Group commit: the journal writes what it holds once it is due (journal.hpp: a second,
+  /// 256 KiB, or before anything outside the process depends on it); then the planned messages
+  /// go out. A job sent before its dispatch line is written is harmless: if the coordinator dies
+  /// first, no result of it is ever accepted, and the resume asks for the design again. A send
+  /// that fails removes its worker and re-queues its jobs.
   void send_planned() {
-    ledger_.journal().flush();
+    ledger_.journal().flush_if_due();
     for (PlannedSend& p : planned_) send_payload(p.identity, p.payload);
     planned_.clear();
   }

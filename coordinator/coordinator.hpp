@@ -19,6 +19,7 @@
 #include "common/scenario.hpp"
 #include "coordinator/optimizer.hpp"
 #include "coordinator/progress.hpp"
+#include "coordinator/run/journal.hpp"
 #include "coordinator/run/journal_sync.hpp"
 
 namespace gripfarm {
@@ -70,6 +71,8 @@ struct CoordinatorOptions {
   double checkpoint_s{30.0};
   /// When the journal is made durable (fdatasync): what a power cut may cost (docs/journal.md).
   JournalSync journal_sync{JournalSync::kGeneration};
+  /// Seconds the journal may hold lines before writing them (docs/journal.md, "Durability").
+  double journal_hold_s{Journal::kDefaultHoldS};
   /// Designs the result cache holds at most (the oldest are evicted beyond).
   std::size_t cache_designs{1'000'000};
   /// The give-up rule: with no usable worker for this many heartbeats, while every worker that

@@ -62,7 +62,7 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(membership_tests membership integration gripfarm_coordinator gripfarm_worker)
   target_compile_definitions(membership_tests PRIVATE GRIPFARM_CMAKE_COMMAND="${CMAKE_COMMAND}")
 endif()
-gripfarm_test_suite(deploy_tests deploy integration nlohmann_json::nlohmann_json)  # run-dir figures, --endpoint-file
+gripfarm_test_suite(deploy_tests deploy integration gripfarm_coordinator)  # run-dir figures, --endpoint-file (the journal reader: genes in Z85)
 target_include_directories(deploy_tests PRIVATE ${PROJECT_SOURCE_DIR})
 add_subdirectory(deploy)  # the SLURM, systemd and install scripts, tested for real
 gripfarm_test_suite(report_tests report integration gripfarm_report)  # the run report, drawing and build sheet

@@ -163,8 +163,10 @@ RunData load_run(const std::string& dir) {
   run.skipped_lines += replay.repaired_lines + (replay.torn_last_line ? 1 : 0);
   run.run_id = replay.run_id;
   // Generations: a generational run simulates its generations one after the other, so the
-  // k-th job dispatched for the first time belongs to the first generation whose cumulative
-  // count of simulated evaluations reaches k.
+  // k-th job made (ids are given in the order the optimiser asks) belongs to the first
+  // generation whose cumulative count of simulated evaluations reaches k.
+  std::sort(run.jobs.begin(), run.jobs.end(),
+            [](const JobRecord& a, const JobRecord& b) { return a.id < b.id; });
   std::size_t k = 0;
   for (const HistoryRow& row : run.history) {
     const long long upto = row.simulated >= 0 ? row.simulated : row.evaluations;

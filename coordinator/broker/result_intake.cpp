@@ -127,7 +127,7 @@ void ResultIntake::on_results(WorkerState& w, const ResultsMsg& msg) {
   }
   if (!liars.empty() && drop_liars(liars, w.identity)) return;  // w lied: nothing of it counts
   if (!journaled.empty())
-    ledger_.journal().append(Journal::result_line(run_id, w.name, journaled));
+    ledger_.journal().add_results(w.name, journaled);
   for (JobState* job : retries) {
     ++job->crash_attempts;
     job->lease.excluded.insert(w.identity);
@@ -228,8 +228,7 @@ void ResultIntake::log_if_no_verifier(const JobState& job) {
 void ResultIntake::accept_held(JobState& job, std::size_t index) {
   const JobLease::HeldAnswer h = job.lease.held[index];
   job.lease.held.clear();
-  ledger_.journal().append(
-      Journal::result_line(ledger_.run_id(), h.name, {Journal::Result{job.id, true, &h.result}}));
+  ledger_.journal().add_results(h.name, {Journal::Result{job.id, true, &h.result}});
   ++ledger_.figures().simulated;
   results_given_[giver(h.identity, h.key)].push_back(job.id);
   finish(job, h.result);
@@ -295,8 +294,7 @@ void ResultIntake::lose(JobState& job, const std::string& last_worker) {
   hooks_.log("job " + std::to_string(job.id) + " on " + last_worker + " passed its deadline " +
              std::to_string(job.lease.requeues) + " times; scored lost (penalties.timeout " +
              six_digits(result.fitness) + ")");
-  ledger_.journal().append(Journal::result_line(ledger_.run_id(), last_worker,
-                                                {Journal::Result{job.id, true, &result}}));
+  ledger_.journal().add_results(last_worker, {Journal::Result{job.id, true, &result}});
   finish(job, result);
 }
 

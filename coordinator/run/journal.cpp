@@ -10,8 +10,9 @@
 #include <system_error>
 
 #include "common/protocol.hpp"
-#include "coordinator/run/journal_line.hpp"
 #include "common/wall_time.hpp"
+#include "coordinator/run/genes_z85.hpp"
+#include "coordinator/run/journal_line.hpp"
 
 namespace gripfarm {
 
@@ -36,10 +37,95 @@ const std::string& line_time_text() {
   return text;
 }
 
+/// One job of a dispatch line: `[id,"GENES"(,attempt)]` to `jobs` for its first dispatch,
+/// `[id,attempt]` to `again` for a later one.
+void append_dispatch_entry(std::string& jobs, std::string& again, const Journal::Dispatch& d) {
+  std::string& out = d.with_genes ? jobs : again;
+  out += out.empty() ? "[" : ",[";
+  out += std::to_string(d.job_id);
+  if (d.with_genes) {
+    out += ",\"";
+    append_genes_z85(out, d.genes);
+    out += '"';
+  }
+  if (!d.with_genes || d.attempt > 1) {
+    out += ',';
+    out += std::to_string(d.attempt);
+  }
+  out += ']';
+}
+
+/// One result entry, formatted directly (this runs for every evaluation): [id, fitness,
+/// wall_time_s(, reason(, false))], and for a result with holding figures [id, fitness,
+/// wall_time_s, reason|null, final, [thesis_fitness, f_hold_n, safety_factor, simulated,
+/// holds_2d]]: what the cache keeps, never the diagnostics.
+void append_result_entry(std::string& line, const Journal::Result& r) {
+  const EvalResult& e = *r.result;
+  line += '[';
+  line += std::to_string(r.job_id);
+  line += ',';
+  line += json_number_text(e.fitness);
+  line += ',';
+  line += json_number_text(e.wall_time_s);
+  const bool figures = r.final && has_holding_figures(e);  // a retry never enters the cache
+  if (e.penalised || !r.final || figures) {
+    line += ',';
+    if (e.penalised || !r.final)
+      line += nlohmann::json(reason_code(e.penalised ? e.reason : Reason::kCrashed)).dump();
+    else
+      line += "null";
+  }
+  if (figures) {
+    line += ",true,[";
+    line += json_number_text(e.thesis_fitness);
+    line += ',';
+    line += json_number_text(e.f_hold_n);
+    line += ',';
+    line += json_number_text(e.safety_factor);
+    line += e.simulated ? ",1" : ",0";
+    line += e.holds_2d ? ",1]" : ",0]";
+  } else if (!r.final) {
+    line += ",false";
+  }
+  line += ']';
+}
+
+std::string dispatch_line_of(const std::string& run_id, const std::string& worker,
+                             const std::string& jobs, const std::string& again) {
+  std::string line = R"({"type":"dispatch","worker":)";
+  line += nlohmann::json(worker).dump();
+  line += R"(,"t":)";
+  line += line_time_text();
+  if (!jobs.empty()) {
+    line += R"(,"jobs":[)";
+    line += jobs;
+    line += ']';
+  }
+  if (!again.empty()) {
+    line += R"(,"again":[)";
+    line += again;
+    line += ']';
+  }
+  return Journal::seal(run_id, std::move(line));
+}
+
+/// `runs`: `[i,[entry,...]],...` with i indexing `workers`, in arrival order.
+std::string result_line_of(const std::string& run_id, const std::vector<std::string>& workers,
+                           const std::string& runs) {
+  std::string line = R"({"type":"result","t":)";
+  line += line_time_text();
+  line += R"(,"workers":)";
+  line += nlohmann::json(workers).dump();
+  line += R"(,"results":[)";
+  line += runs;
+  line += ']';
+  return Journal::seal(run_id, std::move(line));
+}
+
 }  // namespace
 
-Journal::Journal(const std::string& path, std::uint64_t valid_bytes)
-    : path_(path), size_(valid_bytes) {
+Journal::Journal(const std::string& path, std::uint64_t valid_bytes, std::string run_id)
+    : path_(path), run_id_(std::move(run_id)), size_(valid_bytes) {
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0)
     throw std::system_error(errno, std::generic_category(), path + ": cannot open journal");
@@ -64,7 +150,77 @@ Journal::~Journal() {
 
 void Journal::append(std::string_view lines) { pending_ += lines; }
 
+void Journal::hold() {
+  if (holding_) return;
+  holding_ = true;
+  held_since_ = std::chrono::steady_clock::now();
+}
+
+void Journal::add_dispatches(const std::string& worker, const std::vector<Dispatch>& jobs) {
+  if (jobs.empty()) return;
+  hold();
+  auto [at, added] = held_dispatch_index_.try_emplace(worker, held_dispatches_.size());
+  if (added) held_dispatches_.push_back(HeldDispatches{worker, {}, {}});
+  HeldDispatches& held = held_dispatches_[at->second];
+  const std::size_t before = held.jobs.size() + held.again.size();
+  for (const Dispatch& d : jobs) append_dispatch_entry(held.jobs, held.again, d);
+  held_bytes_ += held.jobs.size() + held.again.size() - before;
+}
+
+void Journal::add_results(const std::string& worker, const std::vector<Result>& results) {
+  if (results.empty()) return;
+  hold();
+  auto [at, added] = held_result_index_.try_emplace(worker, held_result_workers_.size());
+  if (added) held_result_workers_.push_back(worker);
+  const std::size_t before = held_results_.size();
+  // Consecutive messages of one worker share a run; another worker's closes it.
+  const bool same_run = !held_results_.empty() && last_result_worker_ == at->second;
+  if (!same_run) {
+    if (!held_results_.empty()) held_results_ += "]],";
+    held_results_ += '[';
+    held_results_ += std::to_string(at->second);
+    held_results_ += ",[";
+  }
+  bool first = !same_run;
+  for (const Result& r : results) {
+    if (!first) held_results_ += ',';
+    first = false;
+    append_result_entry(held_results_, r);
+  }
+  last_result_worker_ = at->second;
+  held_bytes_ += held_results_.size() - before;
+}
+
+void Journal::take_held(std::string& out) {
+  for (const HeldDispatches& d : held_dispatches_)
+    out += dispatch_line_of(run_id_, d.worker, d.jobs, d.again);
+  if (!held_results_.empty()) {
+    held_results_ += "]]";
+    out += result_line_of(run_id_, held_result_workers_, held_results_);
+  }
+  held_dispatches_.clear();
+  held_dispatch_index_.clear();
+  held_result_workers_.clear();
+  held_result_index_.clear();
+  held_results_.clear();
+  held_bytes_ = 0;
+  holding_ = false;
+}
+
+void Journal::flush_if_due() {
+  if (!pending_.empty() ||
+      (holding_ && (held_bytes_ >= kMaxHoldBytes ||
+                    std::chrono::steady_clock::now() - held_since_ >= max_hold_)))
+    flush();
+}
+
 void Journal::flush() {
+  if (holding_) {
+    // Held lines first: a line appended meanwhile (a withdrawal) follows the results it names.
+    std::string lines;
+    take_held(lines);
+    pending_.insert(0, lines);
+  }
   const char* p = pending_.data();
   std::size_t left = pending_.size();
   while (left > 0) {
@@ -134,79 +290,22 @@ std::string Journal::start_line(const std::string& run_id, const std::string& sc
 
 std::string Journal::dispatch_line(const std::string& run_id, const std::string& worker,
                                    const std::vector<Dispatch>& jobs) {
-  std::string line = R"({"type":"dispatch","worker":)";
-  line += nlohmann::json(worker).dump();
-  line += R"(,"t":)";
-  line += line_time_text();
-  // Written by hand: this runs for every evaluation. "jobs": [id, genes(, attempt)] for a job's
-  // first dispatch, "again": [id, attempt] for a later one.
-  for (const bool with_genes : {true, false}) {
-    bool first = true;
-    for (const Dispatch& d : jobs) {
-      if (d.with_genes != with_genes) continue;
-      line += first ? (with_genes ? R"(,"jobs":[[)" : R"(,"again":[[)") : ",[";
-      first = false;
-      line += std::to_string(d.job_id);
-      if (with_genes) {
-        line += ',';
-        line += d.genes_json;
-      }
-      if (!with_genes || d.attempt > 1) {
-        line += ',';
-        line += std::to_string(d.attempt);
-      }
-      line += ']';
-    }
-    if (!first) line += ']';
-  }
-  return seal(run_id, std::move(line));
+  std::string held_jobs, again;
+  for (const Dispatch& d : jobs) append_dispatch_entry(held_jobs, again, d);
+  return dispatch_line_of(run_id, worker, held_jobs, again);
 }
 
 std::string Journal::result_line(const std::string& run_id, const std::string& worker,
                                  const std::vector<Result>& results) {
-  std::string line = R"({"type":"result","worker":)";
-  line += nlohmann::json(worker).dump();
-  line += R"(,"t":)";
-  line += line_time_text();
-  line += R"(,"results":[)";
+  std::string runs = "[0,[";
   bool first = true;
   for (const Result& r : results) {
-    if (!first) line += ',';
+    if (!first) runs += ',';
     first = false;
-    const EvalResult& e = *r.result;
-    // Formatted directly: [id, fitness, wall_time_s(, reason(, false))], and for a result with
-    // holding figures [id, fitness, wall_time_s, reason|null, final, [thesis_fitness, f_hold_n,
-    // safety_factor, simulated, holds_2d]]: what the cache keeps, never the diagnostics.
-    line += '[';
-    line += std::to_string(r.job_id);
-    line += ',';
-    line += json_number_text(e.fitness);
-    line += ',';
-    line += json_number_text(e.wall_time_s);
-    const bool figures = r.final && has_holding_figures(e);  // a retry never enters the cache
-    if (e.penalised || !r.final || figures) {
-      line += ',';
-      if (e.penalised || !r.final)
-        line += nlohmann::json(reason_code(e.penalised ? e.reason : Reason::kCrashed)).dump();
-      else
-        line += "null";
-    }
-    if (figures) {
-      line += ",true,[";
-      line += json_number_text(e.thesis_fitness);
-      line += ',';
-      line += json_number_text(e.f_hold_n);
-      line += ',';
-      line += json_number_text(e.safety_factor);
-      line += e.simulated ? ",1" : ",0";
-      line += e.holds_2d ? ",1]" : ",0]";
-    } else if (!r.final) {
-      line += ",false";
-    }
-    line += ']';
+    append_result_entry(runs, r);
   }
-  line += ']';
-  return seal(run_id, std::move(line));
+  runs += "]]";
+  return result_line_of(run_id, {worker}, runs);
 }
 
 std::string Journal::implausible_line(const std::string& run_id, const std::string& worker, const std::string& worker_key,

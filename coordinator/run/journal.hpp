@@ -1,18 +1,23 @@
 #pragma once
-// The run journal (run-dir/journal.jsonl), format 4 (docs/journal.md): one JSON object per line,
+// The run journal (run-dir/journal.jsonl), format 5 (docs/journal.md): one JSON object per line,
 // append-only, each line ending in its own CRC-32C (`,"crc":"xxxxxxxx"}`) over the run id and
-// the line, so a line copied from another run's journal is refused like a damaged one. A dispatch line lists
-// the jobs one message sent (a job's genes appear once, in its first dispatch); a result line
-// lists the results one message brought, by job id. Lines are appended to a buffer that the
-// coordinator's loop writes with one write() per turn (flush()), before it sends the jobs the
-// lines name and before anything outside the process depends on them, so a SIGKILL loses only
-// what the coordinator had not acted on yet; sync_at() makes them durable as the durability
-// policy says (journal_sync.hpp). Reading tolerates a torn last line and cuts it off before
-// appending resumes; any other damaged line is refused (JournalError) unless the reader is
-// told to repair.
+// the line, so a line copied from another run's journal is refused like a damaged one. A dispatch
+// line lists the jobs sent to one worker (a job's genes appear once, in its first dispatch, in
+// Z85); a result line lists results by job id, in the order they arrived, with the workers that
+// computed them. The coordinator hands the journal each message's jobs and results; the journal
+// holds them and writes them with one write() when they are due (flush_if_due(): a second old,
+// or 256 KiB) and whenever something outside the process is about to depend on them (a
+// generation's history line, a checkpoint, a withdrawal, the run's end: flush() and sync_at()).
+// So a SIGKILL loses at most the last second's results, which the resume simulates again
+// (generational runs: the same designs, the same fitness); sync_at() makes lines durable as the
+// durability policy says (journal_sync.hpp). Reading tolerates a torn last line and cuts it off
+// before appending resumes; any other damaged line is refused (JournalError) unless the reader
+// is told to repair.
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -27,10 +32,11 @@
 
 namespace gripfarm {
 
-/// 4: a result entry holds what the cache keeps, never the diagnostics. 3 (checksums bound to
-/// the run id, results with their diagnostics) is still read: a run it began resumes, and its
-/// new sessions write format 4. 2 (checksums of the line alone) and 1 (none) are refused.
-inline constexpr int kJournalFormat = 4;
+/// 5: genes in Z85, each result line holding the results of several messages (with their
+/// workers). 4 (genes as decimals, a line per message) and 3 (results with their diagnostics)
+/// are still read: a run they began resumes, and its new sessions write format 5. 2 (checksums
+/// of the line alone) and 1 (none) are refused.
+inline constexpr int kJournalFormat = 5;
 /// The oldest format read.
 inline constexpr int kJournalFormatRead = 3;
 
@@ -131,17 +137,45 @@ JournalHead journal_head(const std::string& path);
 
 class Journal {
  public:
-  /// Opens for appending, first cutting the file to `valid_bytes` (drops a torn last line).
-  /// Throws std::system_error.
-  Journal(const std::string& path, std::uint64_t valid_bytes);
+  /// Opens for appending, first cutting the file to `valid_bytes` (drops a torn last line);
+  /// held entries are sealed for `run_id`. Throws std::system_error.
+  Journal(const std::string& path, std::uint64_t valid_bytes, std::string run_id);
   ~Journal();
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
 
   /// Appends complete lines (each ending in '\n') to the buffer the next flush() writes.
   void append(std::string_view lines);
-  /// Writes the buffer with one write() (group commit): from here a SIGKILL loses none of it.
-  /// Throws std::system_error.
+
+  struct Dispatch {
+    std::uint64_t job_id{0};
+    std::span<const double> genes;
+    int attempt{1};
+    bool with_genes{true};  ///< the job's first dispatch line: its genes are written (once)
+  };
+  /// The jobs one message sends to `worker`, held until the next flush() writes every held job
+  /// of that worker as one dispatch line.
+  void add_dispatches(const std::string& worker, const std::vector<Dispatch>& jobs);
+
+  struct Result {
+    std::uint64_t job_id{0};
+    bool final{true};
+    const EvalResult* result{nullptr};
+  };
+  /// The results one message brought from `worker`, held until the next flush() writes every
+  /// held result, in arrival order, as one result line.
+  void add_results(const std::string& worker, const std::vector<Result>& results);
+
+  /// How long held lines may wait by default (`--journal-hold-s`), and how many bytes of them
+  /// at most: what a SIGKILL can cost.
+  static constexpr double kDefaultHoldS = 1.0;
+  static constexpr std::size_t kMaxHoldBytes = 256 * 1024;
+  void set_max_hold_s(double seconds) { max_hold_ = std::chrono::duration<double>(seconds); }
+  /// flush() once what is held is due (held for the maximum hold, or kMaxHoldBytes); the loop
+  /// calls it every turn.
+  void flush_if_due();
+  /// Writes what is held and appended with one write() (group commit): from here a SIGKILL
+  /// loses none of it. Throws std::system_error.
   void flush();
   /// flush(), then fdatasync: everything appended so far survives a power cut.
   void sync();
@@ -149,28 +183,19 @@ class Journal {
   void sync_at(SyncPoint point);
   void set_policy(JournalSync policy) { policy_ = policy; }
   JournalSync policy() const { return policy_; }
-  /// Bytes appended, buffered ones included (a checkpoint takes it after sync()).
-  std::uint64_t size() const { return size_ + pending_.size(); }
+  /// Bytes appended, held and buffered ones included (near enough for those: a checkpoint
+  /// takes it after sync(), when nothing is held).
+  std::uint64_t size() const { return size_ + pending_.size() + held_bytes_; }
 
   static std::string start_line(const std::string& run_id, const std::string& scenario_hash,
                                 const std::string& scenario_crc, std::uint64_t seed, bool resumed);
 
   // The line builders take the run id: it seeds every line's checksum (format 3).
 
-  struct Dispatch {
-    std::uint64_t job_id{0};
-    std::string_view genes_json;
-    int attempt{1};
-    bool with_genes{true};  ///< the job's first dispatch line: its genes are written (once)
-  };
+  /// One dispatch line: `jobs` sent to `worker`.
   static std::string dispatch_line(const std::string& run_id, const std::string& worker,
                                    const std::vector<Dispatch>& jobs);
-
-  struct Result {
-    std::uint64_t job_id{0};
-    bool final{true};
-    const EvalResult* result{nullptr};
-  };
+  /// One result line: `results` from `worker`.
   static std::string result_line(const std::string& run_id, const std::string& worker,
                                  const std::vector<Result>& results);
 
@@ -192,10 +217,31 @@ class Journal {
   static double now_t();
 
  private:
+  /// Starts holding (the age flush_if_due() measures), if nothing was held.
+  void hold();
+  /// The held entries as lines, appended to `out`; nothing is held afterwards.
+  void take_held(std::string& out);
+
   int fd_{-1};
   std::string path_;
+  std::string run_id_;  ///< seals the held lines
   std::uint64_t size_{0};  ///< bytes written to the file
-  std::string pending_;    ///< appended, not written yet
+  std::string pending_;    ///< appended lines, not written yet
+
+  // Held entries, as text, per worker in the order the workers first appear.
+  struct HeldDispatches {
+    std::string worker, jobs, again;
+  };
+  std::vector<HeldDispatches> held_dispatches_;
+  std::unordered_map<std::string, std::size_t> held_dispatch_index_;
+  std::vector<std::string> held_result_workers_;
+  std::unordered_map<std::string, std::size_t> held_result_index_;
+  std::string held_results_;  ///< runs `[worker index,[entry,...]`, the last one still open
+  std::size_t last_result_worker_{0};
+  std::size_t held_bytes_{0};
+  bool holding_{false};
+  std::chrono::steady_clock::time_point held_since_;
+  std::chrono::duration<double> max_hold_{kDefaultHoldS};
   JournalSync policy_{JournalSync::kGeneration};
 };
 

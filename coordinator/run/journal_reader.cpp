@@ -8,6 +8,7 @@
 
 #include "common/json_limits.hpp"
 #include "common/protocol.hpp"
+#include "coordinator/run/genes_z85.hpp"
 #include "coordinator/run/journal_line.hpp"
 
 namespace gripfarm {
@@ -60,7 +61,7 @@ FirstLine peek_first_line(const std::string& path, std::string_view line) {
     throw JournalError(path + ": journal format " + std::to_string(version) +
                        " (written by an older gripfarm " + older +
                        "); this gripfarm reads journal formats " +
-                       std::to_string(kJournalFormatRead) + " and " +
+                       std::to_string(kJournalFormatRead) + " to " +
                        std::to_string(kJournalFormat) +
                        ": finish that run with the version that started it");
   }
@@ -70,8 +71,10 @@ FirstLine peek_first_line(const std::string& path, std::string_view line) {
   return out;
 }
 
+/// A dispatch entry's genes: Z85 text (format 5) or an array of numbers (formats 3 and 4).
 std::vector<double> genes_of(const nlohmann::json& v) {
-  if (!v.is_array()) throw std::invalid_argument("genes: must be an array");
+  if (v.is_string()) return genes_from_z85(v.get_ref<const std::string&>());
+  if (!v.is_array()) throw std::invalid_argument("genes: must be Z85 text or an array");
   std::vector<double> out;
   out.reserve(v.size());
   for (const auto& x : v) out.push_back(x.get<double>());
@@ -155,6 +158,41 @@ const std::string& worker_of(const nlohmann::json& line) {
   static const std::string kNone;
   const auto w = line.find("worker");
   return w != line.end() && w->is_string() ? w->get_ref<const std::string&>() : kNone;
+}
+
+/// A result entry with the worker that computed it and its text.
+struct SeenEntry {
+  ResultEntry entry;
+  const std::string* worker{nullptr};
+  const nlohmann::json* json{nullptr};
+};
+
+/// A result line's entries in journal order. Format 5: `workers` names them and `results` holds
+/// runs `[worker index, [entry...]]`; formats 3 and 4: one `worker` and the entries.
+std::vector<SeenEntry> result_entries(const nlohmann::json& line) {
+  std::vector<SeenEntry> out;
+  const nlohmann::json& results = line.at("results");
+  if (!results.is_array()) throw std::invalid_argument("results: must be an array");
+  const auto workers = line.find("workers");
+  if (workers == line.end()) {
+    const std::string& worker = worker_of(line);
+    for (const auto& e : results) out.push_back(SeenEntry{result_entry(e), &worker, &e});
+    return out;
+  }
+  if (!workers->is_array()) throw std::invalid_argument("workers: must be an array");
+  for (const auto& w : *workers)
+    if (!w.is_string()) throw std::invalid_argument("workers: must be names");
+  for (const auto& run : results) {
+    if (!run.is_array() || run.size() != 2 || !run[0].is_number_unsigned() || !run[1].is_array())
+      throw std::invalid_argument("results: a run must be [worker index, [entries]]");
+    const auto index = run[0].get<std::uint64_t>();
+    if (index >= workers->size())
+      throw std::invalid_argument("results: worker index " + std::to_string(index) +
+                                  " beyond the " + std::to_string(workers->size()) + " workers");
+    const std::string& worker = (*workers)[index].get_ref<const std::string&>();
+    for (const auto& e : run[1]) out.push_back(SeenEntry{result_entry(e), &worker, &e});
+  }
+  return out;
 }
 
 JournalWithdrawal withdrawal_of(const nlohmann::json& j) {
@@ -247,10 +285,10 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
       }
       if (type == "start") {
         const int format = j.at("format").get<int>();
-        if (format != kJournalFormat && format != kJournalFormatRead) {
+        if (format < kJournalFormatRead || format > kJournalFormat) {
           refuse(where, "journal format " + std::to_string(format) +
                             "; this gripfarm reads journal formats " +
-                            std::to_string(kJournalFormatRead) + " and " +
+                            std::to_string(kJournalFormatRead) + " to " +
                             std::to_string(kJournalFormat));
         }
         if (const std::string id = j.at("run_id").get<std::string>(); id != run_id) {
@@ -278,16 +316,12 @@ void read_journal(const std::string& path, const JournalReadOptions& options, Re
         }
       } else if (type == "result") {
         ++replay.result_lines;
-        std::vector<ResultEntry> entries;
-        for (const auto& e : j.at("results")) entries.push_back(result_entry(e));
-        const std::string& worker = worker_of(j);
-        std::size_t entry_index = 0;
-        for (const auto& e : entries) {  // the whole line was read: apply it
+        const std::vector<SeenEntry> entries = result_entries(j);
+        for (const SeenEntry& seen : entries) {  // the whole line was read: apply it
+          const ResultEntry& e = seen.entry;
           if (options.observe)
-            options.observe(JournalJobSeen{j, worker, e.job_id, nullptr,
-                                           &j.at("results")[entry_index], e.final, e.result,
-                                           e.wall_time_s});
-          ++entry_index;
+            options.observe(JournalJobSeen{j, *seen.worker, e.job_id, nullptr, seen.json, e.final,
+                                           e.result, e.wall_time_s});
           if (options.withdrawn.contains(e.job_id)) continue;  // a caught liar's
           const auto open = replay.open_jobs.find(e.job_id);
           if (open == replay.open_jobs.end()) {

@@ -149,7 +149,7 @@ std::optional<nlohmann::json> RunLedger::finished_result() const {
 void RunLedger::leave_untouched() { lock_->restore_previous_holder(); }
 
 void RunLedger::start_session() {
-  journal_ = std::make_unique<Journal>(paths_.journal(), valid_journal_bytes_);
+  journal_ = std::make_unique<Journal>(paths_.journal(), valid_journal_bytes_, run_id_);
   const std::string start =
       Journal::start_line(run_id_, hash_, snapshot_crc_, scenario_.seed, options_.resume);
   session_start_ = Clock::now();

@@ -186,8 +186,8 @@ assert joined == {"nodea": public("nodea"), "nodeb": public("nodeb")}, f"joins: 
 answered = set()
 for line in open(f"{t}/runs/keys/journal.jsonl"):
     j = json.loads(line)
-    if j["type"] == "result":
-        answered.add(j["worker"].rsplit(":", 1)[0])
+    if j["type"] == "result":  # format 5 names its workers in "workers", older ones "worker"
+        answered.update(w.rsplit(":", 1)[0] for w in j.get("workers", [j.get("worker")]))
     assert j["type"] != "implausible", line
 assert answered == {"nodea", "nodeb"}, f"results journaled for {answered}"
 print(f"ok: two nodes, a key each, --verify-share 1: best {got['best_fitness']!r} and "

@@ -26,6 +26,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "coordinator/run/genes_z85.hpp"
+
 namespace gripfarm::test {
 
 using namespace std::chrono_literals;
@@ -221,10 +223,13 @@ inline std::vector<nlohmann::json> read_journal_lines(const std::string& path) {
     const std::string type = j.value("type", "");
     if (type == "dispatch") {
       for (const auto& d : j.value("jobs", nlohmann::json::array())) {
-        genes_of_job[d[0].get<std::uint64_t>()] = d[1];
+        // Format 5 writes the genes in Z85, formats 3 and 4 as numbers.
+        const nlohmann::json genes =
+            d[1].is_string() ? nlohmann::json(genes_from_z85(d[1].get<std::string>())) : d[1];
+        genes_of_job[d[0].get<std::uint64_t>()] = genes;
         out.push_back({{"type", "dispatch"},
                        {"job_id", d[0]},
-                       {"genes", d[1]},
+                       {"genes", genes},
                        {"worker", j["worker"]},
                        {"attempt", d.size() > 2 ? d[2] : nlohmann::json(1)}});
       }
@@ -236,8 +241,17 @@ inline std::vector<nlohmann::json> read_journal_lines(const std::string& path) {
                        {"attempt", d[1]}});
       }
     } else if (type == "result") {
+      // Format 5: runs [worker index, [entries]] naming `workers`; before: one `worker`.
+      std::vector<std::pair<nlohmann::json, nlohmann::json>> entries;
       for (const auto& r : j.value("results", nlohmann::json::array())) {
-        nlohmann::json e{{"type", "result"}, {"worker", j["worker"]}};
+        if (!j.contains("workers")) {
+          entries.emplace_back(j["worker"], r);
+          continue;
+        }
+        for (const auto& e : r[1]) entries.emplace_back(j["workers"][r[0].get<std::size_t>()], e);
+      }
+      for (const auto& [worker, r] : entries) {
+        nlohmann::json e{{"type", "result"}, {"worker", worker}};
         if (r.is_array()) {
           e["job_id"] = r[0];
           e["final"] = r.size() < 5 || r[4].get<bool>();

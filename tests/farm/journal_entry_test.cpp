@@ -1,4 +1,4 @@
-// Result entries of journal format 4 (docs/journal.md, "Result entries"): each one holds what
+// Result entries of journal format 4 and 5 (docs/journal.md, "Result entries"): each one holds what
 // the cache keeps of a result, read back bit for bit, and never the diagnostics; a journal
 // of format 3 (results with their diagnostics) is still read and resumed.
 
@@ -74,18 +74,21 @@ std::string write_journal(const TempDir& dir, int format, const std::vector<std:
     const std::string id = std::to_string(i + 1);
     text += Journal::seal(kRun, R"({"type":"dispatch","worker":"w:1","jobs":[[)" + id + ",[" + id +
                                     ".5,2]]]");
-    text += Journal::seal(kRun, R"({"type":"result","worker":"w:1","results":[)" + entries[i] + "]");
+    text += format >= 5 ? Journal::seal(kRun, R"({"type":"result","workers":["w:1"],"results":[[0,[)" +
+                                                  entries[i] + "]]]")
+                        : Journal::seal(kRun, R"({"type":"result","worker":"w:1","results":[)" +
+                                                  entries[i] + "]");
   }
   const std::string path = dir.path("journal.jsonl");
   write_file(path, text);
   return path;
 }
 
-/// The result entry result_line() writes for job 1 (its text between "results":[ and ]).
+/// The result entry result_line() writes for job 1 (its text between "results":[[0,[ and ]]]).
 std::string entry_of(const EvalResult& r, bool final = true) {
   const std::string line = Journal::result_line(kRun, "w:1", {Journal::Result{1, final, &r}});
-  const auto from = line.find(R"("results":[)") + 11;
-  const auto to = line.rfind(R"(],"crc")");
+  const auto from = line.find(R"("results":[[0,[)") + 15;
+  const auto to = line.rfind(R"(]]],"crc")");
   return line.substr(from, to - from);
 }
 
@@ -169,8 +172,8 @@ TEST(JournalEntries, AFigureOutOfShapeIsADamagedLineAndAnUnknownFormatIsRefused)
     read_journal(write_journal(dir, kJournalFormat + 1, {}), JournalReadOptions{}, cache, replay);
     ADD_FAILURE() << "a journal of a later format was read";
   } catch (const JournalError& e) {
-    EXPECT_NE(std::string(e.what()).find("journal format 5; this gripfarm reads journal formats 3 "
-                                         "and 4"),
+    EXPECT_NE(std::string(e.what()).find("journal format 6; this gripfarm reads journal formats 3 "
+                                         "to 5"),
               std::string::npos)
         << e.what();
   }

@@ -81,7 +81,7 @@ TEST(FarmRequeues, AFrozenWorkersJobIsRequeuedOnceAtItsDeadlineAndAnsweredElsewh
   FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
                            "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--heartbeat-ms",
                            "100", "--liveness", "1000", "--deadline-slack-s", "0.3",
-                           "--drop-after-deadlines", "1", "--max-requeues", "1"});
+                           "--journal-hold-s", "0", "--drop-after-deadlines", "1", "--max-requeues", "1"});
   const auto frozen = run_with_a_frozen_worker(dir, 1, coordinator);
   EXPECT_EQ(read_json(dir.path("run/result.json")).at("lost"), 0);
   // Re-queued once, then answered by the other worker: a final result that is not "lost".
@@ -99,7 +99,7 @@ TEST(FarmRequeues, WithNoRequeuesAllowedAFrozenWorkersJobIsLostAtItsFirstDeadlin
   FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
                            "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--heartbeat-ms",
                            "100", "--liveness", "1000", "--deadline-slack-s", "0.3",
-                           "--drop-after-deadlines", "1", "--max-requeues", "0"});
+                           "--journal-hold-s", "0", "--drop-after-deadlines", "1", "--max-requeues", "0"});
   const auto frozen = run_with_a_frozen_worker(dir, 0, coordinator);
   const auto result = read_json(dir.path("run/result.json"));
   long long lost_finals = 0;

@@ -315,8 +315,10 @@ TEST(FarmResume, ADesignThatCrashedOnceBeforeTheKillIsOnItsLastAttemptAfterResum
   scenario["fault"] = {
       {"crash_probability", 0.2}};  // decided per genes: a crashing design always crashes
   write_file(dir.path("s.json"), scenario.dump());
+  // A line per message (--journal-hold-s 0), so that a line can end right after the crash.
   FarmProcess reference({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
-                         dir.path("ref"), "--quiet", "--checkpoint-s", "0"});
+                         dir.path("ref"), "--quiet", "--checkpoint-s", "0", "--journal-hold-s",
+                         "0"});
   ASSERT_EQ(reference.wait_exit(120s), std::optional<int>(0)) << reference.all_output();
   const auto expected = read_json(dir.path("ref/result.json"));
   ASSERT_GT(expected.at("crashes").get<long long>(), 0);

@@ -114,7 +114,8 @@ TEST_F(FarmForeignRun, AResultLineCopiedFromAnotherRunsJournalIsRefusedOnResume)
     const auto j = nlohmann::json::parse(line);
     if (j.at("type") != "result") continue;
     bool all_open = true;
-    for (const auto& r : j.at("results")) all_open = all_open && open.contains(r.at(0).get<std::uint64_t>());
+    for (const auto& run : j.at("results"))  // [worker index, [entries]]
+      for (const auto& r : run.at(1)) all_open = all_open && open.contains(r.at(0).get<std::uint64_t>());
     if (all_open) {
       foreign = line;
       break;

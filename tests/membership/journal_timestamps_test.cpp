@@ -40,9 +40,11 @@ TEST(JournalTime, EveryLineHasANonDecreasingTimeWithinTheRun) {
     last = t;
     if (j["type"] == "result") {
       ++results;
-      double& w = last_per_worker[j["worker"].get<std::string>()];
-      EXPECT_GE(t, w) << line;
-      w = t;
+      for (const auto& name : j.at("workers")) {  // every worker with results in the line
+        double& w = last_per_worker[name.get<std::string>()];
+        EXPECT_GE(t, w) << line;
+        w = t;
+      }
     }
   }
   EXPECT_GT(results, 0u);

@@ -49,12 +49,12 @@ std::unique_ptr<ScratchDir> write_run(const std::string& tag, bool stamps) {
   const Scenario s = load_scenario(scenario_path("cylinder"));
   const std::string crc = write_scenario_snapshot(paths, s);
   const auto genes = s.example_genes->to_array();
-  auto genes_json = [&](double shift) {
+  auto shifted = [&](double shift) {
     std::vector<double> g(genes.begin(), genes.end());
     g[7] += shift;
-    return nlohmann::json(g).dump();
+    return g;
   };
-  const std::string g1 = genes_json(0), g2 = genes_json(1), g3 = genes_json(2);
+  const std::vector<double> g1 = shifted(0), g2 = shifted(1), g3 = shifted(2);
   std::string text = Journal::start_line("r1", scenario_hash(s), crc, s.seed, false);
   text += Journal::dispatch_line("r1", "w1", {{1, g1, 1, true}});
   text += Journal::dispatch_line("r1", "w2", {{2, g2, 1, true}, {3, g3, 1, true}});

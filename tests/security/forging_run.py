@@ -18,6 +18,7 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, HERE)
+from journal_lines import results_by  # noqa: E402
 from keyed_farm import fail, make_keys, public_key, wait_for  # noqa: E402
 
 
@@ -99,9 +100,9 @@ def main():
             if not hits or any(h["key"] != key for h in hits) or (not verify and len(hits) != 1):
                 fail(f"forger {modes[i]}: implausible lines {hits}")
             print(f"forger {modes[i]} caught: {hits[0]['problem']}")
-        for l in lines:
-            if l["type"] == "result" and any(l["worker"].endswith(n) for n in forger_names):
-                fail("a forger's result entered the journal: " + json.dumps(l))
+        for n in forger_names:
+            if results_by(lines, n):
+                fail("a forger's result entered the journal: " + json.dumps(results_by(lines, n)))
         print(f"PASS: {len(forgers)} forger(s) caught, result equals the honest run's "
               f"(best {got['best_fitness']!r})")
         return 0

@@ -120,10 +120,13 @@ for line in open(f"{tmp}/run/journal.jsonl"):
     if j["type"] == "dispatch":
         workers.add(j["worker"].rsplit(":", 1)[1])
         for job in j.get("jobs", []):
-            genes[job[0]] = tuple(job[1])
+            genes[job[0]] = job[1] if isinstance(job[1], str) else tuple(job[1])  # Z85 or numbers
     elif j["type"] == "result":
-        workers.add(j["worker"].rsplit(":", 1)[1])
-        for r in j["results"]:
+        # Format 5: runs [worker index, [entries]] naming "workers"; older: one "worker".
+        runs = [(j["workers"][i], e) for i, e in j["results"]] if "workers" in j else \
+            [(j["worker"], j["results"])]
+        workers.update(w.rsplit(":", 1)[1] for w, _ in runs)
+        for r in (r for _, entries in runs for r in entries):
             job_id, final = (r["job_id"], r.get("final", True)) if isinstance(r, dict) else \
                 (r[0], not (len(r) > 4 and r[4] is False))
             if final:

@@ -41,6 +41,7 @@ import threading
 import time
 
 from forging_run import fail, wait_for  # this directory's
+from journal_lines import results_by
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 HEARTBEAT_S = 1.0
@@ -97,8 +98,16 @@ class Farm:
             if fd_limits:
                 resource.setrlimit(resource.RLIMIT_NOFILE, fd_limits)
 
+        try:
+            self.start(scenario, security, limit, extra)
+        except BaseException:  # a failed start must not leave its processes running
+            self.watching = None
+            self.close()
+            raise
+
+    def start(self, scenario, security, limit, extra):
         self.coordinator = subprocess.Popen(
-            [gripfarm, "coordinator", "--scenario", scenario, "--bind", "tcp://127.0.0.1:*",
+            [self.gripfarm, "coordinator", "--scenario", scenario, "--bind", "tcp://127.0.0.1:*",
              "--run-dir", self.run_dir, "--checkpoint-s", "0.5", "--quiet"] + security +
             list(extra),
             stdout=open(self.log_path, "w"), stderr=subprocess.STDOUT, preexec_fn=limit)
@@ -133,8 +142,7 @@ class Farm:
         return lines
 
     def results_of(self, pid):
-        return sum(1 for l in self.journal()
-                   if l.get("type") == "result" and l.get("worker", "").endswith(f":{pid}"))
+        return len(results_by(self.journal(), f":{pid}"))
 
     def stamps(self):
         return {name: os.stat(os.path.join(self.run_dir, name)).st_mtime_ns

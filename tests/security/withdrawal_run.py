@@ -21,6 +21,7 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, HERE)
+from journal_lines import entry_job_id, results_by  # noqa: E402
 from keyed_farm import fail, make_keys, public_key, wait_for  # noqa: E402
 
 
@@ -103,9 +104,7 @@ def main():
         withdrawn = set(withdrawals[0]["job_ids"])
         liar_name = f":{liar.pid}"
         # Exactly the jobs whose final results the journal names under the liar's host:pid.
-        given = {e[0] if isinstance(e, list) else e["job_id"]
-                 for l in lines if l["type"] == "result" and l["worker"].endswith(liar_name)
-                 for e in l["results"]}
+        given = {entry_job_id(e) for e in results_by(lines, liar_name)}
         if not withdrawn or withdrawn != given or withdrawals[0]["results"] != len(withdrawn):
             fail(f"withdrawn jobs {sorted(withdrawn)} != the liar's results {sorted(given)}")
         recorded = got.get("withdrawals", [])
@@ -117,8 +116,7 @@ def main():
         events = [e for e in events if e.get("event") == "withdrawal"]
         if len(events) != 1 or events[0]["key_id"] != liar_key or events[0]["results"] != len(withdrawn):
             fail(f"workers.jsonl withdrawal events: {events}")
-        lies = sum(1 for l in lines if l["type"] == "result" and l["worker"].endswith(liar_name))
-        print(f"the liar's {len(withdrawn)} accepted result(s) in {lies} result line(s) withdrawn: "
+        print(f"the liar's {len(withdrawn)} accepted result(s) withdrawn: "
               f"{withdrawals[0]['reason']}")
 
         # Resumes honour the withdrawal: the whole journal replayed, then from the checkpoint.

@@ -45,12 +45,13 @@ JournalWithdrawal liar_withdrawal(std::vector<std::uint64_t> job_ids) {
 std::string journal_with_a_withdrawal(const test::TempDir& dir) {
   const std::string path = dir.path("journal.jsonl");
   const EvalResult lie_a = ok(0.9), lie_b = ok(2.5), truth_a = ok(1.0);
+  const std::vector<double> a{1, 2}, b{3, 4};
   std::ofstream out(path, std::ios::binary);
   out << Journal::start_line(kRun, "hash", "crc", 1, false)
-      << Journal::dispatch_line(kRun, "liar:7", {{1, "[1,2]"}, {2, "[3,4]"}})
+      << Journal::dispatch_line(kRun, "liar:7", {{1, a}, {2, b}})
       << Journal::result_line(kRun, "liar:7", {{1, true, &lie_a}, {2, true, &lie_b}})
       << Journal::withdrawal_line(kRun, liar_withdrawal({1, 2}))
-      << Journal::dispatch_line(kRun, "honest:8", {{3, "[1,2]"}})
+      << Journal::dispatch_line(kRun, "honest:8", {{3, a}})
       << Journal::result_line(kRun, "honest:8", {{3, true, &truth_a}});
   return path;
 }
@@ -161,7 +162,7 @@ class LedgerWithALiar : public ::testing::Test {
     run.open(optimizer, cache, [this] { return fresh(); });
     run.start_session();
     const EvalResult lie = ok(0.5);
-    run.journal().append(Journal::dispatch_line(run.run_id(), "liar:7", {{1, "[1,2,3,4]"}}));
+    run.journal().append(Journal::dispatch_line(run.run_id(), "liar:7", {{1, a_}}));
     run.journal().append(Journal::result_line(run.run_id(), "liar:7", {{1, true, &lie}}));
     cache.insert(gene_key(a_), CachedResult::of(lie));
     if (!checkpoint_after_withdrawal) run.write_checkpoint(*optimizer, jobs, cache);
