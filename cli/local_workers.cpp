@@ -141,21 +141,23 @@ void LocalWorkers::on_death(Local& local, int status, std::chrono::steady_clock:
 }
 
 int LocalWorkers::preforked_worker_main(int endpoint_fd) {
-  std::string endpoint;
-  char buf[512];
-  while (true) {
-    const ssize_t n = ::read(endpoint_fd, buf, sizeof buf);
-    if (n > 0) {
-      endpoint.append(buf, static_cast<std::size_t>(n));
-      continue;
-    }
-    if (n < 0 && errno == EINTR && !g_stop_requested) continue;
-    break;
-  }
-  ::close(endpoint_fd);
-  if (endpoint.empty() || g_stop_requested) return 0;  // the run ended before it started
   WorkerOptions w;
-  w.endpoint = endpoint;
+  w.await_endpoint = [endpoint_fd]() -> std::optional<std::string> {
+    std::string endpoint;
+    char buf[512];
+    while (true) {
+      const ssize_t n = ::read(endpoint_fd, buf, sizeof buf);
+      if (n > 0) {
+        endpoint.append(buf, static_cast<std::size_t>(n));
+        continue;
+      }
+      if (n < 0 && errno == EINTR && !g_stop_requested) continue;
+      break;
+    }
+    ::close(endpoint_fd);
+    if (endpoint.empty() || g_stop_requested) return std::nullopt;  // the run ended first
+    return endpoint;
+  };
   w.slots = slots_;
   w.heartbeat = std::chrono::milliseconds(heartbeat_ms_);
   w.liveness = options_.liveness;

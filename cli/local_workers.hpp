@@ -33,7 +33,8 @@ class LocalWorkers {
   void use_curve(const CurveKeyPair& keys, std::string key_file);
 
   /// Forks `count` workers now, while this process has no threads yet (before the
-  /// coordinator's ZeroMQ context exists), without exec: they wait for the endpoint from
+  /// coordinator's ZeroMQ context exists), without exec: they open their socket and start their
+  /// evaluation children while the coordinator starts, then wait for the endpoint from
   /// release(). Saves an exec + dynamic linking per worker at start-up. Replacements for
   /// workers that die later are started with fork + exec (spawn()). Throws std::runtime_error
   /// when one cannot be started.
@@ -58,8 +59,8 @@ class LocalWorkers {
   };
 
   void on_death(Local& local, int status, std::chrono::steady_clock::time_point now);
-  /// A preforked worker: reads the endpoint (until end of file), then serves like `gripfarm
-  /// worker`.
+  /// A preforked worker: starts its socket and evaluation children, reads the endpoint (until
+  /// end of file), then serves like `gripfarm worker`.
   int preforked_worker_main(int endpoint_fd);
   /// fork + exec of `gripfarm worker`.
   ChildProcess spawn();

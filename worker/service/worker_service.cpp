@@ -44,7 +44,15 @@ class Worker {
   }
 
   int run() {
-    connect();
+    if (options_.await_endpoint) {
+      open_socket();  // ZeroMQ starts its I/O thread here, while the coordinator starts up
+      std::optional<std::string> endpoint = options_.await_endpoint();
+      if (!endpoint || stop_) return 0;
+      options_.endpoint = std::move(*endpoint);
+      dial();
+    } else {
+      connect();
+    }
     auto backoff = options_.reconnect_initial;
     while (!stop_ && !exit_code_) {
       poll_once();
@@ -97,7 +105,13 @@ class Worker {
     socket_.reset();
   }
 
+  /// A fresh socket, then the connection and the hello.
   void connect() {
+    open_socket();
+    dial();
+  }
+
+  void open_socket() {
     close_socket();
     socket_ = std::make_unique<zmq::socket_t>(context_, zmq::socket_type::dealer);
     socket_->set(zmq::sockopt::linger, 0);
@@ -105,11 +119,15 @@ class Worker {
     // Retry soon when the coordinator is not there yet (libzmq doubles it up to the maximum).
     socket_->set(zmq::sockopt::reconnect_ivl, 10);
     socket_->set(zmq::sockopt::reconnect_ivl_max, 2000);
-    if (is_ipv6_endpoint(options_.endpoint)) socket_->set(zmq::sockopt::ipv6, 1);
     if (options_.curve) {
       apply_client_security(*socket_, *options_.curve);
       monitor_ = std::make_unique<HandshakeMonitor>(context_, *socket_);
     }
+  }
+
+  /// Connects the open socket to options_.endpoint and says hello.
+  void dial() {
+    if (is_ipv6_endpoint(options_.endpoint)) socket_->set(zmq::sockopt::ipv6, 1);
     try {
       socket_->connect(options_.endpoint);
     } catch (const zmq::error_t& e) {
@@ -334,7 +352,8 @@ class Worker {
 int run_worker(const WorkerOptions& options, const std::atomic<bool>& stop) {
   if (options.slots < 1)
     throw std::runtime_error("--slots " + std::to_string(options.slots) + ": must be >= 1");
-  if (options.endpoint.empty()) throw std::runtime_error("--connect: endpoint required");
+  if (options.endpoint.empty() && !options.await_endpoint)
+    throw std::runtime_error("--connect: endpoint required");
   Worker worker(options, stop);
   return worker.run();
 }

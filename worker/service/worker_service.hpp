@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -17,6 +18,11 @@ namespace gripfarm {
 
 struct WorkerOptions {
   std::string endpoint;  ///< e.g. tcp://host:5555
+  /// Set instead of `endpoint` when the coordinator is not listening yet (gripfarm run's
+  /// preforked workers): called once the worker's socket and evaluation children are ready, so
+  /// their start-up overlaps the coordinator's; returns the endpoint, or nullopt when the run
+  /// ended before it started (run_worker then returns 0).
+  std::function<std::optional<std::string>()> await_endpoint;
   int slots{1};          ///< evaluations at once, one child process each
   /// Heartbeat period and how many may be missed before the coordinator counts as lost
   /// (the coordinator's welcome overrides both).
