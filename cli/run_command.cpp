@@ -79,12 +79,12 @@ LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& opt
   workers.prefork(farm.workers);  // before any thread exists (the coordinator's ZeroMQ context)
   // The local workers all connect from this host's loopback address.
   CoordinatorOptions with_local = options;
+  with_local.on_listening = [&workers](const std::string& endpoint) { workers.release(endpoint); };
   if (with_local.max_connections_per_address > 0)
     with_local.max_connections_per_address = std::max<std::size_t>(
         with_local.max_connections_per_address, static_cast<std::size_t>(farm.workers) + 4);
   auto coordinator =
       std::make_unique<Coordinator>(std::move(scenario), with_local, std::move(optimizer));
-  workers.release(coordinator->endpoint());
   write_endpoint_file(farm.endpoint_file, *coordinator);
   // Every local worker gone for good and no remote one either: stop (resumable) instead of
   // waiting for ever. The coordinator counts a worker until it notices the loss.

@@ -54,6 +54,7 @@ class Coordinator::Impl {
     ledger_.lock_if_it_exists();
     endpoint_ = router_.bind(options_.bind_endpoint);
     view_.set_endpoint(endpoint_);
+    if (options_.on_listening) options_.on_listening(endpoint_);
     ledger_.lock();
     const RunLedger::Opened opened = ledger_.open(optimizer_, cache_, [this] {
       return make_optimizer(scenario_.ga, scenario_.bounds, scenario_.seed);

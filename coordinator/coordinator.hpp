@@ -79,6 +79,10 @@ struct CoordinatorOptions {
   /// After the run finished, seconds to keep answering `finished` to workers that call (e.g.
   /// one that was reconnecting when it ended); 0: return at once.
   double finished_linger_s{0};
+  /// Called with the bound endpoint as soon as the socket listens, before the run directory is
+  /// set up (gripfarm run releases its local workers: their handshakes overlap that set-up, and
+  /// their hellos wait in the socket until run()).
+  std::function<void(const std::string& endpoint)> on_listening;
 };
 
 /// How a run ended.
