@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "cli/farm_support.hpp"
+#include "cli/heap_reserve.hpp"
 #include "cli/local_workers.hpp"
 #include "cli/security_options.hpp"
 #include "cli/report/report_refresh.hpp"
@@ -39,6 +40,10 @@ struct RunArgs {
 
 /// Exit status of a run that stopped because its local workers kept dying (docs/farm.md).
 constexpr int kWorkersExhaustedExit = 3;
+
+/// The coordinator heap populated up front (heap_reserve.hpp): what a short run reaches, e.g.
+/// Rastrigin-8 with 19,010 evaluations, a 6 MB heap plus its largest buffers (the checkpoint).
+constexpr std::size_t kCoordinatorHeapReserve = std::size_t{8} << 20;
 
 int run_local(RunArgs& args) {
   const bool resume = !args.resume_dir.empty();
@@ -77,6 +82,8 @@ LocalRun run_with_local_workers(Scenario scenario, const CoordinatorOptions& opt
   LocalWorkers workers("", farm.slots, options, farm.heartbeat_ms, farm.max_worker_restarts);
   if (options.curve) workers.use_curve(options.curve->own, farm.key_file);
   workers.prefork(farm.workers);  // before any thread exists (the coordinator's ZeroMQ context)
+  // After the fork: the workers would only copy the populated pages on write.
+  reserve_heap(kCoordinatorHeapReserve);
   // The local workers all connect from this host's loopback address.
   CoordinatorOptions with_local = options;
   with_local.on_listening = [&workers](const std::string& endpoint) { workers.release(endpoint); };

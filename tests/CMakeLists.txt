@@ -58,6 +58,7 @@ if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
 endif()
 add_subdirectory(python_worker)
 target_link_libraries(cli_tests PRIVATE gripfarm_common)  # the scenario ranges, for sweeping them through the CLI
+target_sources(cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/cli/heap_reserve.cpp)  # in-process, no gripfarm binary
 if(TARGET gripfarm_coordinator AND TARGET gripfarm_worker)
   gripfarm_test_suite(membership_tests membership integration gripfarm_coordinator gripfarm_worker)
   target_compile_definitions(membership_tests PRIVATE GRIPFARM_CMAKE_COMMAND="${CMAKE_COMMAND}")

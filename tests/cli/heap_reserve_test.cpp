@@ -1,0 +1,58 @@
+// The coordinator's heap reserved up front (cli/heap_reserve.hpp): allocations up to the
+// reserved size then take no page fault; larger ones still do, one per page.
+
+#include <sys/resource.h>
+
+#include <cstdlib>
+#include <cstring>
+
+#include <gtest/gtest.h>
+
+#include "cli/heap_reserve.hpp"
+
+namespace gripfarm::cli {
+namespace {
+
+constexpr std::size_t kMiB = std::size_t{1} << 20;
+constexpr std::size_t kPage = 4096;
+
+long minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+/// Minor page faults taken by allocating `bytes` and writing every page of it.
+long faults_to_fill(std::size_t bytes) {
+  const long before = minor_faults();
+  auto* block = static_cast<char*>(std::malloc(bytes));
+  if (block == nullptr) return -1;
+  std::memset(block, 1, bytes);
+  asm volatile("" : : "r"(block) : "memory");  // the writes happen: not optimised away
+  const long after = minor_faults();
+  std::free(block);
+  return after - before;
+}
+
+TEST(HeapReserve, AllocationsUpToTheReservedSizeThenTakeNoPageFault) {
+  ASSERT_TRUE(reserve_heap(8 * kMiB));
+  // 1,536 pages: without the reservation each would fault (an mmap of its own, or new heap).
+  EXPECT_LT(faults_to_fill(6 * kMiB), 32);
+  // Freed and taken again: still populated, the heap was not trimmed.
+  EXPECT_LT(faults_to_fill(7 * kMiB), 32);
+}
+
+TEST(HeapReserve, ABlockLargerThanTheReservationStillFaultsOncePerPage) {
+  ASSERT_TRUE(reserve_heap(4 * kMiB));
+  // 12 MiB is above the 4 MiB threshold just set: mmapped on its own, every page faults.
+  EXPECT_GE(faults_to_fill(12 * kMiB), static_cast<long>(12 * kMiB / kPage) * 9 / 10);
+}
+
+TEST(HeapReserve, RefusesSizesMallocCannotKeepOnTheHeap) {
+  EXPECT_FALSE(reserve_heap(0));
+  EXPECT_FALSE(reserve_heap(kPage));
+  EXPECT_FALSE(reserve_heap(32 * kMiB));  // glibc's ceiling for M_MMAP_THRESHOLD
+}
+
+}  // namespace
+}  // namespace gripfarm::cli
