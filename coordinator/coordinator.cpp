@@ -128,6 +128,8 @@ class Coordinator::Impl {
     }
     // Stopped before the rebuild: the final checkpoint must not hold the withdrawn results.
     if (withdrawal_pending_) undo_withdrawn_results();
+    // Local workers exit on `finished`: they wind down while the last records are written.
+    if (optimizer_->done()) tell_workers_finished();
     write_new_generations();
     console().finish();  // the live line's final newline
     ledger_.journal().sync();
@@ -442,12 +444,10 @@ class Coordinator::Impl {
   void end_membership(const char* ended, const std::atomic<bool>& stop) {
     ended_state_ = ended;
     finished_ = ended_state_ == "finished";
+    if (finished_) tell_workers_finished();
     std::vector<std::string> ids;
     for (const auto& [id, w] : pool_.all()) ids.push_back(id);
-    for (const auto& id : ids) {
-      if (finished_) send_to(id, FinishedMsg{ledger_.run_id()});
-      remove_worker(id, ended);
-    }
+    for (const auto& id : ids) remove_worker(id, ended);
     // Closing the socket with linger 0 would discard `finished` messages not yet on the wire.
     if (finished_ && !ids.empty()) router_.set_linger(200);
     view_.write_status(state(), /*now_anyway=*/true);
@@ -459,6 +459,15 @@ class Coordinator::Impl {
       router_.poll(std::chrono::milliseconds(50));
       receive_all();
     }
+  }
+
+  /// `finished` to every worker, once (a failed send removes its worker).
+  void tell_workers_finished() {
+    if (told_finished_) return;
+    told_finished_ = true;
+    std::vector<std::string> ids;
+    for (const auto& [id, w] : pool_.all()) ids.push_back(id);
+    for (const auto& id : ids) send_to(id, FinishedMsg{ledger_.run_id()});
   }
 
   // Declared in dependency order: the ledger (holding the run directory's lock) outlives the
@@ -491,6 +500,7 @@ class Coordinator::Impl {
   bool already_finished_{false};
   nlohmann::json finished_result_;
   bool finished_{false};     ///< the run finished: every message is answered with `finished`
+  bool told_finished_{false};  ///< the workers of the pool were sent `finished`
   std::string ended_state_;  ///< "finished" or "stopped" once the loop ended
   bool no_usable_worker_{false};  ///< the give-up rule stopped the run
   bool withdrawal_pending_{false};  ///< a liar's results were withdrawn: rebuild the run
