@@ -2,8 +2,10 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <array>
 #include <cerrno>
@@ -80,12 +82,18 @@ ZapAuthenticator::ZapAuthenticator(zmq::context_t& context, zmq::socket_t* watch
       monitoring_ = true;
     }
   }
+  wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);  // without it, stopping waits out a poll
   thread_ = std::thread([this] { serve(); });
 }
 
 ZapAuthenticator::~ZapAuthenticator() {
   stop_ = true;
+  if (wake_fd_ >= 0) {
+    const std::uint64_t one = 1;
+    (void)!::write(wake_fd_, &one, sizeof one);
+  }
   if (thread_.joinable()) thread_.join();
+  if (wake_fd_ >= 0) ::close(wake_fd_);
 }
 
 void ZapAuthenticator::deny(const std::string& z85_key) {
@@ -106,6 +114,8 @@ ZapAuthenticator::Counters ZapAuthenticator::counters() const {
 void ZapAuthenticator::serve() {
   std::vector<zmq::pollitem_t> items{{static_cast<void*>(handler_), 0, ZMQ_POLLIN, 0}};
   if (monitoring_) items.push_back({static_cast<void*>(monitor_), 0, ZMQ_POLLIN, 0});
+  // Last, so the indices above stay; readable once the destructor asks the thread to stop.
+  if (wake_fd_ >= 0) items.push_back({nullptr, wake_fd_, ZMQ_POLLIN, 0});
   while (!stop_) {
     try {
       zmq::poll(items, std::chrono::milliseconds(100));

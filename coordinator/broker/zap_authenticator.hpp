@@ -83,6 +83,7 @@ class ZapAuthenticator {
   zmq::socket_t monitor_;
   bool monitoring_{false};
   std::atomic<bool> stop_{false};
+  int wake_fd_{-1};  ///< eventfd the destructor writes: the thread stops at once, not after its poll
   mutable std::mutex mutex_;  ///< guards the key sets and counters
   std::set<std::string> allowed_, always_, denied_;
   Counters counters_;

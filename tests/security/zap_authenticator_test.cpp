@@ -6,6 +6,8 @@
 #include <optional>
 #include <set>
 
+#include <zmq_addon.hpp>
+
 #include <gtest/gtest.h>
 
 #include "common/curve_keys.hpp"
@@ -86,6 +88,33 @@ void write_allow(const std::string& path, const std::vector<std::string>& keys) 
     for (const auto& k : keys) out << k << " some-worker\n";
   }
   std::rename(tmp.c_str(), path.c_str());
+}
+
+TEST(ZapAuthenticator, StopsAtOnceInsteadOfWaitingOutItsPoll) {
+  // Its thread polls in 100 ms steps. Once it has answered a request it is back in that poll;
+  // destroying the handler must wake it, not wait the poll out (the best of three tries, so a
+  // slow time slice on a loaded machine does not count).
+  auto fastest = std::chrono::steady_clock::duration::max();
+  for (int i = 0; i < 3; ++i) {
+    zmq::context_t context{1};
+    auto zap = std::make_unique<ZapAuthenticator>(context, nullptr, "", std::vector<std::string>{},
+                                                  [](const std::string&) {});
+    zmq::socket_t request(context, zmq::socket_type::req);
+    request.set(zmq::sockopt::linger, 0);
+    request.connect("inproc://zeromq.zap.01");
+    const std::vector<std::string> frames{"1.0", "1", "gripfarm", "127.0.0.1", "", "NULL"};
+    for (std::size_t f = 0; f < frames.size(); ++f)
+      request.send(zmq::buffer(frames[f]),
+                   f + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+    std::vector<zmq::message_t> reply;
+    ASSERT_TRUE(zmq::recv_multipart(request, std::back_inserter(reply)));
+    ASSERT_GE(reply.size(), 3u);
+    EXPECT_EQ(reply[2].to_string(), "200");  // a keyless handler admits NULL
+    const auto before = std::chrono::steady_clock::now();
+    zap.reset();
+    fastest = std::min(fastest, std::chrono::steady_clock::now() - before);
+  }
+  EXPECT_LT(fastest, 50ms);
 }
 
 TEST(ZapAuthenticator, AcceptsListedKeysAndRefusesOthersWithTheirKeyLogged) {
