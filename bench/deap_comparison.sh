@@ -46,9 +46,16 @@ median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 
 echo "Rastrigin-8, population 200, 100 generations, 2 workers; disk: $([[ $busy == 1 ]] && echo 'busy (background dd oflag=dsync)' || echo quiet); $runs runs each, medians"
 # Each run: wall seconds and CPU seconds (user + system of the process and the children it
-# waited for: DEAP's pool processes, gripfarm's local workers), from /usr/bin/time.
-timed() { /usr/bin/time -f "%e %U %S" -o "$work/time.txt" "$@" > "$work/out.txt" 2> "$work/err.txt"; }
-wall() { awk '{print $1}' "$work/time.txt"; }
+# waited for: DEAP's pool processes, gripfarm's local workers), from /usr/bin/time; the wall time
+# from the shell's microsecond clock around it, since /usr/bin/time's %e has 10 ms steps (a
+# gripfarm run takes ~0.14 s).
+timed() {
+  local t0=$EPOCHREALTIME
+  /usr/bin/time -f "%e %U %S" -o "$work/time.txt" "$@" > "$work/out.txt" 2> "$work/err.txt"
+  local t1=$EPOCHREALTIME
+  awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.4f\n", b - a }' > "$work/wall.txt"
+}
+wall() { cat "$work/wall.txt"; }
 cpu() { awk '{printf "%.3f", $2 + $3}' "$work/time.txt"; }
 declare -A gf_wall gf_cpu
 deap_wall=() deap_cpu=()
