@@ -115,6 +115,22 @@ void EvaluationSlots::feed() {
     s.child->submit(batch);
     s.current_started = Clock::now();
   }
+  top_up();
+}
+
+void EvaluationSlots::top_up() {
+  for (auto& s : slots_) {
+    if (queue_.empty()) return;
+    // A child on its last task gets the next one in its pipe, so that it starts it the moment it
+    // answers instead of after a round trip through this loop. Never beside a task that must run
+    // alone, never for another scenario.
+    if (s.running.size() != 1 || s.running.front().isolate || queue_.front().isolate ||
+        !s.child || s.child->scenario_hash() != queue_.front().scenario_hash)
+      continue;
+    s.child->submit({ChildTask{queue_.front().job_id, queue_.front().genes}});
+    s.running.push_back(std::move(queue_.front()));
+    queue_.pop_front();
+  }
 }
 
 void EvaluationSlots::add_penalty(const Task& t, Reason reason, double wall_s) {

@@ -44,7 +44,8 @@ class EvaluationSlots {
   /// Learns the message's scenario if it is new (rejecting the jobs when it is missing or does
   /// not hash as announced) and queues its jobs.
   void accept(const JobsMsg& message);
-  /// Hands queued tasks to idle children: a fair share each, never more than the pipe holds.
+  /// Hands queued tasks to idle children (a fair share each, never more than the pipe holds),
+  /// then one more to each child on its last task.
   void feed();
   /// Takes what a slot's child has answered; replaces the child if it died.
   void collect(std::size_t slot);
@@ -81,6 +82,8 @@ class EvaluationSlots {
   /// The scenario that times and scores `task`.
   const Scenario& rules_of(const Task& task) const;
   Clock::duration limit_of(const Task& task) const;
+  /// Gives a child that is on its last task the next queued one (feed()'s second pass).
+  void top_up();
   void add_penalty(const Task& task, Reason reason, double wall_s);
   void collect(Slot& slot);
   void requeue_running(Slot& slot);
