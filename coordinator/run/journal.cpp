@@ -143,7 +143,7 @@ Journal::~Journal() {
     } catch (const std::exception& e) {  // a destructor must not throw: say what was lost
       std::cerr << "gripfarm: " << e.what() << "\n";
     }
-    ::fdatasync(fd_);
+    if (size_ != synced_size_) ::fdatasync(fd_);  // the run's end synced already, as a rule
     ::close(fd_);
   }
 }
@@ -240,12 +240,16 @@ void Journal::flush() {
 
 void Journal::sync() {
   flush();
-  ::fdatasync(fd_);
+  if (size_ == synced_size_) return;  // nothing written since the last one succeeded
+  if (::fdatasync(fd_) == 0) synced_size_ = size_;
 }
 
 void Journal::sync_at(SyncPoint point) {
-  flush();
-  if (syncs_at(policy_, point)) ::fdatasync(fd_);
+  if (syncs_at(policy_, point)) {
+    sync();
+  } else {
+    flush();
+  }
 }
 
 std::string Journal::withdrawal_line(const std::string& run_id, const JournalWithdrawal& w) {

@@ -177,7 +177,8 @@ class Journal {
   /// Writes what is held and appended with one write() (group commit): from here a SIGKILL
   /// loses none of it. Throws std::system_error.
   void flush();
-  /// flush(), then fdatasync: everything appended so far survives a power cut.
+  /// flush(), then fdatasync (unless nothing was written since the last one): everything
+  /// appended so far survives a power cut.
   void sync();
   /// flush(), then sync() if the durability policy syncs at `point`.
   void sync_at(SyncPoint point);
@@ -226,6 +227,7 @@ class Journal {
   std::string path_;
   std::string run_id_;  ///< seals the held lines
   std::uint64_t size_{0};  ///< bytes written to the file
+  std::uint64_t synced_size_{0};  ///< bytes written when fdatasync last succeeded
   std::string pending_;    ///< appended lines, not written yet
 
   // Held entries, as text, per worker in the order the workers first appear.
