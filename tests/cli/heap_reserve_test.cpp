@@ -10,8 +10,23 @@
 
 #include "cli/heap_reserve.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define GRIPFARM_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define GRIPFARM_TEST_ASAN 1
+#endif
+#endif
+
 namespace gripfarm::cli {
 namespace {
+
+#ifdef GRIPFARM_TEST_ASAN
+// AddressSanitizer's allocator replaces glibc's: its pages are not kept by mallopt's thresholds.
+constexpr bool kGlibcMalloc = false;
+#else
+constexpr bool kGlibcMalloc = true;
+#endif
 
 constexpr std::size_t kMiB = std::size_t{1} << 20;
 constexpr std::size_t kPage = 4096;
@@ -35,6 +50,7 @@ long faults_to_fill(std::size_t bytes) {
 }
 
 TEST(HeapReserve, AllocationsUpToTheReservedSizeThenTakeNoPageFault) {
+  if (!kGlibcMalloc) GTEST_SKIP() << "glibc's malloc only (built with AddressSanitizer)";
   ASSERT_TRUE(reserve_heap(8 * kMiB));
   // 1,536 pages: without the reservation each would fault (an mmap of its own, or new heap).
   EXPECT_LT(faults_to_fill(6 * kMiB), 32);
@@ -43,6 +59,7 @@ TEST(HeapReserve, AllocationsUpToTheReservedSizeThenTakeNoPageFault) {
 }
 
 TEST(HeapReserve, ABlockLargerThanTheReservationStillFaultsOncePerPage) {
+  if (!kGlibcMalloc) GTEST_SKIP() << "glibc's malloc only (built with AddressSanitizer)";
   ASSERT_TRUE(reserve_heap(4 * kMiB));
   // 12 MiB is above the 4 MiB threshold just set: mmapped on its own, every page faults.
   EXPECT_GE(faults_to_fill(12 * kMiB), static_cast<long>(12 * kMiB / kPage) * 9 / 10);
