@@ -51,7 +51,11 @@ struct FirstLine {
 FirstLine peek_first_line(const std::string& path, std::string_view line) {
   FirstLine out;
   const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
-  if (!j.is_object() || j.value("type", "") != "start") return out;
+  if (!j.is_object()) return out;
+  // Any value may stand where a name is expected: value("type", "") would throw for a number.
+  const auto type = j.find("type");
+  if (type == j.end() || !type->is_string() || type->get_ref<const std::string&>() != "start")
+    return out;
   const auto format = j.find("format");
   const int version = format != j.end() && format->is_number_integer() ? format->get<int>()
                       : j.contains("crc")                                ? -1
