@@ -181,6 +181,20 @@ TEST_F(FarmDamage, AnUntouchedFinishedRunResumesWithoutSimulatingAnything) {
   EXPECT_EQ(read_file(run + "/result.json"), read_file(dir_->path("ref/result.json")));
 }
 
+TEST_F(FarmDamage, AResultJsonWhoseRunIdIsNotAStringIsWrittenAgainByTheResume) {
+  const std::string run = copy_of_reference("result-run-id");
+  write_file(run + "/result.json", R"({"run_id": 5, "best_fitness": 0})");
+  FarmProcess resumed({"run", "--resume", run, "--workers", "1", "--quiet"});
+  ASSERT_EQ(resumed.wait_exit(60s), std::optional<int>(0)) << resumed.all_output();
+  EXPECT_EQ(resumed.count_lines("already finished"), 0u) << resumed.all_output();
+  const auto expected = read_json(dir_->path("ref/result.json"));
+  const auto actual = read_json(run + "/result.json");
+  EXPECT_EQ(actual.at("run_id"), expected.at("run_id"));
+  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
+  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
+  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+}
+
 /// A copy of the reference run whose journal has one bit flipped in a digit `shift` characters
 /// into the `nth` number after `marker`; returns the run dir and "journal.jsonl:LINE:".
 std::pair<std::string, std::string> flip_journal_digit(const std::string& name,
@@ -196,18 +210,19 @@ std::pair<std::string, std::string> flip_journal_digit(const std::string& name,
 }
 
 TEST_F(FarmDamage, ABitFlipInAResultsFitnessIsRefusedAndRepaired) {
-  const auto [run, where] = flip_journal_digit("fitness", R"("results":[[)", 1, 0);
+  // The first run of the first result line is worker 0's: `"results":[[0,[[ID,FITNESS,...`.
+  const auto [run, where] = flip_journal_digit("fitness", R"("results":[[0,[[)", 1, 0);
   refused_then_repaired(run, where, 1);
 }
 
 TEST_F(FarmDamage, ABitFlipInAResultsJobIdIsRefusedAndRepaired) {
-  const auto [run, where] = flip_journal_digit("job-id", R"("results":[[)", 0, 0);
+  const auto [run, where] = flip_journal_digit("job-id", R"("results":[[0,[[)", 0, 0);
   refused_then_repaired(run, where, 1);
 }
 
 TEST_F(FarmDamage, ABitFlipInADispatchedGeneIsRefusedAndRepaired) {
   const auto [run, where] =
-      flip_journal_digit("genes", R"("jobs":[[)", 1, 3);  // inside the first gene
+      flip_journal_digit("genes", R"("jobs":[[)", 1, 0);  // a digit of the first job's Z85 genes
   refused_then_repaired(run, where, 1);
 }
 
