@@ -102,11 +102,13 @@ for ((i = 0; i < 300; ++i)); do
 done
 [[ $(sinfo --noheader --format=%T 2>/dev/null) == idle ]] || fail "the node did not become idle in 30 s"
 
-# An analytic scenario whose evaluations sleep (mean 10 ms): a job lasts a few seconds on one
-# slot, long enough for two jobs to overlap.
+# An analytic scenario whose evaluations sleep (mean 30 ms): a job lasts about 7 s on one slot,
+# long enough for two jobs to overlap even when slurmctld starts the second one a few seconds
+# after the first (with 10 ms, about 2.5 s a job, a loaded machine saw them run one after the
+# other).
 cat >"$T/s.json" <<'EOF'
 {"name": "slurm-test", "objective": "synthetic", "dimension": 4, "seed": 11, "timeout_s": 5,
- "synthetic": {"function": "sphere", "mean_sleep_s": 0.01, "distribution": "exponential"},
+ "synthetic": {"function": "sphere", "mean_sleep_s": 0.03, "distribution": "exponential"},
  "ga": {"population_size": 12, "generations": 20, "fitness_limit": -1, "stall_generations": 1000}}
 EOF
 
