@@ -80,6 +80,7 @@ ZapAuthenticator::ZapAuthenticator(zmq::context_t& context, zmq::socket_t* watch
     if (zmq_socket_monitor(static_cast<void*>(*watched), kMonitorEndpoint, events) == 0) {
       monitor_.connect(kMonitorEndpoint);
       monitoring_ = true;
+      watched_ = watched;
     }
   }
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);  // without it, stopping waits out a poll
@@ -87,6 +88,10 @@ ZapAuthenticator::ZapAuthenticator(zmq::context_t& context, zmq::socket_t* watch
 }
 
 ZapAuthenticator::~ZapAuthenticator() {
+  // The watched socket stops sending events first (from its own thread, as it started): an event
+  // libzmq 4.3 sends after our end of the monitor is closed is never freed (LeakSanitizer saw its
+  // 85-byte address frame when the socket closed after this thread had gone).
+  if (watched_ != nullptr) (void)zmq_socket_monitor(static_cast<void*>(*watched_), nullptr, 0);
   stop_ = true;
   if (wake_fd_ >= 0) {
     const std::uint64_t one = 1;

@@ -82,6 +82,7 @@ class ZapAuthenticator {
   zmq::socket_t handler_;
   zmq::socket_t monitor_;
   bool monitoring_{false};
+  zmq::socket_t* watched_{nullptr};  ///< the monitored socket (it outlives this object)
   std::atomic<bool> stop_{false};
   int wake_fd_{-1};  ///< eventfd the destructor writes: the thread stops at once, not after its poll
   mutable std::mutex mutex_;  ///< guards the key sets and counters
