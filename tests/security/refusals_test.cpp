@@ -144,9 +144,12 @@ TEST(RevokedKeys, AWorkerWhoseKeyIsRemovedFromTheAllowListIsCutOffAtOnce) {
   TempDir dir;
   Keys keys(dir);
   write_file(dir.path("s.json"), slow_scenario(8, 40, 0.05).dump());  // about 10 s
+  // --journal-hold-s 0: every turn's dispatch lines are in the journal when the turn ends, so the
+  // count read after the cut-off is not short by lines still held.
   FarmProcess coordinator({"coordinator", "--scenario", dir.path("s.json"), "--bind",
                            "tcp://127.0.0.1:*", "--run-dir", dir.path("run"), "--key",
-                           dir.path("coord.key"), "--allow", dir.path("allow"), "--quiet"});
+                           dir.path("coord.key"), "--allow", dir.path("allow"), "--quiet",
+                           "--journal-hold-s", "0"});
   const std::string endpoint = wait_for_endpoint(coordinator);
   ASSERT_FALSE(endpoint.empty()) << coordinator.all_output();
   FarmProcess w1(keys.worker(endpoint, "w1"));
