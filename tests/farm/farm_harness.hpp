@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <bit>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -185,6 +186,9 @@ inline void write_file(const std::string& path, const std::string& text) {
   std::ofstream out(path);
   out << text;
 }
+
+/// A double's bit pattern: results and genes compared bit for bit.
+inline std::uint64_t bits(double x) { return std::bit_cast<std::uint64_t>(x); }
 
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path);

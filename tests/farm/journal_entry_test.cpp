@@ -18,12 +18,6 @@ namespace {
 
 constexpr const char* kRun = "00112233445566aa";
 
-std::uint64_t bits(double x) {
-  std::uint64_t u;
-  std::memcpy(&u, &x, sizeof u);
-  return u;
-}
-
 void expect_same(const CachedResult& a, const CachedResult& b) {
   EXPECT_EQ(bits(a.fitness), bits(b.fitness));
   EXPECT_EQ(bits(a.thesis_fitness), bits(b.thesis_fitness));

@@ -21,12 +21,6 @@ namespace {
 
 constexpr const char* kRun = "00112233445566aa";
 
-std::uint64_t bits(double x) {
-  std::uint64_t u;
-  std::memcpy(&u, &x, sizeof u);
-  return u;
-}
-
 double from_bits(std::uint64_t u) {
   double x;
   std::memcpy(&x, &u, sizeof x);
