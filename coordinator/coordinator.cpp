@@ -134,7 +134,7 @@ class Coordinator::Impl {
     write_new_generations();
     console().finish();  // the live line's final newline
     ledger_.journal().sync();
-    if (options_.checkpoint_s > 0 && ledger_.told_since_checkpoint())
+    if (ledger_.checkpoint_due_at_end(optimizer_->done()))
       ledger_.write_checkpoint(*optimizer_, jobs_, cache_);
     RunOutcome outcome;
     outcome.no_usable_worker = no_usable_worker_;

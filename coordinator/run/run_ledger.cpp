@@ -248,6 +248,11 @@ void RunLedger::maybe_checkpoint(const Optimizer& optimizer, const JobTable& job
   write_checkpoint(optimizer, jobs, cache);
 }
 
+bool RunLedger::checkpoint_due_at_end(bool finished) const {
+  if (options_.checkpoint_s <= 0 || figures_.told == checkpointed_told_) return false;
+  return !finished || journal_->size() - checkpointed_offset_ > kFinalCheckpointJournalBytes;
+}
+
 void RunLedger::write_checkpoint(const Optimizer& optimizer, const JobTable& jobs,
                                  const ResultCache& cache) {
   // The checkpoint never covers journal bytes a power cut could lose (unless --sync none).

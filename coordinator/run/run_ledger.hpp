@@ -87,8 +87,12 @@ class RunLedger {
   /// generation ended and checkpoint_s passed or kCheckpointJournalBytes were journaled since.
   void maybe_checkpoint(const Optimizer& optimizer, const JobTable& jobs, const ResultCache& cache);
   void write_checkpoint(const Optimizer& optimizer, const JobTable& jobs, const ResultCache& cache);
-  /// Something was told since the last checkpoint (one is due when the run ends).
-  bool told_since_checkpoint() const { return figures_.told != checkpointed_told_; }
+  /// Whether the run's end writes a checkpoint. A stopped run: if anything was told since the
+  /// last one (the resume that follows starts from it). A finished run: only if over
+  /// kFinalCheckpointJournalBytes were journaled since the last one as well; below that a resume
+  /// of the finished run replays the tail (about 0.2 s) rather than every short run paying for
+  /// a checkpoint of its whole result cache at its end.
+  bool checkpoint_due_at_end(bool finished) const;
   /// The checkpoint interval counts from now (the loop's start).
   void restart_checkpoint_clock() { last_checkpoint_ = Clock::now(); }
 
@@ -126,6 +130,8 @@ class RunLedger {
   /// Journal bytes after which a checkpoint is due whatever checkpoint_s says: bounds what a
   /// resume replays (about 1.5 s of replay on the development VM).
   static constexpr std::uint64_t kCheckpointJournalBytes = 32ULL << 20;
+  /// Journal bytes since the last checkpoint below which a finished run writes none at its end.
+  static constexpr std::uint64_t kFinalCheckpointJournalBytes = 4ULL << 20;
 
   const Scenario& scenario_;
   LedgerOptions options_;

@@ -144,13 +144,15 @@ std::map<std::string, std::string> run_dir_bytes(const std::string& run) {
 TEST(RunFigures, ResumingAFinishedRunSaysAlreadyFinishedAndWritesNothing) {
   TempDir dir;
   write_file(dir.path("s.json"), sphere_scenario(12, 6).dump());
-  for (const std::string checkpoint_s : {"30", "0"}) {  // restored from a checkpoint, or replayed
+  // Restored from a checkpoint (one at every generation's end), or replayed: a finished run this
+  // short writes no checkpoint at its end, and none at all without --checkpoint-s.
+  for (const std::string checkpoint_s : {"0.000001", "30", "0"}) {
     SCOPED_TRACE("--checkpoint-s " + checkpoint_s);
     const std::string run = dir.path("run" + checkpoint_s);
     FarmProcess finished({"run", "--scenario", dir.path("s.json"), "--workers", "2", "--run-dir",
                           run, "--quiet", "--checkpoint-s", checkpoint_s});
     ASSERT_EQ(finished.wait_exit(60s), std::optional<int>(0)) << finished.all_output();
-    EXPECT_EQ(std::filesystem::exists(run + "/checkpoint.bin"), checkpoint_s != "0");
+    EXPECT_EQ(std::filesystem::exists(run + "/checkpoint.bin"), checkpoint_s == "0.000001");
     const auto before = run_dir_bytes(run);
 
     FarmProcess again({"run", "--resume", run, "--workers", "1", "--quiet"});

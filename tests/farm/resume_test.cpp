@@ -296,6 +296,34 @@ TEST_F(FarmDamage, ACheckpointedRunResumesFromItsCheckpointAndADamagedOneIsRefus
             read_json(dir_->path("ref/result.json")).at("best_genes"));
 }
 
+TEST(FarmResume, AFinishedRunWritesAFinalCheckpointOnlyPastFourMiBOfJournal) {
+  // docs/journal.md "Checkpoints": a finished run with at most 4 MiB journaled since its last
+  // checkpoint writes none at its end (a resume replays that tail), one past it. No checkpoint
+  // is due on the way here (30 s, 32 MiB). Both resume as finished runs, their result unchanged.
+  TempDir dir;
+  constexpr std::uintmax_t kFinalCheckpointJournalBytes = std::uintmax_t{4} << 20;
+  for (const int generations : {180, 260}) {  // journals of about 3.5 and 4.8 MiB
+    SCOPED_TRACE(std::to_string(generations) + " generations");
+    const std::string run = dir.path("run" + std::to_string(generations));
+    const std::string scenario = dir.path("s" + std::to_string(generations) + ".json");
+    write_file(scenario, sphere_scenario(400, generations).dump());
+    FarmProcess finished(
+        {"run", "--scenario", scenario, "--workers", "2", "--run-dir", run, "--quiet"});
+    ASSERT_EQ(finished.wait_exit(120s), std::optional<int>(0)) << finished.all_output();
+    const std::uintmax_t journal = std::filesystem::file_size(run + "/journal.jsonl");
+    const bool past = journal > kFinalCheckpointJournalBytes;
+    ASSERT_EQ(past, generations == 260) << journal << " journal bytes";
+    EXPECT_EQ(std::filesystem::exists(run + "/checkpoint.bin"), past);
+    const std::string result = read_file(run + "/result.json");
+    FarmProcess again({"run", "--resume", run, "--workers", "1", "--quiet"});
+    ASSERT_EQ(again.wait_exit(60s), std::optional<int>(0)) << again.all_output();
+    EXPECT_EQ(again.count_lines("already finished"), 1u) << again.all_output();
+    EXPECT_EQ(again.count_lines("checkpoint at journal byte"), past ? 1u : 0u)
+        << again.all_output();
+    EXPECT_EQ(read_file(run + "/result.json"), result);
+  }
+}
+
 TEST(FarmResume, AKilledRunResumesFromAMidRunCheckpointToTheUninterruptedResult) {
   TempDir dir;
   const auto scenario = sphere_scenario(16, 12, 0.002);

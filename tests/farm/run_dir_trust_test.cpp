@@ -85,8 +85,9 @@ class FarmForeignRun : public ::testing::Test {
   void SetUp() override {
     write_file(dir.path("s.json"), sphere_scenario(8, 4).dump());
     for (const auto& [name, seed] : {std::pair{"a", "1"}, std::pair{"b", "2"}}) {
+      // Checkpoints at every generation's end: a finished run this short writes none at its end.
       FarmProcess run({"run", "--scenario", dir.path("s.json"), "--seed", seed, "--run-dir",
-                       dir.path(name), "--workers", "2", "--quiet"});
+                       dir.path(name), "--workers", "2", "--quiet", "--checkpoint-s", "0.000001"});
       ASSERT_EQ(run.wait_exit(60s), std::optional<int>(0)) << run.all_output();
     }
     ASSERT_NE(run_id_of(dir.path("a/journal.jsonl")), run_id_of(dir.path("b/journal.jsonl")));

@@ -6,8 +6,9 @@ some of its lies are accepted before re-evaluation catches it; two honest worker
 result the liar gave is withdrawn (a `withdrawal` journal line naming its key and jobs,
 result.json's `withdrawals`, a workers.jsonl `withdrawal` event) and the run ends exactly as an
 honest `gripfarm run` with the same seed: best genes, fitness, evaluations and every
-generation's best. Two resumes of the finished run with result.json deleted (one replaying the
-whole journal, one from the final checkpoint) end the same: the withdrawn results never return.
+generation's best. Two resumes of the finished run with result.json deleted (one from a
+checkpoint written after the withdrawal, one replaying the whole journal) end the same: the
+withdrawn results never return.
 
 usage: withdrawal_run.py GRIPFARM SCENARIO SHARE FACTOR HONEST_FIRST [--set k=v ...]"""
 import json
@@ -66,7 +67,8 @@ def main():
         keyed = ["--key", os.path.join(tmp, "coord.key"), "--allow", allow]
         coordinator = subprocess.Popen(
             [gripfarm, "coordinator", "--scenario", scenario, "--bind", "tcp://127.0.0.1:*",
-             "--run-dir", run_dir, "--heartbeat-ms", "200", "--quiet", "--verify-share", share]
+             "--run-dir", run_dir, "--heartbeat-ms", "200", "--quiet", "--verify-share", share,
+             "--checkpoint-s", "0.000001"]  # a checkpoint at each generation's end: past the withdrawal
             + keyed + overrides, stdout=open(log_path, "w"), stderr=subprocess.STDOUT)
         procs.append(coordinator)
         text = lambda: open(log_path).read()
@@ -119,9 +121,14 @@ def main():
         print(f"the liar's {len(withdrawn)} accepted result(s) withdrawn: "
               f"{withdrawals[0]['reason']}")
 
-        # Resumes honour the withdrawal: the whole journal replayed, then from the checkpoint.
-        for what, remove in (("a resume replaying the journal", ["checkpoint.bin"]),
-                             ("a resume from the final checkpoint", [])):
+        # Resumes honour the withdrawal: from a checkpoint written after it, then the whole journal
+        # replayed (a finished run this short writes no checkpoint at its end: the last one is
+        # the run's last generation's but one).
+        journal_bytes = open(os.path.join(run_dir, "journal.jsonl"), "rb").read()
+        withdrawal_end = journal_bytes.index(b'{"type":"withdrawal"')
+        withdrawal_end = journal_bytes.index(b"\n", withdrawal_end) + 1
+        for what, remove in (("a resume from a checkpoint past the withdrawal", []),
+                             ("a resume replaying the journal", ["checkpoint.bin"])):
             for name in ["result.json"] + remove:
                 os.remove(os.path.join(run_dir, name))
             try:  # no worker: the journal must answer every design
@@ -132,6 +139,10 @@ def main():
                 fail(f"{what}: waits for workers: the journal lacks results it needs\n{e.stderr}")
             if resumed.returncode != 0:
                 fail(f"{what}: exit {resumed.returncode}\n{resumed.stderr}")
+            restored = re.search(r"checkpoint at journal byte (\d+)", resumed.stderr)
+            if not remove and (restored is None or int(restored.group(1)) < withdrawal_end):
+                fail(f"{what}: not restored from a checkpoint past byte {withdrawal_end}\n"
+                     + resumed.stderr)
             again = same_as_honest(run_dir, ref_dir, what, lambda: resumed.stderr)
             if again.get("withdrawals") != recorded:
                 fail(f"{what}: withdrawals {again.get('withdrawals')} != {recorded}")
