@@ -3,9 +3,11 @@
 #include <iostream>
 
 #include "cli/commands.hpp"
+#include "cli/heap_reserve.hpp"
 #include "common/build_info.hpp"
 
 int main(int argc, char** argv) {
+  gripfarm::cli::keep_freed_heap_for_reuse();
   CLI::App app{"GripFarm: evolve passive hot-melt-adhesive grippers in simulation"};
   app.require_subcommand(1);
   int exit_code = 0;

@@ -38,4 +38,10 @@ bool reserve_heap(std::size_t bytes) {
   return populated;
 }
 
+void keep_freed_heap_for_reuse() {
+  constexpr int kMmapThreshold = 1 << 20;
+  ::mallopt(M_MMAP_THRESHOLD, kMmapThreshold);
+  ::mallopt(M_TRIM_THRESHOLD, 2 * kMmapThreshold);
+}
+
 }  // namespace gripfarm::cli

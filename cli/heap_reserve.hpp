@@ -17,4 +17,12 @@ namespace gripfarm::cli {
 /// is below two pages or above glibc's 32 MiB threshold limit.
 bool reserve_heap(std::size_t bytes);
 
+/// Fixes glibc's thresholds where its dynamic rule would put them once a 1 MiB block had been
+/// freed: blocks up to 1 MiB come from the heap and the heap keeps up to 2 MiB free. With the
+/// defaults (128 KiB each) a process that allocates and frees message-sized buffers in a loop
+/// (a worker, its evaluation child) hands the top of its heap back after each and faults it in
+/// again: +35 ms of system time in a 0.13 s Rastrigin run (docs/farm.md). Called first thing in
+/// every gripfarm process; reserve_heap raises both for the coordinator of `gripfarm run`.
+void keep_freed_heap_for_reuse();
+
 }  // namespace gripfarm::cli

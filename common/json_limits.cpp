@@ -1,5 +1,6 @@
 #include "common/json_limits.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -38,10 +39,16 @@ std::string read_capped_file(const std::string& path, std::size_t max_bytes,
                              const std::string& what) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FileLimitError(path + ": cannot open " + what + " (" + std::strerror(errno) + ")");
-  // Read one byte past the limit, never more (a path such as /dev/zero has no end).
-  std::string text(max_bytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
+  // Read one byte past the limit, never more (a path such as /dev/zero has no end), in pieces:
+  // a buffer of the whole limit would be cleared and faulted in page by page for a small file.
+  std::string text;
+  constexpr std::size_t kPiece = 64 * 1024;
+  while (in && text.size() <= max_bytes) {
+    const std::size_t at = text.size();
+    text.resize(std::min(max_bytes + 1, at + kPiece));
+    in.read(text.data() + at, static_cast<std::streamsize>(text.size() - at));
+    text.resize(at + static_cast<std::size_t>(in.gcount()));
+  }
   if (text.size() > max_bytes) {
     throw FileLimitError(path + ": larger than the " + std::to_string(max_bytes) +
                          " bytes allowed for " + what);

@@ -205,6 +205,8 @@ bool has_diagnostics(const EvalResult& result);
 
 /// A finite double as JSON text that reads back to the same bits. Throws ProtocolError otherwise.
 std::string json_number_text(double value);
+/// json_number_text(value) appended to `out` (no string of its own on the hot paths).
+void append_json_number(std::string& out, double value);
 /// Genes as a JSON array in the shortest text that reads back to the same doubles.
 /// Throws ProtocolError for a non-finite value.
 std::string genes_to_json_text(const std::vector<double>& genes);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <utility>
 #include <vector>
@@ -195,30 +196,38 @@ std::string protocol_detail::encode_plain_results(const ResultsMsg& m, int versi
                ? R"(,"status":"penalty","reason":)" + json(reason_code(r.result.reason)).dump()
                : std::string(R"(,"status":"ok","reason":null)");
     out += R"(,"fitness":)";
-    out += json_number_text(r.result.fitness);
+    append_json_number(out, r.result.fitness);
     out += R"(,"wall_time_s":)";
-    out += json_number_text(r.result.wall_time_s);
+    append_json_number(out, r.result.wall_time_s);
     out += '}';
   }
   out += "]}";
   return out;
 }
 
-std::string json_number_text(double value) {
+void append_json_number(std::string& out, double value) {
   if (!std::isfinite(value)) fail("number", "must be finite");
   char buf[32];
-  const auto end = std::to_chars(buf, buf + sizeof buf, value).ptr;  // shortest exact form
-  std::string out(buf, end);
+  const char* end = std::to_chars(buf, buf + sizeof buf, value).ptr;  // shortest exact form
+  const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  out += text;
   // A bare integer would read back as a JSON integer; keep it a float, as nlohmann writes it.
-  if (out.find_first_of(".e") == std::string::npos) out += ".0";
+  if (text.find_first_of(".e") == std::string_view::npos) out += ".0";
+}
+
+std::string json_number_text(double value) {
+  std::string out;
+  append_json_number(out, value);
   return out;
 }
 
 std::string genes_to_json_text(const std::vector<double>& genes) {
-  std::string out = "[";
+  std::string out;
+  out.reserve(2 + genes.size() * 26);  // one allocation: at most 24 characters and a comma a gene
+  out += '[';
   for (std::size_t i = 0; i < genes.size(); ++i) {
     if (i > 0) out += ',';
-    out += json_number_text(genes[i]);
+    append_json_number(out, genes[i]);
   }
   out += ']';
   return out;

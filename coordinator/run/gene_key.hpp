@@ -19,7 +19,9 @@ inline GeneKey gene_key(const std::vector<double>& genes) {
 }
 
 struct GeneKeyHash {
-  std::size_t operator()(const GeneKey& key) const noexcept { return std::hash<std::string_view>{}(key); }
+  std::size_t operator()(std::string_view key) const noexcept {
+    return std::hash<std::string_view>{}(key);
+  }
 };
 
 }  // namespace gripfarm

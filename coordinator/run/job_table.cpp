@@ -1,5 +1,7 @@
 #include "coordinator/run/job_table.hpp"
 
+#include <utility>
+
 namespace gripfarm {
 
 JobState* JobTable::find(std::uint64_t id) {
@@ -15,19 +17,18 @@ std::optional<std::uint64_t> JobTable::active(const GeneKey& key) const {
 
 JobState& JobTable::create(GeneKey key, std::vector<double> genes, std::string genes_json,
                            int crash_attempts, std::uint64_t waiter) {
-  JobState job;
-  job.id = next_id_++;
+  const std::uint64_t id = next_id_++;
+  JobState& job = jobs_.try_emplace(id).first->second;
+  job.id = id;
   job.key = std::move(key);
   job.genes = std::move(genes);
   job.genes_json = std::move(genes_json);
   job.crash_attempts = crash_attempts;
   job.dispatches = crash_attempts;
-  active_by_key_.emplace(job.key, job.id);
-  waiting_[job.id].push_back(waiter);
-  const std::uint64_t id = job.id;
-  JobState& stored = jobs_.emplace(id, std::move(job)).first->second;
-  enqueue(stored, /*front=*/false);
-  return stored;
+  job.waiters.push_back(waiter);
+  active_by_key_.emplace(std::string_view(job.key), id);
+  enqueue(job, /*front=*/false);
+  return job;
 }
 
 void JobTable::enqueue(JobState& job, bool front) {
@@ -61,13 +62,8 @@ void JobTable::put_back(JobState& job) {
 std::vector<std::uint64_t> JobTable::finish(JobState& job) {
   job.done = true;
   finished_.push_back(job.id);
-  active_by_key_.erase(job.key);
-  std::vector<std::uint64_t> waiters;
-  if (const auto it = waiting_.find(job.id); it != waiting_.end()) {
-    waiters = std::move(it->second);
-    waiting_.erase(it);
-  }
-  return waiters;
+  active_by_key_.erase(std::string_view(job.key));
+  return std::exchange(job.waiters, {});
 }
 
 void JobTable::forget_finished() {

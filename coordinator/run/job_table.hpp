@@ -9,6 +9,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
@@ -48,6 +49,7 @@ struct JobState {
   bool journaled{false};  ///< its genes are in the journal (written with its first dispatch)
   bool queued{false};
   bool done{false};
+  std::vector<std::uint64_t> waiters;  ///< who is told its answer (handed over by finish())
   JobLease lease;
 };
 
@@ -66,7 +68,7 @@ class JobTable {
   /// the crash limit across a resume (each counts as a dispatch).
   JobState& create(GeneKey key, std::vector<double> genes, std::string genes_json,
                    int crash_attempts, std::uint64_t waiter);
-  void add_waiter(std::uint64_t job_id, std::uint64_t waiter) { waiting_[job_id].push_back(waiter); }
+  void add_waiter(std::uint64_t job_id, std::uint64_t waiter) { at(job_id).waiters.push_back(waiter); }
 
   /// Queues a job that is neither done, queued, nor held by a worker.
   void enqueue(JobState& job, bool front);
@@ -94,8 +96,8 @@ class JobTable {
 
  private:
   std::unordered_map<std::uint64_t, JobState> jobs_;
-  std::unordered_map<GeneKey, std::uint64_t, GeneKeyHash> active_by_key_;
-  std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> waiting_;  ///< job -> waiters
+  /// Keys viewed in their jobs' own `key` (the nodes of jobs_ stay put): no copy per job.
+  std::unordered_map<std::string_view, std::uint64_t, GeneKeyHash> active_by_key_;
   std::deque<std::uint64_t> queue_;
   std::vector<std::uint64_t> finished_;  ///< finished since the loop's last turn
   std::deque<std::uint64_t> recently_finished_;

@@ -64,9 +64,9 @@ void append_result_entry(std::string& line, const Journal::Result& r) {
   line += '[';
   line += std::to_string(r.job_id);
   line += ',';
-  line += json_number_text(e.fitness);
+  append_json_number(line, e.fitness);
   line += ',';
-  line += json_number_text(e.wall_time_s);
+  append_json_number(line, e.wall_time_s);
   const bool figures = r.final && has_holding_figures(e);  // a retry never enters the cache
   if (e.penalised || !r.final || figures) {
     line += ',';
@@ -77,11 +77,11 @@ void append_result_entry(std::string& line, const Journal::Result& r) {
   }
   if (figures) {
     line += ",true,[";
-    line += json_number_text(e.thesis_fitness);
+    append_json_number(line, e.thesis_fitness);
     line += ',';
-    line += json_number_text(e.f_hold_n);
+    append_json_number(line, e.f_hold_n);
     line += ',';
-    line += json_number_text(e.safety_factor);
+    append_json_number(line, e.safety_factor);
     line += e.simulated ? ",1" : ",0";
     line += e.holds_2d ? ",1]" : ",0]";
   } else if (!r.final) {
