@@ -1,5 +1,6 @@
 // The coordinator's heap reserved up front (cli/heap_reserve.hpp): allocations up to the
-// reserved size then take no page fault; larger ones still do, one per page.
+// reserved size then take no page fault; larger ones still do, one per page. And the thresholds
+// every gripfarm process starts with: a freed block up to 1 MiB stays on the heap for reuse.
 
 #include <sys/resource.h>
 
@@ -63,6 +64,20 @@ TEST(HeapReserve, ABlockLargerThanTheReservationStillFaultsOncePerPage) {
   ASSERT_TRUE(reserve_heap(4 * kMiB));
   // 12 MiB is above the 4 MiB threshold just set: mmapped on its own, every page faults.
   EXPECT_GE(faults_to_fill(12 * kMiB), static_cast<long>(12 * kMiB / kPage) * 9 / 10);
+}
+
+TEST(HeapThresholds, AFreedBlockUpTo1MiBIsTakenAgainWithoutAPageFaultALargerOneFaultsAgain) {
+  if (!kGlibcMalloc) GTEST_SKIP() << "glibc's malloc only (built with AddressSanitizer)";
+  keep_freed_heap_for_reuse();
+  constexpr std::size_t kBelow = 900 * 1024;  // 225 pages, under the 1 MiB threshold
+  constexpr std::size_t kAbove = 1536 * 1024;  // 384 pages, over it
+  ASSERT_GT(faults_to_fill(kBelow), 0);  // new heap the first time
+  // Taken again from the heap, which kept it: glibc's defaults (128 KiB) would have mmapped the
+  // first block on its own and the second would fault in fresh heap pages.
+  EXPECT_LT(faults_to_fill(kBelow), 8);
+  // Over the threshold: an mmap of its own each time, every page faulting again.
+  ASSERT_GT(faults_to_fill(kAbove), 0);
+  EXPECT_GE(faults_to_fill(kAbove), static_cast<long>(kAbove / kPage) * 9 / 10);
 }
 
 TEST(HeapReserve, RefusesSizesMallocCannotKeepOnTheHeap) {
