@@ -177,6 +177,20 @@ nlohmann::json to_json(const EvalResult& r) {
   };
 }
 
+nlohmann::json verdict_json(const EvalResult& r) {
+  return {{"f_weight_n", r.f_weight_n},
+          {"f_support_n", r.f_support_n},
+          {"thesis_fitness", r.thesis_fitness},
+          {"f_hold_n", r.f_hold_n},
+          {"safety_factor", r.safety_factor},
+          {"holds_2d", r.holds_2d},
+          {"lift", r.lift},
+          {"pullout", {{"done", r.pullout.done}, {"grade", r.pullout.grade}}},
+          {"grade", r.grade},
+          {"simulated", r.simulated},
+          {"steps", r.steps}};
+}
+
 EvalResult eval_result_from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("result: must be an object");
   EvalResult r;

@@ -137,5 +137,11 @@ double violation_grade(double violation, double scale);
 nlohmann::json to_json(const EvalResult& result);
 /// Strict inverse of to_json; throws std::invalid_argument naming the bad field.
 EvalResult eval_result_from_json(const nlohmann::json& j);
+/// What a coordinator reads of a result besides its status, reason, fitness and wall time: the
+/// plausibility rule's forces, grades and flags, --verify-share's `steps`, the cache's and the
+/// journal's figures (docs/protocol.md, "diagnostics"). The C++ worker and its evaluation child
+/// send only these; the rest of to_json (contacts, the pull-out's detail, strain, tips and beam
+/// ends, phase times: 89 % of a gripper result's bytes) stays with `gripfarm eval`.
+nlohmann::json verdict_json(const EvalResult& result);
 
 }  // namespace gripfarm

@@ -129,11 +129,7 @@ json job_result_to_json(const JobResult& r) {
            {"reason", e.penalised ? json(reason_code(e.reason)) : json(nullptr)},
            {"fitness", e.fitness},
            {"wall_time_s", e.wall_time_s}};
-  if (has_diagnostics(e)) {
-    json full = to_json(e);
-    for (const char* k : {"status", "reason", "fitness", "wall_time_s"}) full.erase(k);
-    out["diagnostics"] = std::move(full);
-  }
+  if (has_diagnostics(e)) out["diagnostics"] = verdict_json(e);
   return out;
 }
 

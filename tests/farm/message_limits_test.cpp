@@ -123,11 +123,9 @@ TEST(ResultMessages, ResultsAreSplitIntoMessagesWithinTheLimitInOrder) {
 
 TEST(ResultMessages, AResultTooBigForAnyMessageIsRefusedAsABadJobNamingBothSizes) {
   JobResult big = sphere_result(7, 1.0);
-  big.result.simulated = true;  // sent with its diagnostics, contacts and all
-  big.result.contacts.resize(40,
-                             ContactReport{"left", 3, {1.5, 2.5}, 0.1, 2.0, {0, 1}, {1, 0}, 0.5});
+  big.result.simulated = true;  // sent with its diagnostics (verdict_json)
   const std::size_t size = encode(ResultsMsg{{big}, {}}).size();
-  ASSERT_GT(size, 4096u);
+  ASSERT_GT(size, encode(ResultsMsg{{sphere_result(7, 1.0)}, {}}).size() + 100);
   const PackedResults packed =
       pack_results({sphere_result(6, 2.0), big, sphere_result(8, 3.0)}, size - 1);
   ASSERT_EQ(packed.refused.size(), 1u);

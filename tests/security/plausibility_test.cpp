@@ -9,7 +9,9 @@
 
 #include "common/objectives.hpp"
 #include "common/lift_verdict.hpp"
+#include "common/protocol.hpp"
 #include "coordinator/broker/plausibility.hpp"
+#include "coordinator/broker/verification.hpp"
 #include "worker/evaluate.hpp"
 
 namespace gripfarm::test {
@@ -70,6 +72,19 @@ TEST_F(GripperPlausibility, ARealSimulatedResultPasses) {
   EXPECT_EQ(check(*ok_), "");
   ASSERT_EQ(no_grip_->reason, Reason::kNoGrip);
   EXPECT_EQ(implausibility(*prism_, example_genes(*prism_), *no_grip_), "");
+}
+
+TEST_F(GripperPlausibility, RealResultsReadBackFromTheWireArePlausibleAndTheSameAnswer) {
+  // What a worker sends is verdict_json's share of the diagnostics (docs/protocol.md): enough
+  // for the rule and for --verify-share's comparison, the bulky fields left behind.
+  for (const auto& [scenario, result] : {std::pair{cylinder_, ok_}, std::pair{prism_, no_grip_}}) {
+    ASSERT_FALSE(result->contacts.empty());
+    const std::string sent = encode(ResultsMsg{{JobResult{7, *result}}, {}});
+    const EvalResult got = std::get<ResultsMsg>(decode(sent)).results.at(0).result;
+    EXPECT_TRUE(got.contacts.empty()) << sent;
+    EXPECT_EQ(implausibility(*scenario, example_genes(*scenario), got), "") << sent;
+    EXPECT_TRUE(same_answer(*result, got)) << sent;
+  }
 }
 
 TEST_F(GripperPlausibility, TheTestersForgeriesAreCaught) {

@@ -83,7 +83,7 @@ void begin_frame(std::string& out, char kind, std::size_t payload_size) {
       try {
         if (!scenario) throw std::invalid_argument("no scenario loaded");
         const EvalResult r = evaluate(*scenario, genes);
-        const std::string diag = has_diagnostics(r) ? to_json(r).dump() : std::string();
+        const std::string diag = has_diagnostics(r) ? verdict_json(r).dump() : std::string();
         begin_frame(out_buffer, kResultFrame, 8 + 8 + 8 + 1 + 1 + diag.size());
         put(out_buffer, job_id);
         put(out_buffer, r.fitness);
@@ -199,9 +199,19 @@ bool EvalChild::read_available(std::vector<ChildOutput>& out) {
       const auto wall = get<double>(p);
       const auto penalised = get<std::uint8_t>(p);
       const auto reason = get<std::uint8_t>(p);
-      if (p < end) {
+      if (reason > static_cast<std::uint8_t>(kLastReason)) {
+        o.is_error = true;
+        o.error = "child sent an unknown reason " + std::to_string(reason);
+      } else if (p < end) {
         try {
-          o.result = eval_result_from_json(nlohmann::json::parse(std::string_view(p, static_cast<std::size_t>(end - p))));
+          // verdict_json(): the frame's own fields stand for the four top-level ones.
+          nlohmann::json diag =
+              nlohmann::json::parse(std::string_view(p, static_cast<std::size_t>(end - p)));
+          diag["status"] = penalised != 0 ? "penalty" : "ok";
+          diag["reason"] = penalised != 0 ? nlohmann::json(reason_code(static_cast<Reason>(reason)))
+                                          : nlohmann::json(nullptr);
+          diag["fitness"] = fitness;
+          o.result = eval_result_from_json(diag);
         } catch (const std::exception& e) {
           o.is_error = true;
           o.error = std::string("child sent unreadable diagnostics: ") + e.what();
