@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <span>
 #include <stdexcept>
 
 #include "coordinator/optimizers/check_options.hpp"
@@ -42,8 +43,7 @@ std::vector<Individual> SteadyStateGa::ask(std::size_t max_count) {
 }
 
 SteadyStateGa::Pending SteadyStateGa::breed() {
-  std::vector<double> fitness(population_.size());
-  for (std::size_t i = 0; i < fitness.size(); ++i) fitness[i] = population_[i].fitness;
+  const std::span<const double> fitness(population_fitness_);
   const int size = options_.tournament_size;
   if (uniform01(engine_) < options_.crossover_fraction) {
     const Scored& a = population_[select_tournament(fitness, size, engine_)];
@@ -86,13 +86,15 @@ void SteadyStateGa::tell(std::uint64_t id, double fitness) {
   // Insert: fill up, then replace the worst (the last of equal worsts) if strictly better.
   if (population_.size() < static_cast<std::size_t>(options_.population_size)) {
     population_.push_back(Scored{std::move(pending.genes), fitness});
+    population_fitness_.push_back(fitness);
   } else {
     std::size_t worst = 0;
-    for (std::size_t i = 1; i < population_.size(); ++i) {
-      if (population_[i].fitness >= population_[worst].fitness) worst = i;
+    for (std::size_t i = 1; i < population_fitness_.size(); ++i) {
+      if (population_fitness_[i] >= population_fitness_[worst]) worst = i;
     }
-    if (fitness < population_[worst].fitness) {
+    if (fitness < population_fitness_[worst]) {
       population_[worst] = Scored{std::move(pending.genes), fitness};
+      population_fitness_[worst] = fitness;
     }
   }
 
@@ -174,9 +176,11 @@ void SteadyStateGa::restore(StateReader& in) {
     outstanding_.emplace(id, std::move(pending));
   }
   population_.resize(in.get_size());
+  population_fitness_.clear();
   for (Scored& s : population_) {
     s.genes = in.get_vector();
     s.fitness = in.get_double();
+    population_fitness_.push_back(s.fitness);
   }
   evaluations_ = in.get_int();
   window_ = in.get_vector();

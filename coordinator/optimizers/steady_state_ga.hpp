@@ -64,6 +64,9 @@ class SteadyStateGa final : public Optimizer {
   std::uint64_t next_id_{0};
   std::map<std::uint64_t, Pending> outstanding_;
   std::vector<Scored> population_;
+  /// population_[i].fitness, side by side: breeding's tournaments and the search for the worst
+  /// read these each evaluation (1,000 of them for a lab's population) without the genes.
+  std::vector<double> population_fitness_;
   long long evaluations_{0};
 
   std::vector<double> window_;  ///< fitness of the results told since the last record
