@@ -112,6 +112,20 @@ EvalResult penalty_result(Reason reason, double fitness) {
   return r;
 }
 
+nlohmann::json verdict_json(const EvalResult& r) {
+  return {{"f_weight_n", r.f_weight_n},
+          {"f_support_n", r.f_support_n},
+          {"thesis_fitness", r.thesis_fitness},
+          {"f_hold_n", r.f_hold_n},
+          {"safety_factor", r.safety_factor},
+          {"holds_2d", r.holds_2d},
+          {"lift", r.lift},
+          {"pullout", {{"done", r.pullout.done}, {"grade", r.pullout.grade}}},
+          {"grade", r.grade},
+          {"simulated", r.simulated},
+          {"steps", r.steps}};
+}
+
 nlohmann::json to_json(const EvalResult& r) {
   nlohmann::json contacts = nlohmann::json::array();
   for (const auto& c : r.contacts) {
@@ -124,30 +138,12 @@ nlohmann::json to_json(const EvalResult& r) {
                         {"tangent", point(c.tangent)},
                         {"support_n", c.support_n}});
   }
-  return {
+  // The verdict's fields, then the rest (objects keep their keys sorted: the order added is moot).
+  nlohmann::json out = verdict_json(r);
+  out.update(nlohmann::json{
       {"status", r.penalised ? "penalty" : "ok"},
       {"reason", r.penalised ? nlohmann::json(reason_code(r.reason)) : nlohmann::json(nullptr)},
       {"fitness", r.fitness},
-      {"f_weight_n", r.f_weight_n},
-      {"f_support_n", r.f_support_n},
-      {"thesis_fitness", r.thesis_fitness},
-      {"f_hold_n", r.f_hold_n},
-      {"safety_factor", r.safety_factor},
-      {"holds_2d", r.holds_2d},
-      {"lift", r.lift},
-      {"pullout",
-       {{"done", r.pullout.done},
-        {"lifted", r.pullout.lifted},
-        {"end", r.pullout.end},
-        {"travel_mm", r.pullout.travel_mm},
-        {"peak_travel_mm", r.pullout.peak_travel_mm},
-        {"slip_mm", r.pullout.slip_mm},
-        {"peak_normal_n", r.pullout.peak_normal_n},
-        {"peak_normal_up_n", r.pullout.peak_normal_up_n},
-        {"grade", r.pullout.grade},
-        {"lift_mm", r.pullout.lift_mm},
-        {"last_rise_mm", r.pullout.last_rise_mm}}},
-      {"grade", r.grade},
       {"max_strain", r.strain.max_strain},
       {"strain",
        {{"max_stress_pa", r.strain.max_stress_pa},
@@ -162,7 +158,6 @@ nlohmann::json to_json(const EvalResult& r) {
         {"hold", r.phase_wall.hold_s},
         {"lift", r.phase_wall.lift_s},
         {"pull", r.phase_wall.pull_s}}},
-      {"simulated", r.simulated},
       {"contacts", contacts},
       {"tips_mm", {{"left", point(r.tip_left_mm)}, {"right", point(r.tip_right_mm)}}},
       {"beam_ends_mm",
@@ -170,25 +165,20 @@ nlohmann::json to_json(const EvalResult& r) {
       {"drive_force_n", point(r.drive_force_n)},
       {"peak_push_n", r.peak_push_n},
       {"ground_force_n", r.ground_force_n},
-      {"steps", r.steps},
       {"solver_warnings", r.solver_warnings},
       {"sim_time_s", r.sim_time_s},
       {"wall_time_s", r.wall_time_s},
-  };
-}
-
-nlohmann::json verdict_json(const EvalResult& r) {
-  return {{"f_weight_n", r.f_weight_n},
-          {"f_support_n", r.f_support_n},
-          {"thesis_fitness", r.thesis_fitness},
-          {"f_hold_n", r.f_hold_n},
-          {"safety_factor", r.safety_factor},
-          {"holds_2d", r.holds_2d},
-          {"lift", r.lift},
-          {"pullout", {{"done", r.pullout.done}, {"grade", r.pullout.grade}}},
-          {"grade", r.grade},
-          {"simulated", r.simulated},
-          {"steps", r.steps}};
+  });
+  out["pullout"].update(nlohmann::json{{"lifted", r.pullout.lifted},
+                                       {"end", r.pullout.end},
+                                       {"travel_mm", r.pullout.travel_mm},
+                                       {"peak_travel_mm", r.pullout.peak_travel_mm},
+                                       {"slip_mm", r.pullout.slip_mm},
+                                       {"peak_normal_n", r.pullout.peak_normal_n},
+                                       {"peak_normal_up_n", r.pullout.peak_normal_up_n},
+                                       {"lift_mm", r.pullout.lift_mm},
+                                       {"last_rise_mm", r.pullout.last_rise_mm}});
+  return out;
 }
 
 EvalResult eval_result_from_json(const nlohmann::json& j) {
