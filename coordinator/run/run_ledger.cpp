@@ -171,7 +171,8 @@ double RunLedger::session_s() const {
 
 /// Folds what the checkpoint and the journal tail say about earlier sessions into the run's
 /// figures: results simulated, and each session's wall time from its start line to its last
-/// line with a time (a session that ended normally checkpointed its whole time).
+/// line with a time (to the millisecond); a session that stopped, or finished past
+/// kFinalCheckpointJournalBytes, checkpointed its whole time.
 void RunLedger::add_earlier_sessions(const JournalReplay& replay, bool restored,
                                      const CheckpointState& checkpointed) {
   figures_.simulated_before = checkpointed.figures.simulated_total() + replay.simulated;

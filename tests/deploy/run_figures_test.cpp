@@ -196,11 +196,13 @@ TEST(RunFigures, AFinishedRunWithoutItsResultJsonGetsItBackWithTheSameFigures) {
                             "unique_designs", "generations"})
       EXPECT_EQ(rewritten.at(key), original.at(key)) << key;
     EXPECT_EQ(rewritten.at("this_session").at("simulated"), 0);
-    // The finished session counts to its final checkpoint, just before result.json was written.
+    // A run this short writes no final checkpoint (docs/journal.md): its session counts from its
+    // start line's time to its last line's, both rounded to the millisecond, and its last line
+    // comes before result.json's own clock stops.
     const double earlier = rewritten.at("wall_time_s").get<double>() -
                            rewritten.at("this_session").at("wall_time_s").get<double>();
     EXPECT_GT(earlier, 0.0);
-    EXPECT_LE(earlier, original.at("wall_time_s").get<double>());
+    EXPECT_LE(earlier, original.at("wall_time_s").get<double>() + 0.001);
   }
 }
 
