@@ -143,9 +143,9 @@ std::optional<nlohmann::json> RunLedger::finished_result() const {
   if (!in) return std::nullopt;
   nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
   // A document without this run's id as a string (another run's, or damaged) is not the result.
-  const auto id = doc.is_object() ? doc.find("run_id") : doc.end();
-  if (!doc.is_object() || id == doc.end() || !id->is_string() ||
-      id->get_ref<const std::string&>() != run_id_)
+  if (!doc.is_object()) return std::nullopt;
+  const auto id = doc.find("run_id");
+  if (id == doc.end() || !id->is_string() || id->get_ref<const std::string&>() != run_id_)
     return std::nullopt;
   return doc;
 }
