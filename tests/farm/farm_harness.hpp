@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <optional>
 #include <regex>
@@ -25,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "coordinator/run/genes_z85.hpp"
@@ -198,6 +200,13 @@ inline std::string read_file(const std::string& path) {
 }
 
 inline nlohmann::json read_json(const std::string& path) { return nlohmann::json::parse(read_file(path)); }
+
+/// Expects each of `fields` to be equal in two result.json documents: a resumed, repaired or
+/// restarted run against the uninterrupted reference.
+inline void expect_same_fields(const nlohmann::json& actual, const nlohmann::json& expected,
+                               std::initializer_list<const char*> fields) {
+  for (const char* field : fields) EXPECT_EQ(actual.at(field), expected.at(field)) << field;
+}
 
 /// Direct children of `pid` (all its threads'), from /proc: a run's local workers.
 inline std::set<pid_t> children_of(pid_t pid) {

@@ -70,11 +70,8 @@ class FarmPowerCut : public ::testing::Test {
   void expect_uninterrupted_result(const std::string& run) {
     const auto expected = read_json(dir_->path("ref/result.json"));
     const auto actual = read_json(run + "/result.json");
-    EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-    EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-    EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
-    EXPECT_EQ(actual.at("unique_designs"), expected.at("unique_designs"));
-    EXPECT_EQ(actual.at("generations"), expected.at("generations"));
+    expect_same_fields(actual, expected,
+                       {"best_genes", "best_fitness", "evaluations", "unique_designs", "generations"});
   }
 
   static TempDir* dir_;

@@ -45,9 +45,7 @@ TEST(FarmResume, AKilledRunResumesToTheUninterruptedResultWithoutReDispatchingJo
 
   const auto expected = read_json(dir.path("ref/result.json"));
   const auto actual = read_json(dir.path("run/result.json"));
-  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+  expect_same_fields(actual, expected, {"best_genes", "best_fitness", "evaluations"});
   EXPECT_TRUE(actual.at("resumed").get<bool>());
 
   std::set<std::string> journaled_before_resume;
@@ -155,9 +153,7 @@ class FarmDamage : public ::testing::Test {
     ASSERT_EQ(repaired.wait_exit(60s), std::optional<int>(0)) << repaired.all_output();
     const auto expected = read_json(dir_->path("ref/result.json"));
     const auto actual = read_json(run + "/result.json");
-    EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-    EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-    EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+    expect_same_fields(actual, expected, {"best_genes", "best_fitness", "evaluations"});
     EXPECT_GE(actual.at("simulated").get<long long>(), resimulated_at_least)
         << repaired.all_output();
     // The repair left a checkpoint past the damage: the next resume neither refuses nor simulates
@@ -189,10 +185,7 @@ TEST_F(FarmDamage, AResultJsonWhoseRunIdIsNotAStringIsWrittenAgainByTheResume) {
   EXPECT_EQ(resumed.count_lines("already finished"), 0u) << resumed.all_output();
   const auto expected = read_json(dir_->path("ref/result.json"));
   const auto actual = read_json(run + "/result.json");
-  EXPECT_EQ(actual.at("run_id"), expected.at("run_id"));
-  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+  expect_same_fields(actual, expected, {"run_id", "best_genes", "best_fitness", "evaluations"});
 }
 
 /// A copy of the reference run whose journal has one bit flipped in a digit `shift` characters
@@ -345,11 +338,8 @@ TEST(FarmResume, AKilledRunResumesFromAMidRunCheckpointToTheUninterruptedResult)
   EXPECT_GE(resumed.count_lines("checkpoint at journal byte"), 1u) << resumed.all_output();
   const auto expected = read_json(dir.path("ref/result.json"));
   const auto actual = read_json(dir.path("run/result.json"));
-  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
-  EXPECT_EQ(actual.at("unique_designs"), expected.at("unique_designs"));
-  EXPECT_EQ(actual.at("generations"), expected.at("generations"));
+  expect_same_fields(actual, expected,
+                     {"best_genes", "best_fitness", "evaluations", "unique_designs", "generations"});
 }
 
 TEST(FarmResume, ADesignThatCrashedOnceBeforeTheKillIsOnItsLastAttemptAfterResume) {
@@ -401,8 +391,7 @@ TEST(FarmResume, ADesignThatCrashedOnceBeforeTheKillIsOnItsLastAttemptAfterResum
   EXPECT_EQ(attempts_after, 1);
   EXPECT_EQ(results_after, 1);
   const auto actual = read_json(dir.path("run/result.json"));
-  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-  EXPECT_EQ(actual.at("crashes"), expected.at("crashes"));
+  expect_same_fields(actual, expected, {"best_genes", "crashes"});
 }
 
 TEST(ResultCache, EvictsTheOldestBeyondItsBoundAndRoundTripsInInsertionOrder) {
@@ -458,9 +447,7 @@ TEST(FarmResume, ABoundedCacheEndsWithTheUnboundedResultAcrossAKillAndResume) {
       {"run", "--resume", dir.path("run"), "--workers", "2", "--quiet", "--cache-designs", "8"});
   ASSERT_EQ(resumed.wait_exit(120s), std::optional<int>(0)) << resumed.all_output();
   const auto actual = read_json(dir.path("run/result.json"));
-  EXPECT_EQ(actual.at("best_genes"), expected.at("best_genes"));
-  EXPECT_EQ(actual.at("best_fitness"), expected.at("best_fitness"));
-  EXPECT_EQ(actual.at("evaluations"), expected.at("evaluations"));
+  expect_same_fields(actual, expected, {"best_genes", "best_fitness", "evaluations"});
   // Elites come back every generation; with 8 designs cached some are evicted and simulated again.
   EXPECT_GT(actual.at("unique_designs").get<long long>(),
             expected.at("unique_designs").get<long long>());
